@@ -5,7 +5,7 @@
 //! lengths in `sigma`, times in `sigma sqrt(m / T(0))`.
 
 use crate::error::MdError;
-use crate::vector::{box_side, Vector};
+use crate::vector::Vector;
 use haff_theory::Dim;
 
 /// Particle diameter (the length unit).
@@ -84,7 +84,7 @@ pub struct MdParams {
     pub n_particles: usize,
     /// Packing fraction `phi = n v_d (sigma/2)^d` in `(0, 0.70]` (disks) or `(0, 0.50]` (spheres).
     pub packing_fraction: f64,
-    /// Restitution coefficient `alpha` in `(0, 1]` (1 = elastic).
+    /// Restitution coefficient `alpha` in `[0, 1]` (1 = elastic).
     pub alpha: f64,
     /// Cell side in `sigma` (`>= 1`); `None`: [`default_cell_side`]. The grid takes the largest cell count per axis
     /// whose cells are at least this large, and never fewer than 3 per axis.
@@ -119,18 +119,19 @@ impl Default for MdParams {
     }
 }
 
-/// Check a restitution coefficient: `alpha` in `(0, 1]`.
+/// Check a restitution coefficient: `alpha` in `[0, 1]` (0: the normal relative velocity is
+/// destroyed completely; 1: elastic).
 pub(crate) fn check_alpha(alpha: f64) -> Result<(), MdError> {
-    if alpha > 0.0 && alpha <= 1.0 {
+    if (0.0..=1.0).contains(&alpha) {
         Ok(())
     } else {
-        Err(MdError::invalid("alpha", alpha, "0 < alpha <= 1"))
+        Err(MdError::invalid("alpha", alpha, "0 <= alpha <= 1"))
     }
 }
 
-/// The geometry derived from validated parameters.
+/// The geometry derived from validated parameters: box and cell grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Geometry {
+pub struct Geometry {
     /// Box side `L` (sigma).
     pub side: f64,
     /// Cells per axis `M >= 3`.
@@ -202,13 +203,19 @@ impl MdParams {
     /// smallest `N` that works). Cell side: the requested (or default) side
     /// `s`, then `M = max(3, floor(L / s))` cells per axis of side `L / M`.
     pub(crate) fn geometry<V: Vector>(&self) -> Result<Geometry, MdError> {
-        let dim = V::DIM;
+        self.geometry_for(V::DIM)
+    }
+
+    /// Box side and cell grid in dimension `dim`, exactly as [`crate::Simulation::new`]
+    /// builds them (validates first): for checks before a run.
+    pub fn geometry_for(&self, dim: Dim) -> Result<Geometry, MdError> {
         self.validate(dim)?;
-        let side = box_side::<V>(self.n_particles, self.packing_fraction, SIGMA);
+        let d = dim.as_usize();
+        let side = crate::vector::box_side_dim(dim, self.n_particles, self.packing_fraction, SIGMA);
         if side.is_nan() || side < MIN_BOX_SIDE {
             // Smallest N with L >= 3 sigma: N >= 3^d n.
             let density = dim.number_density(self.packing_fraction, SIGMA);
-            let n_min = (V::pow_d(MIN_BOX_SIDE) * density).ceil();
+            let n_min = (MIN_BOX_SIDE.powi(d as i32) * density).ceil();
             return Err(MdError::invalid(
                 "n_particles",
                 self.n_particles,
@@ -224,7 +231,7 @@ impl MdParams {
             None => default_cell_side(dim, self.packing_fraction),
         };
         let m = ((side / requested).floor() as usize).max(3);
-        let total = (0..V::D).try_fold(1usize, |acc, _| acc.checked_mul(m));
+        let total = (0..d).try_fold(1usize, |acc, _| acc.checked_mul(m));
         match total {
             Some(t) if t <= MAX_CELLS => {}
             _ => {

@@ -230,6 +230,11 @@ impl EventQueue for HeapQueue {
 /// Particles per block of the [`BlockQueue`].
 pub const BLOCK: usize = 32;
 
+/// Heap bytes per particle of the default queue, rounded up: 8 for its keys, and per
+/// block of [`BLOCK`] particles a 4-byte minimum and a 16-byte heap entry with its 4-byte
+/// position (for resource estimates; [`EventQueue::memory_bytes`] is the exact figure).
+pub(crate) const BYTES_PER_PARTICLE: usize = 10;
+
 /// A two-level queue: particles in blocks of [`BLOCK`] consecutive indices, each
 /// block's minimum `(key, index)` kept, and a [`HeapQueue`] over the block minima.
 ///

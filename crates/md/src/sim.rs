@@ -77,6 +77,8 @@ use crate::observer::{
 use crate::params::{check_alpha, Geometry, MdParams, SIGMA};
 use crate::queue::{EventQueue, FastQueue};
 use crate::vector::{best_lattice, Vector};
+use glam::{DVec2, DVec3};
+use haff_theory::Dim;
 use rand::Rng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::mem::MaybeUninit;
@@ -1797,6 +1799,57 @@ fn maxwellian<V: Vector>(n: usize, rng: &mut Xoshiro256PlusPlus) -> Vec<V> {
     v
 }
 
+/// Cells per axis of the insertion grid: cells of side `>= sigma` (so a candidate is tested
+/// against the `3^d` cells around it), as fine as that allows but never more than
+/// [`INSERTION_CELLS_PER_PARTICLE`] `N` cells in total (a dilute box holds far more cells of
+/// side sigma than particles: 1e9 for `N = 1e6` spheres at `phi = 5e-4`); 1 (a single cell,
+/// all pairs) when fewer than 3 fit per axis.
+fn insertion_cells_per_axis(d: usize, n: usize, side: f64) -> usize {
+    let by_sigma = (side / SIGMA).floor().max(1.0);
+    let by_count = (INSERTION_CELLS_PER_PARTICLE * n as f64)
+        .powf(1.0 / d as f64)
+        .floor();
+    let m = by_sigma.min(by_count).max(1.0) as usize;
+    if m >= 3 {
+        m
+    } else {
+        1
+    }
+}
+
+/// Largest number of insertion-grid cells per particle (see [`insertion_cells_per_axis`]).
+const INSERTION_CELLS_PER_PARTICLE: f64 = 2.0;
+
+/// An upper estimate of the peak heap memory (bytes) of building and running one
+/// [`Simulation`] of `n` particles in dimension `dim` on a grid of `cells` cells: the
+/// engine's buffers ([`Simulation::memory_bytes`] counts the same ones), plus what the start
+/// holds at the same time (positions and velocities before they move into the engine, the
+/// insertion grid or the start lattice, which has at most twice `n` sites). For resource
+/// checks before a run; the bench (`haff bench md`) measures the real peak.
+pub fn estimated_peak_bytes(dim: Dim, n: usize, cells: usize) -> u64 {
+    match dim {
+        Dim::Two => peak_bytes::<DVec2>(n, cells),
+        Dim::Three => peak_bytes::<DVec3>(n, cells),
+    }
+}
+
+fn peak_bytes<V: Vector>(n: usize, cells: usize) -> u64 {
+    use std::mem::size_of;
+    let per_particle = size_of::<Hot<V>>()
+        + size_of::<Cold<V>>()
+        + size_of::<Link>()
+        + size_of::<f64>() // scratch keys
+        + 3 * size_of::<u32>() // id_of_slot, slot_of_id, new_of_old
+        + size_of::<u64>() // sort scratch
+        + crate::queue::BYTES_PER_PARTICLE;
+    let engine = per_particle as u64 * n as u64 + size_of::<u32>() as u64 * cells as u64;
+    // The start: positions (inserted or lattice sites, up to 2 n) and velocities, and the
+    // insertion grid (heads and next links).
+    let start = (3 * size_of::<V>() as u64 + size_of::<u32>() as u64) * n as u64
+        + size_of::<u32>() as u64 * (INSERTION_CELLS_PER_PARTICLE as u64 * n as u64);
+    engine + start
+}
+
 /// Random sequential insertion: uniform candidates, rejected if closer than
 /// `sigma` to an inserted particle (checked through a cell grid of side `>= sigma`).
 fn random_insertion<V: Vector>(
@@ -1805,10 +1858,7 @@ fn random_insertion<V: Vector>(
     rng: &mut Xoshiro256PlusPlus,
 ) -> Result<Vec<V>, MdError> {
     let side = geometry.side;
-    // A grid of cells of side >= sigma (the engine's grid may be coarser; this one is
-    // finer where possible, so fewer rejections cost less).
-    let m = ((side / SIGMA).floor() as usize).clamp(1, 1 << 10);
-    let m = if m >= 3 { m } else { 1 };
+    let m = insertion_cells_per_axis(V::D, n, side);
     let cell = side / m as f64;
     let cells = m.pow(V::D as u32);
     let mut heads = vec![NONE; cells];
@@ -1987,6 +2037,36 @@ mod tests {
         assert_eq!(std::mem::size_of::<Cold<DVec2>>(), 64);
         assert_eq!(std::mem::size_of::<Cold<DVec3>>(), 64);
         assert_eq!(std::mem::align_of::<Hot<DVec3>>(), 64);
+    }
+
+    /// The insertion grid holds at most 2 N cells whatever the density (it held up to 1024^3
+    /// for dilute spheres: 4 GB at N = 1e6, phi = 5e-4), and cells of side >= sigma.
+    #[test]
+    fn insertion_grid_is_bounded_by_the_particle_count() {
+        for (d, n, phi) in [
+            (3, 1_000_000, 5e-4),
+            (3, 30_000, 5e-4),
+            (2, 1_000_000, 1e-6),
+            (3, 1000, 0.25),
+            (2, 2, 0.01),
+        ] {
+            let dim = Dim::new(d as u32).expect("d");
+            let side = crate::vector::box_side_dim(dim, n, phi, SIGMA);
+            let m = insertion_cells_per_axis(d, n, side);
+            let cells = (m as f64).powi(d as i32);
+            assert!(
+                cells <= 2.0 * n as f64,
+                "d = {d}, N = {n}, phi = {phi}: {cells} cells"
+            );
+            assert!(side / m as f64 >= SIGMA, "cell side below sigma");
+            assert!(m == 1 || m >= 3);
+        }
+        // Dense enough that the sigma bound binds: cells of side about sigma.
+        let side = crate::vector::box_side_dim(Dim::Two, 10_000, 0.4, SIGMA);
+        assert_eq!(
+            insertion_cells_per_axis(2, 10_000, side),
+            side.floor() as usize
+        );
     }
 
     #[test]

@@ -423,8 +423,17 @@ impl Vector for DVec3 {
 /// Notation), i.e. `L = (N / n)^(1/d)` with the number density `n` of
 /// [`Dim::number_density`]. Units: `sigma` in length, `L` in length.
 pub fn box_side<V: Vector>(n_particles: usize, packing_fraction: f64, sigma: f64) -> f64 {
-    let density = V::DIM.number_density(packing_fraction, sigma);
-    V::root_d(n_particles as f64 / density)
+    box_side_dim(V::DIM, n_particles, packing_fraction, sigma)
+}
+
+/// [`box_side`] for a dimension known at run time.
+pub fn box_side_dim(dim: Dim, n_particles: usize, packing_fraction: f64, sigma: f64) -> f64 {
+    let density = dim.number_density(packing_fraction, sigma);
+    let volume = n_particles as f64 / density;
+    match dim {
+        Dim::Two => volume.sqrt(),
+        Dim::Three => volume.cbrt(),
+    }
 }
 
 #[cfg(test)]
