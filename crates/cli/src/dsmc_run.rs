@@ -190,7 +190,7 @@ fn bath_kind(bath: BathDistribution) -> BathKind {
 }
 
 /// End of the run in time and in `tau`.
-fn run_end(dsmc: &DsmcScene, haff: &HaffCooling) -> Result<(f64, f64)> {
+pub(crate) fn run_end(dsmc: &DsmcScene, haff: &HaffCooling) -> Result<(f64, f64)> {
     match (dsmc.run.collisions_per_particle, dsmc.run.time) {
         (Some(tau), _) => Ok((haff.time(tau), tau)),
         (None, Some(t)) => Ok((t, haff.tau(t))),
@@ -200,7 +200,7 @@ fn run_end(dsmc: &DsmcScene, haff: &HaffCooling) -> Result<(f64, f64)> {
 
 /// The sampling times (time units), from `t = 0` to the end of the run. Every grid starts with
 /// a sample at `t = 0`; the end of the run is always sampled.
-fn sample_times(
+pub(crate) fn sample_times(
     grid: SamplingGrid,
     haff: &HaffCooling,
     t_end: f64,

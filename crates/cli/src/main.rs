@@ -6,6 +6,7 @@ mod dsmc_run;
 mod md_run;
 mod output;
 mod progress;
+mod resources;
 mod seeds;
 mod theory_cmd;
 

@@ -45,6 +45,6 @@ pub use error::DsmcError;
 pub use fit::Estimate;
 pub use kernel::{impact, impact_factor, mean_free_path, Units};
 pub use sim::{
-    Method, Observables, Outcome, Params, Sample, Scheme, Simulation, SineGeometry, BLOCK_SIZE,
-    PASS_SAMPLES,
+    estimated_peak_bytes, Method, Observables, Outcome, Params, Sample, Scheme, Simulation,
+    SineGeometry, BLOCK_SIZE, PASS_SAMPLES,
 };

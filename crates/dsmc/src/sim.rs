@@ -25,6 +25,35 @@ pub const BLOCK_SIZE: usize = 1024;
 /// pass; the samples of a pass are handed out together at its end).
 pub const PASS_SAMPLES: usize = 16;
 
+/// An upper estimate of the peak heap memory (bytes) of one run ([`Simulation::new`] then
+/// [`Simulation::run`]) of `n_particles` tagged particles in dimension `dim` with `replicas`
+/// replicas, `samples` sampling times and `layers` profile layers (0 for the MSD method): the
+/// particles, every block's per-pass sums ([`PASS_SAMPLES`] samples of `2 R + 2 + layers`
+/// numbers), the per-replica and overall series kept for the fit, and the sampling times.
+/// For resource checks before a run.
+pub fn estimated_peak_bytes(
+    dim: Dim,
+    n_particles: usize,
+    replicas: usize,
+    samples: usize,
+    layers: usize,
+) -> u64 {
+    let particle = match dim {
+        Dim::Two => std::mem::size_of::<crate::engine::Particle<2>>(),
+        Dim::Three => std::mem::size_of::<crate::engine::Particle<3>>(),
+    } as u64;
+    let f64_bytes = std::mem::size_of::<f64>() as u64;
+    let (n, r, s, l) = (
+        n_particles as u64,
+        replicas as u64,
+        samples as u64,
+        layers as u64,
+    );
+    let blocks = n.div_ceil(BLOCK_SIZE as u64);
+    let per_pass = PASS_SAMPLES as u64 * (2 * r + 2 + l) * f64_bytes;
+    n * particle + blocks * (per_pass + 64) + (r + 3) * s * f64_bytes + 2 * per_pass
+}
+
 /// The sine-perturbation geometry (E 43).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SineGeometry {
