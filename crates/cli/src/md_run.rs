@@ -2,6 +2,18 @@
 //! with its own RNG stream, run in parallel by rayon and written to its own H5MD file; the
 //! summary per alpha compares the cooling with Haff's law and reports the homogeneity
 //! indicators.
+//!
+//! A trajectory ends in exactly one outcome, written to its file (`/parameters/outcome`, and
+//! `outcome_message` for a stop) and to `summary.json`: `completed`, `at_rest` (every particle
+//! stopped: `T = 0`), or a typed stop that keeps the samples taken so far —
+//! `inelastic_collapse`, `no_progress` (the engine's diagnostics) or `resource_bound` (more
+//! samples than [`MAX_SAMPLES_PER_RUN`]). A stopped trajectory does not stop the others; the
+//! run then exits non-zero, naming each stop.
+//!
+//! Temperatures are handled as `ln T` throughout (the engine's exact `ln T_real`), so a run
+//! whose temperature falls below the float range (`T < 1e-308`) keeps correct Haff ratios,
+//! `tau` and an exact `observables/ln_temperature`; `observables/temperature` then underflows
+//! to 0.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -14,8 +26,8 @@ use haff_io::config::{MdScene, MsdParticles, QueueChoice, SamplingGrid, Scene};
 use haff_io::h5md::{H5mdWriter, ObservableWriter, ParticleFields, ParticlesWriter, RunInfo};
 use haff_md::observables::{mean_square_displacement, CoarseGrid, VelocityMoments};
 use haff_md::{
-    EventQueue, FastQueue, MdParams, NoObserver, ReferenceQueue, Simulation, Stop, StopReason,
-    Vector, DEFAULT_RESCALE_BELOW,
+    EventQueue, FastQueue, MdError, MdParams, NoObserver, ReferenceQueue, Simulation, Stop,
+    StopReason, Vector, DEFAULT_RESCALE_BELOW,
 };
 use haff_theory::{nu0, Dim, HaffCooling};
 use rand::SeedableRng;
@@ -25,6 +37,7 @@ use serde::Serialize;
 
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
+use crate::resources::MAX_SAMPLES_PER_RUN;
 use crate::seeds::stream_seed;
 use crate::CREATOR_VERSION;
 
@@ -38,19 +51,76 @@ struct Job {
     trajectory: usize,
 }
 
+/// How a trajectory ended.
+#[derive(Clone, Debug, PartialEq)]
+enum Outcome {
+    /// It reached the end of the run.
+    Completed,
+    /// Every particle came to rest (`T = 0`) before the end: nothing more can happen.
+    AtRest,
+    /// A typed stop; the file holds the samples up to it.
+    Stopped {
+        /// `inelastic_collapse`, `no_progress` or `resource_bound`.
+        kind: &'static str,
+        /// The diagnostic, with what to change.
+        message: String,
+    },
+}
+
+impl Outcome {
+    fn name(&self) -> &'static str {
+        match self {
+            Outcome::Completed => "completed",
+            Outcome::AtRest => "at_rest",
+            Outcome::Stopped { kind, .. } => kind,
+        }
+    }
+
+    fn message(&self) -> Option<&str> {
+        match self {
+            Outcome::Completed => None,
+            Outcome::AtRest => Some(
+                "every particle came to rest before the end of the run (T = 0, so \
+                 ln_temperature = -inf at the last sample)",
+            ),
+            Outcome::Stopped { message, .. } => Some(message),
+        }
+    }
+
+    /// The typed stop an engine error is, or `None` for other errors (which fail the run).
+    fn of_engine_error(err: &MdError) -> Option<Outcome> {
+        let kind = match err {
+            MdError::InelasticCollapse { .. } => "inelastic_collapse",
+            MdError::NoProgress { .. } => "no_progress",
+            _ => return None,
+        };
+        Some(Outcome::Stopped {
+            kind,
+            message: err.to_string(),
+        })
+    }
+}
+
 /// What one trajectory reports for the summary.
 #[derive(Clone, Debug, Serialize)]
 struct TrajectoryResult {
     alpha: f64,
     trajectory: usize,
     file: PathBuf,
+    /// `completed`, `at_rest`, or the typed stop (see the module docs).
+    outcome: &'static str,
+    /// The diagnostic of a stop (null when completed).
+    outcome_message: Option<String>,
     samples: usize,
     collisions: u64,
     collisions_per_particle: f64,
     real_time: f64,
     /// t nu0(0) at the end (nu0 of (E 35) at T(0) = 1, Boltzmann).
     reduced_time: f64,
+    /// T at the end, units of T(0) (0 when below the float range: see `ln_temperature`).
     temperature: f64,
+    /// ln T at the end (exact).
+    ln_temperature: f64,
     /// T / T_Haff at the end (Enskog-corrected zeta, first Sonine).
     temperature_over_haff: f64,
     /// Largest |T / T_Haff - 1| over the samples.
@@ -61,7 +131,6 @@ struct TrajectoryResult {
     max_flow_ratio_over_ideal: Option<f64>,
     /// Velocity rescales during the run.
     rescales: u64,
-    stopped_early: bool,
     wall_seconds: f64,
 }
 
@@ -75,11 +144,17 @@ struct AlphaSummary {
     mean_collisions_per_particle: f64,
     mean_reduced_time: f64,
     mean_temperature_over_haff: f64,
-    stderr_temperature_over_haff: f64,
+    /// Standard error between trajectories; null with one trajectory (see `notes`).
+    stderr_temperature_over_haff: Option<f64>,
     max_haff_deviation: f64,
     max_density_rms_over_ideal: Option<f64>,
     max_flow_ratio_over_ideal: Option<f64>,
+    /// Trajectories per outcome (`completed`, `at_rest`, typed stops).
+    outcomes: std::collections::BTreeMap<&'static str, usize>,
+    /// Wall-clock seconds summed over the trajectories (each runs on one thread).
     cpu_seconds: f64,
+    /// Why a field is null, and other remarks.
+    notes: Vec<String>,
 }
 
 #[derive(Serialize)]
@@ -134,6 +209,8 @@ fn run_dim<V: Vector>(scene: &Scene, md: &MdScene, out_dir: &Path) -> Result<()>
                     run_trajectory::<V, ReferenceQueue>(scene, md, job, out_dir, &progress)
                 }
             };
+            // A failure (not a typed stop, which is an outcome) ends the run: the others
+            // need not finish.
             if result.is_err() {
                 cancelled.store(true, Ordering::Relaxed);
             }
@@ -169,6 +246,28 @@ fn run_dim<V: Vector>(scene: &Scene, md: &MdScene, out_dir: &Path) -> Result<()>
         path.display(),
         results.len()
     );
+    let stopped: Vec<String> = results
+        .iter()
+        .filter(|r| r.outcome != "completed")
+        .map(|r| {
+            format!(
+                "alpha = {}, trajectory {}: {}: {}",
+                r.alpha,
+                r.trajectory,
+                r.outcome,
+                r.outcome_message.as_deref().unwrap_or("")
+            )
+        })
+        .collect();
+    if !stopped.is_empty() {
+        anyhow::bail!(
+            "{} of {} trajectories did not complete (their files keep the samples up to the stop, \
+             with /parameters/outcome):\n  {}",
+            stopped.len(),
+            results.len(),
+            stopped.join("\n  ")
+        );
+    }
     Ok(())
 }
 
@@ -251,9 +350,69 @@ fn sampling_mark(grid: SamplingGrid, k: u64, n: usize, end: Mark) -> Option<Mark
     }
 }
 
+/// The index `k > after` of the first sampling mark not yet reached, or None if the grid has
+/// none left. Marks do not decrease with `k`, so "reached" is true up to some index and false
+/// after: uniform grids find the first unreached index by an exponential then a binary search
+/// (from an estimate of the index at the current count or time), so a grid far finer than the
+/// dynamics (e.g. `every_tau = 1e-300`, where astronomically many marks round to the same
+/// collision count) costs a few dozen evaluations instead of a loop without end. The log grid
+/// has at most `log_points` marks and is stepped through.
+fn next_mark<V: Vector, Q: EventQueue>(
+    grid: SamplingGrid,
+    after: u64,
+    n: usize,
+    end: Mark,
+    sim: &Simulation<V, Q>,
+) -> Option<(u64, Mark)> {
+    let unreached = |k: u64| sampling_mark(grid, k, n, end).filter(|m| !m.reached(sim));
+    let estimate = match grid {
+        SamplingGrid::EveryTau(dtau) => sim.collisions() as f64 / (dtau * n as f64),
+        SamplingGrid::EveryTime(dt) => sim.real_time() / dt,
+        SamplingGrid::Log { .. } => {
+            let mut k = after + 1;
+            loop {
+                let mark = sampling_mark(grid, k, n, end)?;
+                if !mark.reached(sim) {
+                    return Some((k, mark));
+                }
+                k += 1;
+            }
+        }
+    };
+    // Exponential search for an unreached index `hi`, starting near the estimate.
+    let first = after.saturating_add(1);
+    let mut hi = if estimate.is_finite() && estimate > first as f64 {
+        // `as` saturates at u64::MAX for estimates beyond it.
+        estimate as u64
+    } else {
+        first
+    };
+    let mut step = 1u64;
+    while unreached(hi).is_none() {
+        if hi == u64::MAX {
+            // No representable mark lies ahead: the grid is exhausted.
+            return None;
+        }
+        hi = hi.saturating_add(step);
+        step = step.saturating_mul(2);
+    }
+    // Binary search in [first, hi] for the first unreached index.
+    let mut lo = first;
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if unreached(mid).is_some() {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    unreached(lo).map(|mark| (lo, mark))
+}
+
 /// The observable writers a scene asked for.
 struct Writers {
-    temperature: Option<ObservableWriter>,
+    /// `temperature` and `ln_temperature` (exact below the float range).
+    temperature: Option<(ObservableWriter, ObservableWriter)>,
     kinetic_energy: Option<ObservableWriter>,
     momentum: Option<ObservableWriter>,
     collisions: Option<(ObservableWriter, ObservableWriter)>,
@@ -332,10 +491,14 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         MsdParticles::Tagged => obs.tagged.unwrap_or(n).min(n),
     };
     let mut writers = Writers {
-        temperature: obs
-            .temperature
-            .then(|| writer.add_scalar_observable("temperature", Some("T(0)")))
-            .transpose()?,
+        temperature: if obs.temperature {
+            Some((
+                writer.add_scalar_observable("temperature", Some("T(0)"))?,
+                writer.add_scalar_observable("ln_temperature", Some("ln(T / T(0))"))?,
+            ))
+        } else {
+            None
+        },
         kinetic_energy: obs
             .kinetic_energy
             .then(|| writer.add_scalar_observable("kinetic_energy", Some("T(0)")))
@@ -416,29 +579,35 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
 
     // (E 36) tau = (1/2) int nu(T(t')) dt' with the Enskog collision frequency g_e nu0 (E 35)
     // at the measured T(t), by the trapezoid rule in sqrt(T) over the samples; in the dilute
-    // limit it equals the counted collisions per particle.
+    // limit it equals the counted collisions per particle. sqrt(T) = exp(ln T / 2) holds down to
+    // T ~ 1e-616 (then t ~ 1e308), far below where T itself underflows.
     let half_nu_at_unit_t = 0.5 * contact_value * nu0(density, 1.0, 1.0, 1.0, dim);
     let mut tau_e36 = 0.0;
-    let mut last = (0.0_f64, sim.temperature());
+    let mut last = (0.0_f64, (0.5 * sim.ln_temperature()).exp());
     let mut max_haff_deviation: f64 = 0.0;
     let mut max_density: Option<f64> = None;
     let mut max_flow: Option<f64> = None;
     let mut samples = 0usize;
     let mut reported = 0u64;
     let mut k = 0u64;
-    let mut stopped_early = false;
+    let mut outcome = Outcome::Completed;
     loop {
         // Take sample k at the current state.
         let t = sim.real_time();
-        let temperature = sim.temperature();
-        tau_e36 += 0.5 * half_nu_at_unit_t * (last.1.sqrt() + temperature.sqrt()) * (t - last.0);
-        last = (t, temperature);
-        let ratio = temperature / haff.temperature(t);
-        max_haff_deviation = max_haff_deviation.max((ratio - 1.0).abs());
+        let ln_temperature = sim.ln_temperature();
+        let sqrt_temperature = (0.5 * ln_temperature).exp();
+        tau_e36 += 0.5 * half_nu_at_unit_t * (last.1 + sqrt_temperature) * (t - last.0);
+        last = (t, sqrt_temperature);
+        // T / T_Haff from the logarithms: exact where both underflow.
+        let ratio = (ln_temperature - haff.ln_temperature(t)).exp();
+        if ratio.is_finite() {
+            max_haff_deviation = max_haff_deviation.max((ratio - 1.0).abs());
+        }
         let step = sim.collisions() as i64;
         let mut sample = writer.sample(step, t);
-        if let Some(w) = writers.temperature.as_mut() {
-            sample.scalar(w, temperature)?;
+        if let Some((w, ln_w)) = writers.temperature.as_mut() {
+            sample.scalar(w, sim.temperature())?;
+            sample.scalar(ln_w, ln_temperature)?;
         }
         if let Some(w) = writers.kinetic_energy.as_mut() {
             sample.scalar(w, sim.kinetic_energy_real())?;
@@ -516,49 +685,69 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
             progress.advance(done - reported);
             reported = done;
         }
-        if end.reached(&sim) || stopped_early {
+        if end.reached(&sim) || outcome != Outcome::Completed {
+            break;
+        }
+        if samples as u64 >= MAX_SAMPLES_PER_RUN {
+            outcome = Outcome::Stopped {
+                kind: "resource_bound",
+                message: format!(
+                    "the sampling grid asks for more than {MAX_SAMPLES_PER_RUN} samples in one \
+                     trajectory (md.sampling); stopped at the limit, at {:.4} collisions per \
+                     particle; use a coarser grid",
+                    sim.collisions_per_particle()
+                ),
+            };
             break;
         }
         // Advance to the next sampling mark that lies ahead, or to the end.
-        let mut next = None;
-        while let Some(mark) = sampling_mark(grid_kind, k + 1, n, end) {
-            k += 1;
-            if !mark.reached(&sim) {
-                next = Some(mark);
-                break;
-            }
-        }
+        let next = next_mark(grid_kind, k, n, end, &sim);
         let stop = match next {
-            Some(mark) => end.first_of(mark),
+            Some((index, mark)) => {
+                k = index;
+                end.first_of(mark)
+            }
             None => end.stop(),
         };
-        let reason = sim.advance(stop, &mut NoObserver)?;
-        if reason == StopReason::NoEvents {
-            stopped_early = true;
+        match sim.advance(stop, &mut NoObserver) {
+            Ok(StopReason::NoEvents) => outcome = Outcome::AtRest,
+            Ok(_) => {}
+            Err(err) => match Outcome::of_engine_error(&err) {
+                // Keep the samples so far; one more at the state of the stop.
+                Some(stop) => outcome = stop,
+                None => return Err(err.into()),
+            },
         }
     }
     progress.advance(PROGRESS_UNITS.saturating_sub(reported));
+    writer.set_parameter_str("outcome", outcome.name())?;
+    if let Some(message) = outcome.message() {
+        writer.set_parameter_str("outcome_message", message)?;
+    }
     drop(writers);
     writer.finish()?;
     // Releases the start positions before the result is built (they can be large).
     unwrapped_start.clear();
     let t = sim.real_time();
+    let ln_temperature = sim.ln_temperature();
     Ok(TrajectoryResult {
         alpha: job.alpha,
         trajectory: job.trajectory,
         file: path,
+        outcome: outcome.name(),
+        outcome_message: outcome.message().map(str::to_string),
         samples,
         collisions: sim.collisions(),
         collisions_per_particle: sim.collisions_per_particle(),
         real_time: t,
         reduced_time: t * nu0_initial,
         temperature: sim.temperature(),
-        temperature_over_haff: sim.temperature() / haff.temperature(t),
+        ln_temperature,
+        temperature_over_haff: (ln_temperature - haff.ln_temperature(t)).exp(),
         max_haff_deviation,
         max_density_rms_over_ideal: max_density,
         max_flow_ratio_over_ideal: max_flow,
         rescales: sim.event_counts().rescales,
-        stopped_early,
         wall_seconds: started.elapsed().as_secs_f64(),
     })
 }
@@ -570,6 +759,26 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
     let max_opt =
         |f: fn(&TrajectoryResult) -> Option<f64>| mine.iter().filter_map(|r| f(r)).reduce(f64::max);
     let count = mine.len().max(1) as f64;
+    let mut outcomes = std::collections::BTreeMap::new();
+    for r in &mine {
+        *outcomes.entry(r.outcome).or_insert(0) += 1;
+    }
+    let mut notes = Vec::new();
+    let stderr = if se_ratio.is_finite() {
+        Some(se_ratio)
+    } else {
+        notes.push(format!(
+            "stderr_temperature_over_haff is null: {} trajectory, no spread to estimate it from",
+            mine.len()
+        ));
+        None
+    };
+    if let Some((&name, _)) = outcomes.iter().find(|(&name, _)| name != "completed") {
+        notes.push(format!(
+            "not every trajectory completed (first other outcome: {name}); the means include \
+             the stopped ones up to their stop"
+        ));
+    }
     AlphaSummary {
         alpha,
         trajectories: mine.len(),
@@ -579,14 +788,16 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
             / count,
         mean_reduced_time: mine.iter().map(|r| r.reduced_time).sum::<f64>() / count,
         mean_temperature_over_haff: mean_ratio,
-        stderr_temperature_over_haff: se_ratio,
+        stderr_temperature_over_haff: stderr,
         max_haff_deviation: mine
             .iter()
             .map(|r| r.max_haff_deviation)
             .fold(0.0, f64::max),
         max_density_rms_over_ideal: max_opt(|r| r.max_density_rms_over_ideal),
         max_flow_ratio_over_ideal: max_opt(|r| r.max_flow_ratio_over_ideal),
+        outcomes,
         cpu_seconds: mine.iter().map(|r| r.wall_seconds).sum(),
+        notes,
     }
 }
 
@@ -613,20 +824,42 @@ fn print_summary(md: &MdScene, summaries: &[AlphaSummary]) {
     );
     for s in summaries {
         let opt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.2}"));
+        // One trajectory has no standard error: print none rather than NaN.
+        let error_bar = s
+            .stderr_temperature_over_haff
+            .map_or("n/a".to_string(), |e| format!("{e:.5}"));
         println!(
-            "{:>7.4} {:>5} {:>9.5} {:>11.2} {:>9.1} {:>11.5} +- {:<7.5} {:>9.2e} {:>14} {:>13} {:>8.1}",
+            "{:>7.4} {:>5} {:>9.5} {:>11.2} {:>9.1} {:>11.5} +- {:<7} {:>9.2e} {:>14} {:>13} {:>8.1}",
             s.alpha,
             s.trajectories,
             s.zeta_star_theory,
             s.mean_collisions_per_particle,
             s.mean_reduced_time,
             s.mean_temperature_over_haff,
-            s.stderr_temperature_over_haff,
+            error_bar,
             s.max_haff_deviation,
             opt(s.max_density_rms_over_ideal),
             opt(s.max_flow_ratio_over_ideal),
             s.cpu_seconds
         );
+        let others: Vec<String> = s
+            .outcomes
+            .iter()
+            .filter(|(&name, _)| name != "completed")
+            .map(|(name, count)| format!("{count} {name}"))
+            .collect();
+        if !others.is_empty() {
+            println!(
+                "        not completed: {} of {} trajectories ({})",
+                s.outcomes
+                    .iter()
+                    .filter(|(&name, _)| name != "completed")
+                    .map(|(_, c)| c)
+                    .sum::<usize>(),
+                s.trajectories,
+                others.join(", ")
+            );
+        }
     }
     println!(
         "(rho_rms/ideal, flow/ideal: largest ratio over the run of the local-density rms and of the flow/thermal kinetic-energy ratio to those of an ideal homogeneous gas with the same cell occupancy; ~1 = homogeneous)"

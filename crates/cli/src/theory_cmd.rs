@@ -49,8 +49,8 @@ pub fn parse_alpha_list(text: &str) -> Result<Vec<f64>> {
         let Ok(alpha) = part.parse::<f64>() else {
             bail!("--alpha: {part:?} is not a number; allowed: a comma-separated list of numbers in (0, 1]");
         };
-        if !(alpha > 0.0 && alpha <= 1.0) {
-            bail!("--alpha: {alpha} is out of range; allowed: 0 < alpha <= 1");
+        if !(0.0..=1.0).contains(&alpha) {
+            bail!("--alpha: {alpha} is out of range; allowed: 0 <= alpha <= 1");
         }
         values.push(alpha);
     }

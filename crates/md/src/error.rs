@@ -16,41 +16,89 @@ pub enum MdError {
     /// The initial configuration could not be built.
     #[error("initialisation failed: {0}")]
     Initialisation(String),
-    /// A particle took part in too many consecutive collisions at the same
-    /// engine time: the dynamics has stalled (inelastic collapse below the
-    /// clock's resolution, or an overlapping configuration). The run cannot
-    /// continue; collapse protection (`tc`, `elastic_threshold`) prevents it.
+    /// Inelastic collapse: a particle took part in [`crate::sim::ZERO_TIME_LIMIT`]
+    /// consecutive collisions at the same engine time (infinitely many collisions in a finite
+    /// time, their intervals below the clock's resolution). The run cannot continue; the TC
+    /// model or an elastic threshold prevents it.
     #[error(
-        "zero-time collision loop: particle {i} collided {count} times in a row at the same \
-         time (last partner {j}), engine time {engine_time}, real time {real_time}; inelastic \
-         collapse? set tc > 0 or elastic_threshold > 0"
+        "inelastic collapse: particle {i} collided {count} times in a row at the same time \
+         (last partner {j}) at real time {real_time:.6e} (after {collisions_per_particle:.3} \
+         collisions per particle); {report}; set the TC model (tc > 0, a contact duration in \
+         real time units) or an elastic threshold (elastic_threshold > 0, a normal relative \
+         speed in real velocity units) to prevent it"
     )]
-    ZeroTimeLoop {
+    InelasticCollapse {
         /// The particle whose consecutive zero-time collisions hit the limit.
         i: usize,
         /// Its last partner.
         j: usize,
         /// How many consecutive zero-time collisions it had.
         count: u32,
-        /// Engine time of the loop (rescaled units).
+        /// Engine time of the collapse (rescaled units).
         engine_time: f64,
-        /// Real time of the loop (units of `sigma sqrt(m/T(0))`).
+        /// Real time of the collapse (units of `sigma sqrt(m/T(0))`).
         real_time: f64,
+        /// Collisions per particle (total / N) when it happened.
+        collisions_per_particle: f64,
+        /// The last collisions of the gas: who took part, how fast.
+        report: CollapseReport,
     },
-    /// Too many consecutive events at one engine time (any particles): a
-    /// stalled dynamics that the per-particle detector did not catch.
+    /// The event loop ran without progress: too many consecutive events at one engine time
+    /// (of any particles), or too many events without a single collision.
     #[error(
-        "the clock stalled: {count} consecutive events at engine time {engine_time} (last event \
-         of particle {i}); inelastic collapse or an overlapping configuration"
+        "event loop without progress: {events} consecutive events {what} (last event of \
+         particle {i}, engine time {engine_time:e}); an overlapping configuration or a \
+         collapse the per-particle detector did not catch"
     )]
-    ClockStalled {
-        /// Number of consecutive events at the same time.
-        count: u64,
+    NoProgress {
+        /// Number of events without progress.
+        events: u64,
+        /// What did not progress: "at the same time" or "without a collision".
+        what: &'static str,
         /// The last particle involved.
         i: usize,
-        /// The engine time at which the clock stalled.
+        /// The engine time of the last event.
         engine_time: f64,
     },
+}
+
+/// What the last collisions before an inelastic collapse looked like.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CollapseReport {
+    /// How many of the last collisions of the gas the report covers.
+    pub collisions: usize,
+    /// The distinct particles that took part in them (ids, ascending; at most 16 listed).
+    pub particles: Vec<usize>,
+    /// Whether more than the listed particles took part.
+    pub more_particles: bool,
+    /// Real time spanned by those collisions (units of `sigma sqrt(m/T(0))`).
+    pub real_span: f64,
+    /// Their rate over the whole gas's Enskog collision rate at its current temperature,
+    /// `(N/2) g_e nu0(T)` ((E 35) with the contact value (E 45)); `None` when they all happened
+    /// at the same time (a rate beyond the clock's resolution).
+    pub rate_over_enskog: Option<f64>,
+}
+
+impl std::fmt::Display for CollapseReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ids: Vec<String> = self.particles.iter().map(|p| p.to_string()).collect();
+        write!(
+            f,
+            "the last {} collisions of the gas involved only particles {}{} within a real time \
+             of {:.3e}",
+            self.collisions,
+            ids.join(", "),
+            if self.more_particles { ", ..." } else { "" },
+            self.real_span
+        )?;
+        match self.rate_over_enskog {
+            Some(r) => write!(f, ", {r:.3e} times the Enskog collision rate of the gas"),
+            None => write!(
+                f,
+                ", all at the same time (a rate beyond the clock's resolution)"
+            ),
+        }
+    }
 }
 
 impl MdError {

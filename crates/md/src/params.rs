@@ -89,14 +89,12 @@ pub struct MdParams {
     /// Cell side in `sigma` (`>= 1`); `None`: [`default_cell_side`]. The grid takes the largest cell count per axis
     /// whose cells are at least this large, and never fewer than 3 per axis.
     pub cell_side: Option<f64>,
-    /// TC model (Luding & McNamara, Granular Matter 1, 113 (1998)): a
-    /// collision is elastic if either particle collided less than `tc` before,
-    /// in engine time units, i.e. `sigma sqrt(m / T_r)` with `T_r` the
-    /// temperature at the last rescale (`>= 0`, 0 = off).
+    /// TC model (Luding & McNamara, Granular Matter 1, 113 (1998)): a collision is elastic
+    /// if either particle collided less than `tc` before, in real time units
+    /// `sigma sqrt(m / T(0))` (a contact duration; unaffected by rescales) (`>= 0`, 0 = off).
     pub tc: f64,
-    /// A collision is elastic when the normal relative speed `|s . g|` is below
-    /// this, in engine velocity units `sqrt(T_r / m)` (`T_r` the temperature at the
-    /// last rescale) (`>= 0`, 0 = off).
+    /// A collision is elastic when the normal relative speed `|s . g|` is below this, in real
+    /// velocity units `sqrt(T(0) / m)` (unaffected by rescales) (`>= 0`, 0 = off).
     pub elastic_threshold: f64,
     /// Rescale velocities to `T = 1` when the engine temperature has fallen
     /// below this fraction of its value at the last rescale; in `(0, 1)`.

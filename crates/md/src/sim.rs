@@ -52,12 +52,21 @@
 //!   meet), branch-free and four at a time (AVX when the CPU has it, detected
 //!   at run time; no FMA, so all paths give bit-identical times) for
 //!   `phi >= 0.1`, where half the pairs approach at random.
-//! - **Zero-time loops**: a particle with [`ZERO_TIME_LIMIT`] consecutive
+//! - **Inelastic collapse**: a particle with [`ZERO_TIME_LIMIT`] consecutive
 //!   collisions at the same clock value stops the run with
-//!   [`MdError::ZeroTimeLoop`] (inelastic collapse below the clock's
-//!   resolution always ends that way, since intervals below an ulp of the
-//!   clock round to zero); more than `10^6 + 100 N` consecutive events at one
-//!   time of any particles give [`MdError::ClockStalled`].
+//!   [`MdError::InelasticCollapse`] (a collapse always ends that way, since its
+//!   geometrically shrinking intervals soon fall below an ulp of the clock and
+//!   round to zero), naming the particles of the last [`RECENT`] collisions of
+//!   the gas and their rate against the Enskog rate. More than
+//!   `10^6 + 100 N` consecutive events at one time of any particles, or more
+//!   than `10^7 + 10^4 N` events without a collision, give
+//!   [`MdError::NoProgress`].
+//! - **Collapse protection in real units**: the TC model compares the time since
+//!   a particle's last collision with `tc` in real time, and the elastic
+//!   threshold compares the normal relative speed with `elastic_threshold` in
+//!   real velocity units, whatever rescales happened (the engine holds both
+//!   converted to its current units, refreshed at every rescale), so their
+//!   strength does not depend on `rescale_below`.
 //! - **Box too small**: there is no all-pairs fallback: a box side below
 //!   `3 sigma` (3 cells of side `sigma`) is an [`MdError::InvalidParameter`]
 //!   naming `n_particles` and the smallest `N` that works.
@@ -211,8 +220,30 @@ fn prefetch<T>(data: &[T], j: u32) {
 }
 
 /// A particle colliding this many times in a row at the same engine time is a
-/// stalled (collapsed) dynamics: [`MdError::ZeroTimeLoop`].
+/// stalled (collapsed) dynamics: [`MdError::InelasticCollapse`].
 pub const ZERO_TIME_LIMIT: u16 = 64;
+
+/// Collisions kept in the ring of recent collisions for the collapse report.
+pub const RECENT: usize = 128;
+
+/// Consecutive events at one engine time (any particles) beyond `STALL_BASE + STALL_PER_N N`:
+/// [`MdError::NoProgress`].
+const STALL_BASE: u64 = 1_000_000;
+const STALL_PER_N: u64 = 100;
+
+/// Events without a single collision beyond `IDLE_BASE + IDLE_PER_N N`:
+/// [`MdError::NoProgress`]. A dilute gas needs a few hundred crossings per collision at
+/// most (about 600 for `phi = 1e-6`); this is ten thousand times more.
+const IDLE_BASE: u64 = 10_000_000;
+const IDLE_PER_N: u64 = 10_000;
+
+/// One entry of the ring of recent collisions.
+#[derive(Clone, Copy, Debug, Default)]
+struct Recent {
+    real_time: f64,
+    i: u32,
+    j: u32,
+}
 
 /// Collisions between clock re-basings (and slot renumberings), in units of `N`.
 const REBASE_EVERY_N: u64 = 4;
@@ -430,6 +461,15 @@ pub struct Simulation<V: Vector, Q: EventQueue = FastQueue> {
     /// Time of the last event and how many events in a row happened at it.
     stall_time: f64,
     stall_count: u64,
+    /// Events since the last collision.
+    idle_events: u64,
+    /// The TC model's `tc` in engine time units, `tc / S` (`dt_real = S dt_engine`).
+    tc_engine: f64,
+    /// The elastic threshold squared in engine velocity units, `(threshold S)^2`.
+    threshold_engine_sq: f64,
+    /// The last [`RECENT`] collisions (ids, real time), a ring written at `recent_next`.
+    recent: Box<[Recent; RECENT]>,
+    recent_next: usize,
 }
 
 /// Time until contact of a pair at separation `r` (minimum-image, from j to i)
@@ -632,7 +672,13 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             avx: cpu_has_avx(),
             stall_time: f64::NEG_INFINITY,
             stall_count: 0,
+            idle_events: 0,
+            tc_engine: 0.0,
+            threshold_engine_sq: 0.0,
+            recent: Box::new([Recent::default(); RECENT]),
+            recent_next: 0,
         };
+        sim.refresh_protection();
         // Huge pages before the buffers are first touched (see `advise_huge_pages`).
         advise_huge_pages(&sim.hot);
         advise_huge_pages(&sim.cold);
@@ -1103,8 +1149,8 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
 
     /// Run events until the first limit of `stop` is reached, reporting each
     /// event to `observer`. Returns why it stopped, or an error: an invalid `stop`
-    /// (nothing has happened then), or a stalled dynamics ([`MdError::ZeroTimeLoop`],
-    /// [`MdError::ClockStalled`]), after which the state is not meant to be continued.
+    /// (nothing has happened then), or a stalled dynamics ([`MdError::InelasticCollapse`],
+    /// [`MdError::NoProgress`]), after which the state is not meant to be continued.
     ///
     /// Runs cut into several calls give the same events as one call.
     pub fn advance<O: EventObserver>(
@@ -1150,11 +1196,13 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                 // t = +inf and no time limit: nothing will ever happen.
                 return Ok(StopReason::NoEvents);
             }
+            let n = self.hot.len() as u64;
             if t == self.stall_time {
                 self.stall_count += 1;
-                if self.stall_count > 1_000_000 + 100 * self.hot.len() as u64 {
-                    return Err(MdError::ClockStalled {
-                        count: self.stall_count,
+                if self.stall_count > STALL_BASE + STALL_PER_N * n {
+                    return Err(MdError::NoProgress {
+                        events: self.stall_count,
+                        what: "at the same time",
                         i: self.id_of_slot[i as usize] as usize,
                         engine_time: t,
                     });
@@ -1162,6 +1210,15 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             } else {
                 self.stall_time = t;
                 self.stall_count = 0;
+            }
+            self.idle_events += 1;
+            if self.idle_events > IDLE_BASE + IDLE_PER_N * n {
+                return Err(MdError::NoProgress {
+                    events: self.idle_events,
+                    what: "without a collision",
+                    i: self.id_of_slot[i as usize] as usize,
+                    engine_time: t,
+                });
             }
             self.now = t;
             // The next event is most likely one of the top's heap children: fetch their
@@ -1173,6 +1230,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             }
             let collided = self.process(i, observer)?;
             if collided {
+                self.idle_events = 0;
                 // Rescale and re-base before the collision limit is checked, so that the
                 // dynamics does not depend on how a run is cut into `advance` calls.
                 let mut moved = self.kinetic < self.params.rescale_below * self.kinetic_ref
@@ -1303,14 +1361,15 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         let mut alpha = self.alpha;
         if alpha < 1.0 {
             let (ti, tj) = (self.cold[i as usize].t_last, self.cold[j as usize].t_last);
-            // TC model: elastic if either collided less than tc ago (engine time units).
-            if self.params.tc > 0.0 && (now - ti < self.params.tc || now - tj < self.params.tc) {
+            // TC model: elastic if either collided less than tc ago (real time, held in
+            // engine units as tc / S).
+            let tc = self.tc_engine;
+            if tc > 0.0 && (now - ti < tc || now - tj < tc) {
                 alpha = 1.0;
             }
-            // Elastic below a normal relative speed |s.g| = |b| / |r| (engine velocity units).
-            if self.params.elastic_threshold > 0.0
-                && b * b < self.params.elastic_threshold * self.params.elastic_threshold * r2
-            {
+            // Elastic below a normal relative speed |s.g| = |b| / |r| (real velocity units,
+            // held in engine units squared as (threshold S)^2).
+            if self.threshold_engine_sq > 0.0 && b * b < self.threshold_engine_sq * r2 {
                 alpha = 1.0;
             }
         }
@@ -1326,6 +1385,9 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         let loss = 0.25 * (1.0 - alpha) * (1.0 + alpha) * sg2;
         self.kinetic -= loss;
         self.counts.collisions += 1;
+        let real_time = self.real_base + self.scale * now;
+        self.recent[self.recent_next] = Recent { real_time, i, j };
+        self.recent_next = (self.recent_next + 1) % RECENT;
         for (p, q) in [(i, j), (j, i)] {
             let h = &mut self.hot[p as usize];
             h.counter = h.counter.wrapping_add(1);
@@ -1333,12 +1395,15 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             if c.t_last == now {
                 c.zero_streak += 1;
                 if c.zero_streak >= ZERO_TIME_LIMIT {
-                    return Err(MdError::ZeroTimeLoop {
+                    let count = u32::from(c.zero_streak);
+                    return Err(MdError::InelasticCollapse {
                         i: self.id_of_slot[p as usize] as usize,
                         j: self.id_of_slot[q as usize] as usize,
-                        count: u32::from(c.zero_streak),
+                        count,
                         engine_time: now,
-                        real_time: self.real_base + self.scale * now,
+                        real_time,
+                        collisions_per_particle: self.collisions_per_particle(),
+                        report: self.collapse_report(),
                     });
                 }
             } else {
@@ -1348,7 +1413,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         }
         observer.on_collision(&CollisionRecord {
             engine_time: now,
-            real_time: self.real_base + self.scale * now,
+            real_time,
             i: self.id_of_slot[i as usize] as usize,
             j: self.id_of_slot[j as usize] as usize,
             normal_speed: sg2.sqrt(),
@@ -1514,6 +1579,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         self.rebase(s);
         self.scale *= s;
         self.ln_scale += s.ln();
+        self.refresh_protection();
         self.kinetic = self.kinetic_energy_exact();
         self.kinetic_ref = self.kinetic;
         for i in 0..self.hot.len() as u32 {
@@ -1528,6 +1594,58 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             cumulative_scale: self.scale,
         });
         true
+    }
+
+    /// The collapse protections in the current engine units: `tc / S` and
+    /// `(threshold S)^2` (`dt_real = S dt_engine`, `v_engine = S v_real`).
+    fn refresh_protection(&mut self) {
+        self.tc_engine = self.params.tc / self.scale;
+        let v = self.params.elastic_threshold * self.scale;
+        self.threshold_engine_sq = v * v;
+    }
+
+    /// The last collisions of the gas (the ring of [`RECENT`]), for the collapse error:
+    /// who took part and their rate against the Enskog collision rate of the whole gas,
+    /// `(N/2) g_e nu0(T)`, `nu0 = K_d n sigma^(d-1) sqrt(T/m)` (E 35), `g_e` (E 45), evaluated
+    /// in logarithms so that it holds below the float range of `T`.
+    fn collapse_report(&self) -> crate::error::CollapseReport {
+        let filled = (self.counts.collisions as usize).min(RECENT);
+        let entries =
+            (0..filled).map(|k| self.recent[(self.recent_next + RECENT - 1 - k) % RECENT]);
+        let mut ids: Vec<usize> = Vec::new();
+        let (mut first, mut last) = (f64::INFINITY, f64::NEG_INFINITY);
+        for e in entries {
+            for p in [e.i, e.j] {
+                let id = self.id_of_slot[p as usize] as usize;
+                if !ids.contains(&id) {
+                    ids.push(id);
+                }
+            }
+            first = first.min(e.real_time);
+            last = last.max(e.real_time);
+        }
+        ids.sort_unstable();
+        const LISTED: usize = 16;
+        let more = ids.len() > LISTED;
+        ids.truncate(LISTED);
+        let span = if filled > 0 { last - first } else { 0.0 };
+        let rate_over_enskog = (filled > 1 && span > 0.0).then(|| {
+            let dim = V::DIM;
+            let n = self.hot.len() as f64;
+            let density = self.number_density();
+            let g_e = dim.contact_value(self.params.packing_fraction);
+            // nu0 at T = 1 times sqrt(T): ln nu0(T) = ln nu0(1) + ln T / 2.
+            let ln_enskog = (0.5 * n * g_e * haff_theory::nu0(density, 1.0, SIGMA, 1.0, dim)).ln()
+                + 0.5 * self.ln_temperature();
+            ((filled - 1) as f64 / span).ln() - ln_enskog
+        });
+        crate::error::CollapseReport {
+            collisions: filled,
+            particles: ids,
+            more_particles: more,
+            real_span: span,
+            rate_over_enskog: rate_over_enskog.map(f64::exp),
+        }
     }
 
     // ------------------------------------------------------------- controls
@@ -1582,6 +1700,9 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         self.rescale(&mut NoObserver);
         self.scale = 1.0;
         self.ln_scale = 0.0;
+        self.refresh_protection();
+        self.idle_events = 0;
+        self.stall_count = 0;
         self.real_base = 0.0;
         self.engine_offset = 0.0;
         self.counts = EventCounts::default();

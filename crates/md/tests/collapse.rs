@@ -5,9 +5,17 @@
 //! dimension three particles collapse for `alpha < 7 - 4 sqrt 3 = 0.072`,
 //! McNamara & Young, Phys. Fluids A 4, 496 (1992)): infinitely many collisions in
 //! a finite time, whose intervals shrink below the clock's resolution. The engine
-//! must report `ZeroTimeLoop` (or `ClockStalled`), naming a particle and the time.
+//! must report `InelasticCollapse`, naming the particles, the time and the collision
+//! rate, and suggesting the protections.
+//!
+//! The protections act in real units: the same scene with different `rescale_below`
+//! makes the same share of its collisions elastic.
 
-use haff_md::{DVec2, MdError, MdParams, NoObserver, Simulation, Stop, StopReason};
+use haff_md::{
+    CollisionRecord, DVec2, EventObserver, MdError, MdParams, NoObserver, Simulation, Stop,
+    StopReason, Xoshiro256PlusPlus,
+};
+use rand::SeedableRng;
 
 fn three_in_a_line(params: &MdParams) -> Simulation<DVec2> {
     let y = 5.0;
@@ -33,23 +41,39 @@ fn collapse_params() -> MdParams {
 fn inelastic_collapse_is_an_error_not_a_hang() {
     let mut sim = three_in_a_line(&collapse_params());
     let result = sim.advance(Stop::at_collisions(10_000_000), &mut NoObserver);
-    match result {
-        Err(MdError::ZeroTimeLoop {
+    match &result {
+        Err(MdError::InelasticCollapse {
             i,
             j,
             count,
-            engine_time,
+            real_time,
+            report,
             ..
         }) => {
-            assert!(i < 3 && j < 3 && i != j);
-            assert!(count >= 1);
-            assert!(engine_time.is_finite());
-            let message = result.unwrap_err().to_string();
-            assert!(message.contains("zero-time"), "{message}");
+            assert!(*i < 3 && *j < 3 && i != j);
+            assert!(*count >= 1);
+            assert!(real_time.is_finite());
+            // The last collisions of the gas are among the three particles, at a rate far
+            // beyond the gas's own (or beyond the clock's resolution).
+            assert!(report.collisions > 1);
+            assert!(report.particles.iter().all(|&p| p < 3), "{report:?}");
+            assert!(!report.more_particles);
+            assert!(
+                report.rate_over_enskog.is_none_or(|r| r > 1e6),
+                "{report:?}"
+            );
+            let message = result.as_ref().unwrap_err().to_string();
+            for word in [
+                "inelastic collapse",
+                "tc > 0",
+                "elastic_threshold > 0",
+                "particles",
+            ] {
+                assert!(message.contains(word), "{word}: {message}");
+            }
         }
-        Err(MdError::ClockStalled { .. }) => {}
         other => panic!(
-            "expected a zero-time error, got {other:?} after {} collisions",
+            "expected an inelastic collapse, got {other:?} after {} collisions",
             sim.collisions()
         ),
     }
@@ -73,12 +97,9 @@ fn tc_model_prevents_the_collapse() {
 
 #[test]
 fn elastic_threshold_prevents_the_collapse() {
-    // The threshold is in engine velocity units (thermal speed at the last rescale).
-    // With three particles all the kinetic energy is relative motion, so a rescale
-    // would lift the collapsing relative speeds back to O(1): rescaling is off here.
+    // The threshold is a real normal speed; the rescales (on by default) do not change it.
     let params = MdParams {
         elastic_threshold: 1e-3,
-        rescale_below: 1e-300,
         ..collapse_params()
     };
     let mut sim = three_in_a_line(&params);
@@ -87,4 +108,95 @@ fn elastic_threshold_prevents_the_collapse() {
         .expect("no collapse with the elastic threshold");
     assert_eq!(reason, StopReason::RealTime);
     assert!(sim.max_overlap() < 1e-9);
+}
+
+/// Counts the collisions the protection made elastic (alpha applied 1 while the gas has
+/// alpha < 1).
+#[derive(Default)]
+struct ElasticShare {
+    collisions: u64,
+    elastic: u64,
+}
+
+impl EventObserver for ElasticShare {
+    fn on_collision(&mut self, record: &CollisionRecord) {
+        self.collisions += 1;
+        self.elastic += u64::from(record.alpha == 1.0);
+    }
+}
+
+/// The share of protected (elastic) collisions of one trajectory cooled from T = 1 to
+/// T = 1e-3 (real), with the TC model or the elastic threshold.
+fn elastic_share(seed: u64, rescale_below: f64, tc: f64, threshold: f64) -> f64 {
+    let params = MdParams {
+        n_particles: 2000,
+        packing_fraction: 0.1,
+        alpha: 1.0,
+        tc,
+        elastic_threshold: threshold,
+        rescale_below,
+        ..MdParams::default()
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut sim: Simulation<DVec2> = Simulation::new(&params, &mut rng).expect("init");
+    sim.equilibrate(5.0).expect("equilibrate");
+    sim.set_alpha(0.8).expect("alpha");
+    let mut share = ElasticShare::default();
+    while sim.temperature() > 1e-3 {
+        let target = sim.collisions() + 100;
+        sim.advance(Stop::at_collisions(target), &mut share)
+            .expect("advance");
+    }
+    share.elastic as f64 / share.collisions as f64
+}
+
+/// The protections' strength must not depend on when the engine rescales: with
+/// `rescale_below` = 1e-1 and 1e-3 the protected share of the collisions is the same within
+/// its statistical error. (In engine units, as before, their strength against the mean free
+/// time and the thermal speed drifted by up to `1/sqrt(rescale_below)` between rescales:
+/// over a cooling from 1 to 1e-3 the TC share with 1e-1 was about twice that with 1e-3, and
+/// the threshold's share tens of times smaller; both tests fail by more than 6 standard errors
+/// on that code.)
+///
+/// Same seeds for both settings (the trajectories start identical and decorrelate later),
+/// so the paired differences have a small spread; the band is 4 standard errors of their
+/// mean over 16 pairs, and the share itself (a few per cent) is far above it.
+fn protection_is_independent_of_rescaling(tc: f64, threshold: f64) {
+    let pairs: Vec<(f64, f64)> = (0..16)
+        .map(|seed| {
+            (
+                elastic_share(seed, 1e-1, tc, threshold),
+                elastic_share(seed, 1e-3, tc, threshold),
+            )
+        })
+        .collect();
+    let m = pairs.len() as f64;
+    let diffs: Vec<f64> = pairs.iter().map(|(a, b)| a - b).collect();
+    let mean_diff = diffs.iter().sum::<f64>() / m;
+    let var = diffs.iter().map(|d| (d - mean_diff).powi(2)).sum::<f64>() / (m - 1.0);
+    let se = (var / m).sqrt();
+    let mean_share = pairs.iter().map(|(a, _)| a).sum::<f64>() / m;
+    eprintln!(
+        "tc = {tc}, threshold = {threshold}: protected share {mean_share:.4}, \
+         difference (1e-1 minus 1e-3) {mean_diff:.2e} +- {se:.1e}"
+    );
+    assert!(
+        mean_share > 0.01,
+        "the protection must matter: share {mean_share}"
+    );
+    assert!(
+        mean_diff.abs() <= 4.0 * se.max(1e-4),
+        "the protected share depends on rescale_below: difference {mean_diff:e} +- {se:e} \
+         (share {mean_share})"
+    );
+}
+
+#[test]
+fn tc_model_acts_in_real_time() {
+    protection_is_independent_of_rescaling(0.1, 0.0);
+}
+
+#[test]
+fn elastic_threshold_acts_in_real_velocity_units() {
+    protection_is_independent_of_rescaling(0.0, 0.03);
 }

@@ -115,7 +115,7 @@ fn invalid_parameters_are_named() {
         ),
         (
             MdParams {
-                alpha: 0.0,
+                alpha: -0.1,
                 ..ok.clone()
             },
             "alpha",

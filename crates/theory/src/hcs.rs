@@ -3,7 +3,7 @@
 //! Haff's law, and the reduced time and length of Brey et al. (E 9)-(E 14),
 //! (E 35)-(E 36).
 //!
-//! Domain: restitution coefficient `alpha` in `(0, 1]` (`1` = elastic). The
+//! Domain: restitution coefficient `alpha` in `[0, 1]` (`1` = elastic). The
 //! functions do not validate their inputs: configurations are validated by
 //! the callers. Units: `k_B = 1`, any consistent mechanical units
 //! (temperature is an energy; callers use `sigma = m = T(0) = 1`).
@@ -102,7 +102,7 @@ pub struct HaffCooling {
 }
 
 impl HaffCooling {
-    /// Cooling of a gas of restitution coefficient `alpha` in `(0, 1]`, in
+    /// Cooling of a gas of restitution coefficient `alpha` in `[0, 1]`, in
     /// dimension `dim`, at number density `number_density` (length^-d), from
     /// temperature `temperature0` (energy), particle diameter `sigma` (length)
     /// and `mass`; `contact_value` = 1 (Boltzmann) or `g_e` (Enskog).
@@ -139,6 +139,14 @@ impl HaffCooling {
         self.temperature0 / (stretch * stretch)
     }
 
+    /// `ln T(t)` of Haff's law (E 9): `ln T(0) - 2 ln(1 + zeta(0) t / 2)`, exact where
+    /// [`HaffCooling::temperature`] underflows (`T < 1e-308`, runs of thousands of collisions
+    /// per particle). Natural logarithm of an energy in the units of `T(0)`.
+    #[inline]
+    pub fn ln_temperature(&self, t: f64) -> f64 {
+        self.temperature0.ln() - 2.0 * (0.5 * self.zeta0() * t).ln_1p()
+    }
+
     /// Collision frequency `g_e nu0(T(t)) = nu0_initial / (1 + zeta(0) t/2)` (1/time):
     /// (E 35) with `sqrt(T)` from Haff's law (E 9). Equals `2 d tau / dt`.
     #[inline]
@@ -173,6 +181,12 @@ impl HaffCooling {
         }
     }
 
+    /// `ln T(tau) = ln T(0) - 2 zeta* tau` (E 36), exact below the float range of `T`.
+    #[inline]
+    pub fn ln_temperature_at_tau(&self, tau: f64) -> f64 {
+        self.temperature0.ln() - 2.0 * self.zeta_star * tau
+    }
+
     /// Haff's law in the reduced time (E 36): `T(tau) = T(0) exp(-2 zeta* tau)` (energy).
     #[inline]
     pub fn temperature_at_tau(&self, tau: f64) -> f64 {
@@ -204,6 +218,29 @@ mod tests {
             assert!(sonine_factor(30.0, c, dim) < 0.0);
             assert_eq!(sonine_factor(7.3, 0.0, dim), 1.0);
         }
+    }
+
+    #[test]
+    fn ln_temperature_matches_haff_where_representable_and_beyond() {
+        let h = HaffCooling::new(0.5, Dim::Two, 0.1, 1.0, 1.0, 1.0, 1.2);
+        for t in [0.0, 1e-3, 1.0, 1e3, 1e6] {
+            let direct = h.temperature(t).ln();
+            assert!((h.ln_temperature(t) - direct).abs() <= 1e-13 * direct.abs().max(1.0));
+            let tau = h.tau(t);
+            assert!(
+                (h.ln_temperature_at_tau(tau) - h.ln_temperature(t)).abs() <= 1e-12 * tau.max(1.0)
+            );
+        }
+        // Below the float range: T = exp(-2 zeta* tau) = 1e-330 at tau = 1000 (t ~ 1e165).
+        let t = h.time(1000.0);
+        assert!(t.is_finite());
+        assert_eq!(h.temperature(t), 0.0);
+        let expected = -2.0 * h.zeta_star * 1000.0;
+        assert!(
+            (h.ln_temperature(t) / expected - 1.0).abs() < 1e-12,
+            "{}",
+            h.ln_temperature(t)
+        );
     }
 
     #[test]
