@@ -192,7 +192,7 @@ fn invalid_parameters_are_named() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
     let mut sim = Simulation::<DVec2>::new(&ok, &mut rng).expect("init");
     assert!(matches!(
-        sim.set_alpha(0.0),
+        sim.set_alpha(-1e-9),
         Err(MdError::InvalidParameter { name: "alpha", .. })
     ));
     assert!(sim.advance(Stop::default(), &mut NoObserver).is_err());
