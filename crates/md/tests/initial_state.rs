@@ -197,7 +197,7 @@ fn invalid_parameters_are_named() {
     ));
     assert!(sim.advance(Stop::default(), &mut NoObserver).is_err());
     let message = invalid_message();
-    assert!(message.contains("0 < alpha <= 1"), "{message}");
+    assert!(message.contains("0 <= alpha <= 1"), "{message}");
 }
 
 fn invalid_message() -> String {
