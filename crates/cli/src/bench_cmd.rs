@@ -58,6 +58,13 @@ pub fn peak_rss_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// Resets the peak resident memory (VmHWM) of this process to its current resident size
+/// (Linux >= 4.0: `echo 5 > /proc/self/clear_refs`), so that the next reading is the peak
+/// of what runs in between. False if the kernel does not allow it.
+pub fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
 /// Runs the MD table on one core and prints it.
 pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
     let mut failed = 0usize;
@@ -87,6 +94,8 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
             for &n in &args.ns {
                 for &alpha in &args.alphas {
                     let collisions = (args.collisions_per_particle * n as f64) as u64;
+                    // Each case's own peak: a cumulative peak would mix in earlier, larger cases.
+                    let own_peak = reset_peak_rss();
                     match run_case_with(dim, n, phi, alpha, collisions, args.cell_side, QueueKind::Fast) {
                         Ok(r) => println!(
                             "{:>2} {:>8} {:>7} {:>5} {:>7.2} {:>12.0} {:>12.0} {:>10.2} {:>8.2} {:>12.1} {:>12}",
@@ -100,8 +109,11 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
                             r.crossings_per_collision,
                             r.wall_s,
                             r.engine_bytes_per_particle,
-                            peak_rss_bytes()
-                                .map_or("-".to_string(), |b| format!("{:.0}", b as f64 / n as f64))
+                            peak_rss_bytes().map_or("-".to_string(), |b| format!(
+                                "{:.0}{}",
+                                b as f64 / n as f64,
+                                if own_peak { "" } else { "*" }
+                            ))
                         ),
                         Err(e) => {
                             failed += 1;
@@ -118,7 +130,12 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
             }
         }
     }
-    println!("(engine_B/N: bytes of the engine's arrays per particle; peak_rss_B/N: the process's peak resident memory so far, over N — an upper bound that includes earlier, larger cases)");
+    println!(
+        "(engine_B/N: bytes of the engine's arrays per particle; peak_rss_B/N: the peak resident \
+         memory of the process during the case (start, warm-up and timed run, the binary \
+         included), over N; * = the kernel refused to reset the peak, so it is the process's \
+         peak so far)"
+    );
     if failed > 0 {
         anyhow::bail!("{failed} benchmark case(s) could not run (see the table)");
     }

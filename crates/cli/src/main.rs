@@ -8,6 +8,7 @@ mod output;
 mod progress;
 mod resources;
 mod seeds;
+mod stress;
 mod theory_cmd;
 
 use std::path::{Path, PathBuf};
@@ -76,6 +77,19 @@ enum Command {
         /// Replace the output files of an earlier run in the output directory.
         #[arg(long)]
         force: bool,
+    },
+    /// Run the engines on stiff and extreme cases and check their invariants: each case
+    /// ends in one named outcome; exits non-zero if an invariant or requirement fails.
+    Stress {
+        /// The short matrix (a few minutes; the one CI runs).
+        #[arg(long)]
+        quick: bool,
+        /// Only the cases whose name contains this text.
+        #[arg(long, value_name = "TEXT")]
+        cases: Option<String>,
+        /// Also write the report as JSON to this file.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
     },
     /// Measure engine throughput on this machine (collisions/s, memory per particle).
     Bench {
@@ -151,6 +165,11 @@ fn dispatch(command: Command) -> Result<()> {
             threads,
             force,
         } => run(&config, out.as_deref(), threads, force),
+        Command::Stress { quick, cases, json } => stress::run(&stress::StressArgs {
+            quick,
+            filter: cases,
+            json,
+        }),
         Command::Bench { engine } => match engine {
             BenchEngine::Md {
                 dim,

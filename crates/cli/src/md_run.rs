@@ -7,7 +7,8 @@
 //! `outcome_message` for a stop) and to `summary.json`: `completed`, `at_rest` (every particle
 //! stopped: `T = 0`), or a typed stop that keeps the samples taken so far —
 //! `inelastic_collapse`, `no_progress` (the engine's diagnostics) or `resource_bound` (more
-//! samples than [`MAX_SAMPLES_PER_RUN`]). A stopped trajectory does not stop the others; the
+//! samples than [`MAX_SAMPLES_PER_RUN`], or a real time or velocity scale at the end of the
+//! float range: the engine's [`MdError::BeyondFloatRange`]). A stopped trajectory does not stop the others; the
 //! run then exits non-zero, naming each stop.
 //!
 //! Temperatures are handled as `ln T` throughout (the engine's exact `ln T_real`), so a run
@@ -92,6 +93,7 @@ impl Outcome {
         let kind = match err {
             MdError::InelasticCollapse { .. } => "inelastic_collapse",
             MdError::NoProgress { .. } => "no_progress",
+            MdError::BeyondFloatRange { .. } => "resource_bound",
             _ => return None,
         };
         Some(Outcome::Stopped {

@@ -43,6 +43,25 @@ pub enum MdError {
         /// The last collisions of the gas: who took part, how fast.
         report: CollapseReport,
     },
+    /// The run reached the end of what the engine's numbers can hold: the real time or the
+    /// cumulative velocity scale passed [`crate::sim::FLOAT_RANGE_LIMIT`] (the real temperature
+    /// has fallen by about `1e-600`, or the real time by as much grown). The state is still
+    /// finite and consistent; the run must end here.
+    #[error(
+        "{quantity} passed {limit:e} (ln T = {ln_temperature:.1}, after {collisions_per_particle:.3} \
+         collisions per particle): the run cannot go on in 64-bit floats; end it earlier \
+         (fewer collisions per particle, or a shorter time)"
+    )]
+    BeyondFloatRange {
+        /// Which quantity.
+        quantity: RangeQuantity,
+        /// The limit it passed.
+        limit: f64,
+        /// `ln T_real` then (T in units of T(0)).
+        ln_temperature: f64,
+        /// Collisions per particle then.
+        collisions_per_particle: f64,
+    },
     /// The event loop ran without progress: too many consecutive events at one engine time
     /// (of any particles), or too many events without a single collision.
     #[error(
@@ -60,6 +79,24 @@ pub enum MdError {
         /// The engine time of the last event.
         engine_time: f64,
     },
+}
+
+/// What is about to leave the float range in [`MdError::BeyondFloatRange`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RangeQuantity {
+    /// The real time (units of `sigma sqrt(m/T(0))`).
+    RealTime,
+    /// The cumulative velocity scale `S = v_engine / v_real = sqrt(T_engine / T_real)`.
+    VelocityScale,
+}
+
+impl std::fmt::Display for RangeQuantity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            RangeQuantity::RealTime => "the real time",
+            RangeQuantity::VelocityScale => "the velocity scale sqrt(T_engine / T_real)",
+        })
+    }
 }
 
 /// What the last collisions before an inelastic collapse looked like.

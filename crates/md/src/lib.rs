@@ -41,7 +41,7 @@ pub mod queue;
 pub mod sim;
 pub mod vector;
 
-pub use error::{CollapseReport, MdError};
+pub use error::{CollapseReport, MdError, RangeQuantity};
 pub use glam::{DVec2, DVec3};
 pub use observer::{
     CollisionRecord, CrossingRecord, EventObserver, NoObserver, RescaleRecord, Stop, StopReason,

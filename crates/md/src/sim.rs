@@ -223,6 +223,12 @@ fn prefetch<T>(data: &[T], j: u32) {
 /// stalled (collapsed) dynamics: [`MdError::InelasticCollapse`].
 pub const ZERO_TIME_LIMIT: u16 = 64;
 
+/// Largest real time and velocity scale a run may reach: [`MdError::BeyondFloatRange`] stops
+/// it there, about eight decades before either leaves the float range (the real time grows
+/// by `1/sqrt(rescale_below)` per rescale, so the next rescales still fit), while every
+/// number of the state is finite. The real temperature is then about `1e-600`.
+pub const FLOAT_RANGE_LIMIT: f64 = 1e300;
+
 /// Collisions kept in the ring of recent collisions for the collapse report.
 pub const RECENT: usize = 128;
 
@@ -244,6 +250,13 @@ struct Recent {
     i: u32,
     j: u32,
 }
+
+/// Engine clock value beyond which the clock is re-based whatever the collision count: the
+/// round-off of an absolute time, `ulp(now)`, times a speed of a few thermal speeds, stays
+/// below `1e-13 sigma` (engine temperatures stay within `[rescale_below, 1]`). Dense gases
+/// never reach it between their collision-count re-basings; in dilute ones it costs an
+/// `O(N)` shift every few `N` events.
+const CLOCK_LIMIT: f64 = 256.0;
 
 /// Collisions between clock re-basings (and slot renumberings), in units of `N`.
 const REBASE_EVERY_N: u64 = 4;
@@ -473,12 +486,19 @@ pub struct Simulation<V: Vector, Q: EventQueue = FastQueue> {
 }
 
 /// Time until contact of a pair at separation `r` (minimum-image, from j to i)
-/// with relative velocity `v = v_i - v_j`, in the cancellation-free form of
-/// physics.md ("Contact time"): `b = r.v`; none (`+inf`) if `b >= 0` (receding);
-/// `disc = b^2 - v^2 (r^2 - sigma^2)`, none if `disc < 0`;
-/// `t = (r^2 - sigma^2) / (-b + sqrt(disc))`; an approaching pair found overlapping
-/// (`r^2 < sigma^2`, by round-off) collides at once, `t = 0`. Units: `r` in sigma,
-/// `v` in engine velocity units; `t` in engine time units.
+/// with relative velocity `v = v_i - v_j`: `b = r.v`; none (`+inf`) if `b >= 0` (receding);
+/// the discriminant `disc = b^2 - v^2 (r^2 - sigma^2)`, evaluated as
+/// `v^2 sigma^2 - |r x v|^2` (Lagrange's identity, [`Vector::cross_squared`]); none if
+/// `disc < 0`; `t = (r^2 - sigma^2) / (-b + sqrt(disc))` (the cancellation-free form of the
+/// smaller root, docs/physics.md "Contact time"); an approaching pair found overlapping
+/// (`r^2 < sigma^2`, by round-off) collides at once, `t = 0`. Units: `r` in sigma, `v` in
+/// engine velocity units; `t` in engine time units.
+///
+/// Why the cross product: `b^2` and `v^2 r^2` are both about `(r v)^2`, so for a pair `r`
+/// apart their difference loses `log10(r^2)` digits: at `r = 3000 sigma` (dilute gases,
+/// `phi = 1e-6`, cells of 1500 sigma) the contact time of a head-on pair came out `1e-9`
+/// time units wrong and the pair met `1e-9 sigma` deep. `|r x v|^2` is the squared impact
+/// parameter times `v^2`, computed without that cancellation.
 #[inline(always)]
 // The negated comparisons are deliberate: they also reject NaN.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -488,21 +508,25 @@ pub fn contact_time<V: Vector>(r: V, v: V) -> f64 {
     if !(b < 0.0) {
         return f64::INFINITY;
     }
-    let c = r.length_squared() - SIGMA2;
-    let disc = b * b - v.length_squared() * c;
+    let v2 = v.length_squared();
+    let disc = v2 * SIGMA2 - r.cross_squared(v);
     if !(disc >= 0.0) {
         return f64::INFINITY;
     }
+    let c = r.length_squared() - SIGMA2;
     if c <= 0.0 {
         return 0.0;
     }
     c / (disc.sqrt() - b)
 }
 
-/// [`contact_time`] without data-dependent branches (the same value, bit for bit):
-/// in a neighbour scan half the pairs recede, at random, so the branchy form pays a
-/// misprediction per pair while this one pipelines the square root and division
-/// of consecutive pairs.
+/// The contact time without data-dependent branches, for dense gases (`phi >= 0.1`): in a
+/// neighbour scan half the pairs recede, at random, so the branchy form pays a
+/// misprediction per pair while this one pipelines the square root and division of
+/// consecutive pairs. It takes the discriminant as `b^2 - v^2 (r^2 - sigma^2)`: partners
+/// are within a few sigma there (cells of about sigma), so the cancellation that
+/// [`contact_time`] avoids costs at most a few ulps, and the packed form stays at three
+/// dot products per pair. Same value as [`contact_time_from`] and the AVX lanes, bit for bit.
 #[inline(always)]
 fn contact_time_branchless<V: Vector>(r: V, v: V) -> f64 {
     contact_time_from(r.dot(v), r.length_squared(), v.length_squared())
@@ -1229,11 +1253,12 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                 prefetch(&self.hot, r);
             }
             let collided = self.process(i, observer)?;
+            let mut moved = false;
             if collided {
                 self.idle_events = 0;
                 // Rescale and re-base before the collision limit is checked, so that the
                 // dynamics does not depend on how a run is cut into `advance` calls.
-                let mut moved = self.kinetic < self.params.rescale_below * self.kinetic_ref
+                moved = self.kinetic < self.params.rescale_below * self.kinetic_ref
                     && self.rescale(observer);
                 // On a fixed schedule of collision counts (rescales do not shift it).
                 if self.counts.collisions >= self.next_rebase_at {
@@ -1244,14 +1269,28 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                     self.rebuild_queue();
                     moved = true;
                 }
+            }
+            // A dilute gas's clock runs far between collisions (a free flight is ~2e5 time
+            // units at phi = 1e-6): shift it back to 0 whenever it passes CLOCK_LIMIT, so the
+            // absolute times of predictions keep their precision against sigma.
+            if self.now > CLOCK_LIMIT {
+                self.rebase(1.0);
+                self.counts.rebases += 1;
+                self.rebuild_queue();
+                moved = true;
+            }
+            if moved {
+                self.check_float_range()?;
+            }
+            if collided {
                 if let Some(c) = stop.collisions {
                     if self.counts.collisions >= c {
                         return Ok(StopReason::Collisions);
                     }
                 }
-                if moved {
-                    limit = self.clock_limit(&stop);
-                }
+            }
+            if moved {
+                limit = self.clock_limit(&stop);
             }
         }
     }
@@ -1594,6 +1633,27 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             cumulative_scale: self.scale,
         });
         true
+    }
+
+    /// [`MdError::BeyondFloatRange`] once the real time or the velocity scale has passed
+    /// [`FLOAT_RANGE_LIMIT`] (checked at each rescale and re-basing, where both change).
+    // The negated comparisons are deliberate: they also catch NaN.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    fn check_float_range(&self) -> Result<(), MdError> {
+        use crate::error::RangeQuantity;
+        let quantity = if !(self.real_base <= FLOAT_RANGE_LIMIT) {
+            RangeQuantity::RealTime
+        } else if !(self.scale <= FLOAT_RANGE_LIMIT) {
+            RangeQuantity::VelocityScale
+        } else {
+            return Ok(());
+        };
+        Err(MdError::BeyondFloatRange {
+            quantity,
+            limit: FLOAT_RANGE_LIMIT,
+            ln_temperature: self.ln_temperature(),
+            collisions_per_particle: self.collisions_per_particle(),
+        })
     }
 
     /// The collapse protections in the current engine units: `tc / S` and
@@ -2091,9 +2151,9 @@ mod tests {
     use glam::{DVec2, DVec3};
     use rand::SeedableRng;
 
-    /// The branch-free, the packed (AVX) and the branchy contact times agree bit for bit
-    /// (so the engine's results do not depend on which path or CPU ran them), including
-    /// overlapping, receding, grazing and missing pairs.
+    /// The branch-free and the packed (AVX) contact times agree bit for bit (so a dense
+    /// gas's results do not depend on the CPU), and with the branchy (dilute) one to
+    /// round-off, including overlapping, receding, grazing and missing pairs.
     #[test]
     fn contact_time_kernels_agree_bitwise() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
@@ -2113,11 +2173,23 @@ mod tests {
                 };
                 let scalar = contact_time(r, v);
                 let branchless = contact_time_branchless(r, v);
-                assert_eq!(
-                    scalar.to_bits(),
-                    branchless.to_bits(),
-                    "r = {r:?}, v = {v:?}"
-                );
+                // The two discriminants differ by round-off only (within a few sigma):
+                // the same times to a few ulps, and the same verdict away from grazing.
+                let grazing = {
+                    let d = v.length_squared() * SIGMA2 - r.cross_squared(v);
+                    d.abs() <= 1e-12 * (v.length_squared() * r.length_squared()).max(1e-300)
+                };
+                if scalar.is_finite() && branchless.is_finite() {
+                    assert!(
+                        (scalar - branchless).abs() <= 1e-12 * scalar + 1e-15 || grazing,
+                        "r = {r:?}, v = {v:?}: {scalar} vs {branchless}"
+                    );
+                } else {
+                    assert!(
+                        scalar.to_bits() == branchless.to_bits() || grazing,
+                        "r = {r:?}, v = {v:?}: {scalar} vs {branchless}"
+                    );
+                }
                 b[l] = r.dot(v);
                 r2[l] = r.length_squared();
                 v2[l] = v.length_squared();
@@ -2149,6 +2221,37 @@ mod tests {
             contact_time(DVec2::new(0.9, 0.0), DVec2::new(-1.0, 0.0)),
             0.0
         );
+    }
+
+    /// Far pairs (dilute gases: partners up to thousands of sigma away) meet exactly at
+    /// contact: advanced to the predicted time, `|r + v t| = sigma` to round-off of the
+    /// positions (`~ulp(r)`). With the discriminant taken as `b^2 - v^2 (r^2 - sigma^2)` the
+    /// miss was up to `1e-9 sigma` at `r = 3000`.
+    #[test]
+    fn far_pairs_meet_at_contact() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut worst: f64 = 0.0;
+        for _ in 0..100_000 {
+            let distance = 10f64.powf(1.0 + 3.0 * rng.random::<f64>());
+            let dir = DVec3::random_unit(&mut rng);
+            let r = dir * distance;
+            // Aim at a random point of the target disk (impact parameter below sigma).
+            let mut side = DVec3::random_unit(&mut rng);
+            side -= dir * side.dot(dir);
+            let aim = side.normalize() * (0.999 * rng.random::<f64>());
+            let speed = 0.1 + 3.0 * rng.random::<f64>();
+            let v = (aim - r).normalize() * speed;
+            let t = contact_time(r, v);
+            assert!(t.is_finite(), "r = {r:?}, v = {v:?}");
+            let miss = ((r + v * t).length() - SIGMA).abs();
+            // Position round-off: a few ulps of |r| (the subtraction r + v t).
+            worst = worst.max(miss / distance);
+            assert!(
+                miss <= 1e-14 * distance.max(1.0),
+                "r = {distance}: missed by {miss:e}"
+            );
+        }
+        eprintln!("worst miss / distance: {worst:e}");
     }
 
     #[test]

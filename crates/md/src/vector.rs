@@ -92,6 +92,10 @@ pub trait Vector:
     fn dot(self, other: Self) -> f64;
     /// Squared Euclidean norm.
     fn length_squared(self) -> f64;
+    /// `|a x b|^2 = |a|^2 |b|^2 - (a.b)^2` (Lagrange's identity), computed from the
+    /// components of the cross product (in 2D its one component `a_x b_y - a_y b_x`), so it
+    /// is accurate to its own size even when `|a| |b|` is huge (no cancellation).
+    fn cross_squared(self, other: Self) -> f64;
     /// Vector of independent standard normal components.
     fn random_gaussian<R: Rng + ?Sized>(rng: &mut R) -> Self;
     /// Vector uniformly distributed in the unit cube `[0, 1)^d`.
@@ -186,6 +190,11 @@ impl Vector for DVec2 {
     #[inline(always)]
     fn length_squared(self) -> f64 {
         DVec2::length_squared(self)
+    }
+    #[inline(always)]
+    fn cross_squared(self, other: Self) -> f64 {
+        let c = self.x * other.y - self.y * other.x;
+        c * c
     }
     #[inline]
     fn random_gaussian<R: Rng + ?Sized>(rng: &mut R) -> Self {
@@ -306,6 +315,10 @@ impl Vector for DVec3 {
     #[inline(always)]
     fn length_squared(self) -> f64 {
         DVec3::length_squared(self)
+    }
+    #[inline(always)]
+    fn cross_squared(self, other: Self) -> f64 {
+        DVec3::cross(self, other).length_squared()
     }
     #[inline]
     fn random_gaussian<R: Rng + ?Sized>(rng: &mut R) -> Self {

@@ -1,0 +1,753 @@
+//! `haff stress`: the engines on stiff and extreme cases, each ending in exactly one named
+//! outcome within a bounded wall time, with the worst value of every invariant.
+//!
+//! # Outcomes
+//! - `completed`: the case ran to its end;
+//! - `at_rest`: every particle stopped (T = 0) before the end, so nothing more can happen;
+//! - `inelastic_collapse`, `no_progress`: the MD engine's typed stops
+//!   ([`haff_md::MdError::InelasticCollapse`], [`haff_md::MdError::NoProgress`]);
+//! - `resource_bound`: a stated limit of the tool, here the end of the float range (the MD
+//!   engine's [`haff_md::MdError::BeyondFloatRange`]: real time or velocity scale past 1e300,
+//!   T about 1e-600);
+//! - `wall_time_bound`: the case used up its wall-time budget (checked between chunks of
+//!   collisions) and was stopped there;
+//! - `refused`: the engine rejected the case's parameters with a clear error;
+//! - `panic`: a bug — never expected.
+//!
+//! # Invariants (MD), checked at every check point (about 20 per case) and at the end
+//! - overlap: the deepest pair overlap `sigma - |r_ij|` stays <= 1e-9 sigma;
+//! - finite: every position, velocity, the real time and `ln T` are finite;
+//! - momentum: `|sum v_i| / sum |v_i| <= 1e-12` (engine units; zero at the start and after
+//!   every rescale, which removes the round-off drift);
+//! - energy increase (alpha < 1): the real kinetic energy, recomputed from the velocities
+//!   with compensated summation, never rises by more than 1e-12 relative between two checks;
+//! - energy drift (alpha = 1): `|E(t)/E(0) - 1| <= 1e-10`.
+//!
+//! Beyond the invariants, a case may require its outcome (e.g. every case with a collapse
+//! protection must complete) or a final state (the long cooling runs must end below
+//! `T = 1e-300`). `haff stress` exits non-zero when any invariant or requirement fails.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use glam::{DVec2, DVec3};
+use haff_md::{MdError, MdParams, NoObserver, Simulation, Stop, StopReason, Vector};
+use haff_theory::Dim;
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::Serialize;
+
+/// Deepest overlap allowed, sigma.
+pub const MAX_OVERLAP: f64 = 1e-9;
+/// Largest `|P| / sum |v_i|`.
+pub const MAX_MOMENTUM_RATIO: f64 = 1e-12;
+/// Largest relative rise of the kinetic energy between two checks when alpha < 1.
+pub const MAX_ENERGY_INCREASE: f64 = 1e-12;
+/// Largest relative energy drift when alpha = 1.
+pub const MAX_ENERGY_DRIFT: f64 = 1e-10;
+/// Check points per case (each costs O(N): the overlap scan and the energy sum).
+const CHECKS_PER_CASE: u64 = 20;
+/// `ln 1e-300`: the long cooling runs must end below it.
+const LN_1E_MINUS_300: f64 = -690.775_527_898_213_7;
+
+/// How a case ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Ran to its end.
+    Completed,
+    /// Every particle at rest before the end.
+    AtRest,
+    /// The MD engine's inelastic-collapse stop.
+    InelasticCollapse,
+    /// The MD engine's no-progress stop.
+    NoProgress,
+    /// A stated limit of the tool: here the end of the float range of the real time or the
+    /// velocity scale (the MD engine's beyond-float-range stop).
+    ResourceBound,
+    /// Stopped at its wall-time budget.
+    WallTimeBound,
+    /// The engine refused the parameters.
+    Refused,
+    /// A panic (a bug).
+    Panic,
+}
+
+impl Outcome {
+    /// The outcome's name, as in the table and the JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Completed => "completed",
+            Outcome::AtRest => "at_rest",
+            Outcome::InelasticCollapse => "inelastic_collapse",
+            Outcome::NoProgress => "no_progress",
+            Outcome::ResourceBound => "resource_bound",
+            Outcome::WallTimeBound => "wall_time_bound",
+            Outcome::Refused => "refused",
+            Outcome::Panic => "panic",
+        }
+    }
+}
+
+/// What a case must show beyond its invariants.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Require {
+    /// Any named outcome but `panic` (an unprotected dissipative case may collapse).
+    AnyOutcome,
+    /// It must complete (elastic, protected, or mild cases).
+    Complete,
+    /// It must complete with `ln T` below `ln 1e-300` at the end.
+    CompleteBelow1e300,
+}
+
+/// How the particles start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Start {
+    /// The paper's protocol: random insertion or lattice, Maxwellian, elastic equilibration
+    /// of this many collisions per particle.
+    Protocol(f64),
+    /// Pairs exactly at contact (approaching, receding, sliding) and pairs meeting at an
+    /// impact parameter of exactly sigma (grazing), on a square array.
+    ContactAndGrazing,
+    /// Three disks on a line, the outer ones moving in (McNamara & Young's collapse).
+    ThreeInALine,
+}
+
+/// One MD case.
+#[derive(Clone, Debug)]
+struct MdCase {
+    name: String,
+    dim: Dim,
+    n: usize,
+    phi: f64,
+    alpha: f64,
+    tc: f64,
+    elastic_threshold: f64,
+    start: Start,
+    /// Run length, collisions per particle (total / N) after the start.
+    collisions_per_particle: f64,
+    require: Require,
+    budget: Duration,
+}
+
+/// The worst value of each invariant over a case (null where it does not apply).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Worst {
+    /// Deepest overlap, sigma.
+    pub overlap: Option<f64>,
+    /// Non-finite values seen.
+    pub non_finite: u64,
+    /// Largest `|P| / sum |v_i|`.
+    pub momentum: Option<f64>,
+    /// Largest relative rise of the kinetic energy between checks (alpha < 1).
+    pub energy_increase: Option<f64>,
+    /// Largest `|E/E(0) - 1|` (alpha = 1).
+    pub energy_drift: Option<f64>,
+}
+
+/// One line of the report.
+#[derive(Clone, Debug, Serialize)]
+pub struct CaseReport {
+    /// Engine: "md" or "dsmc".
+    pub engine: &'static str,
+    /// The case's name: what is extreme about it.
+    pub case: String,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Binary collisions carried out (MD) or suffered by the tagged particles (DSMC).
+    pub collisions: u64,
+    /// Collisions per particle reached.
+    pub collisions_per_particle: f64,
+    /// `ln T` at the end (T in units of T(0)).
+    pub ln_temperature: Option<f64>,
+    /// Wall time, seconds.
+    pub wall_seconds: f64,
+    /// Worst value of each invariant.
+    pub worst: Worst,
+    /// The stop's diagnostic, or other remarks.
+    pub message: Option<String>,
+    /// Invariants or requirements that failed (empty: the case passed).
+    pub failures: Vec<String>,
+}
+
+/// `haff stress` options.
+pub struct StressArgs {
+    /// The short matrix (CI): smaller systems and runs.
+    pub quick: bool,
+    /// Only cases whose name contains this.
+    pub filter: Option<String>,
+    /// Also write the report as JSON to this file.
+    pub json: Option<std::path::PathBuf>,
+}
+
+/// Runs the matrix, prints the table (and writes the JSON), fails if any case failed.
+pub fn run(args: &StressArgs) -> Result<()> {
+    let cases: Vec<MdCase> = md_cases(args.quick)
+        .into_iter()
+        .filter(|c| {
+            args.filter
+                .as_ref()
+                .is_none_or(|f| c.name.contains(f.as_str()))
+        })
+        .collect();
+    println!(
+        "haff stress{}: {} case(s); machine: {}",
+        if args.quick { " --quick" } else { "" },
+        cases.len(),
+        crate::bench_cmd::machine_description()
+    );
+    print_header();
+    let mut reports = Vec::new();
+    for case in &cases {
+        let report = run_md_case(case);
+        print_row(&report);
+        reports.push(report);
+    }
+    print_legend();
+    if let Some(path) = &args.json {
+        write_json(path, args.quick, &reports)?;
+    }
+    let failed: Vec<&CaseReport> = reports.iter().filter(|r| !r.failures.is_empty()).collect();
+    if !failed.is_empty() {
+        let lines: Vec<String> = failed
+            .iter()
+            .map(|r| format!("{}: {}", r.case, r.failures.join("; ")))
+            .collect();
+        anyhow::bail!(
+            "{} of {} stress case(s) failed:\n  {}",
+            failed.len(),
+            reports.len(),
+            lines.join("\n  ")
+        );
+    }
+    Ok(())
+}
+
+fn write_json(path: &Path, quick: bool, reports: &[CaseReport]) -> Result<()> {
+    let doc = serde_json::json!({
+        "schema": "haff-stress-1",
+        "quick": quick,
+        "machine": crate::bench_cmd::machine_description(),
+        "bounds": {
+            "max_overlap_sigma": MAX_OVERLAP,
+            "max_momentum_ratio": MAX_MOMENTUM_RATIO,
+            "max_energy_increase": MAX_ENERGY_INCREASE,
+            "max_energy_drift": MAX_ENERGY_DRIFT,
+        },
+        "cases": reports,
+    });
+    let text = serde_json::to_string_pretty(&doc).context("cannot format the stress report")?;
+    std::fs::write(path, text + "\n").with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// The MD matrix: each axis of the issue varied around a base case.
+fn md_cases(quick: bool) -> Vec<MdCase> {
+    let mut cases = Vec::new();
+    let budget = Duration::from_secs(if quick { 60 } else { 600 });
+    let base = |name: String, dim: Dim, n: usize, phi: f64, alpha: f64| MdCase {
+        name,
+        dim,
+        n,
+        phi,
+        alpha,
+        tc: 0.0,
+        elastic_threshold: 0.0,
+        start: Start::Protocol(5.0),
+        collisions_per_particle: 20.0,
+        require: if alpha == 1.0 {
+            Require::Complete
+        } else {
+            Require::AnyOutcome
+        },
+        budget,
+    };
+    let n_mid = if quick { 1000 } else { 10_000 };
+    for dim in Dim::ALL {
+        let d = u32::from(dim);
+        // Restitution from perfectly inelastic to elastic, dilute.
+        for alpha in [0.0, 0.01, 0.1, 0.5, 0.9, 1.0] {
+            cases.push(base(
+                format!("d={d} alpha={alpha} phi=0.01 N={n_mid}"),
+                dim,
+                n_mid,
+                0.01,
+                alpha,
+            ));
+        }
+        // Packing fraction from 1e-6 to the densest accepted, mildly inelastic.
+        let phis: &[f64] = match dim {
+            Dim::Two => &[1e-6, 1e-3, 0.1, 0.3, 0.5, 0.7],
+            Dim::Three => &[1e-6, 1e-3, 0.1, 0.3, 0.4, 0.5],
+        };
+        for &phi in phis {
+            let mut c = base(
+                format!("d={d} alpha=0.9 phi={phi} N={n_mid}"),
+                dim,
+                n_mid,
+                phi,
+                0.9,
+            );
+            c.collisions_per_particle = if phi < 1e-4 { 2.0 } else { 20.0 };
+            if phi <= 0.1 {
+                c.require = Require::Complete;
+            }
+            cases.push(c);
+        }
+        // Particle numbers from 2 to 1e6.
+        let ns: &[usize] = if quick {
+            &[2, 3, 10, 10_000]
+        } else {
+            &[2, 3, 10, 10_000, 1_000_000]
+        };
+        for &n in ns {
+            let mut c = base(format!("d={d} alpha=0.5 phi=0.01 N={n}"), dim, n, 0.01, 0.5);
+            c.collisions_per_particle = if n >= 1_000_000 {
+                2.0
+            } else if n <= 10 {
+                1000.0
+            } else {
+                20.0
+            };
+            cases.push(c);
+        }
+        // A cooling run to below T = 1e-300: 1000 collisions per particle at alpha = 0.5 for
+        // disks (T ~ exp(-2 zeta* tau) = 1e-330), 1500 for spheres (1e-329); a small,
+        // dilute system (box side about one mean free path) stays homogeneous.
+        let mut c = base(
+            format!("d={d} alpha=0.5 long cooling to T < 1e-300 N=100 phi=1e-3"),
+            dim,
+            100,
+            1e-3,
+            0.5,
+        );
+        c.collisions_per_particle = if dim == Dim::Two { 1000.0 } else { 1500.0 };
+        c.require = Require::CompleteBelow1e300;
+        cases.push(c);
+        // Starts with pairs exactly at contact and grazing pairs.
+        for alpha in [1.0, 0.5] {
+            let mut c = base(
+                format!("d={d} alpha={alpha} contact and grazing start N=400"),
+                dim,
+                400,
+                0.01,
+                alpha,
+            );
+            c.start = Start::ContactAndGrazing;
+            c.require = Require::Complete;
+            cases.push(c);
+        }
+    }
+    // Known inelastic-collapse cases: dense, strongly inelastic disks, without and with the
+    // protections (which must then run to the end); and three disks on a line.
+    let n_collapse = if quick { 2000 } else { 10_000 };
+    for phi in [0.2, 0.3] {
+        for alpha in [0.1, 0.3] {
+            let name = format!("d=2 alpha={alpha} phi={phi} N={n_collapse}");
+            let mut c = base(
+                format!("{name} unprotected"),
+                Dim::Two,
+                n_collapse,
+                phi,
+                alpha,
+            );
+            c.collisions_per_particle = 50.0;
+            cases.push(c.clone());
+            c.name = format!("{name} tc=1e-3");
+            c.tc = 1e-3;
+            c.require = Require::Complete;
+            cases.push(c.clone());
+            c.name = format!("{name} elastic_threshold=1e-3");
+            c.tc = 0.0;
+            c.elastic_threshold = 1e-3;
+            cases.push(c);
+        }
+    }
+    let mut c = base(
+        "d=2 alpha=0.05 three in a line unprotected".to_string(),
+        Dim::Two,
+        3,
+        0.01,
+        0.05,
+    );
+    c.start = Start::ThreeInALine;
+    c.collisions_per_particle = 1e5;
+    cases.push(c.clone());
+    c.name = "d=2 alpha=0.05 three in a line tc=1e-3".to_string();
+    c.tc = 1e-3;
+    // With the TC model the three keep colliding through the periodic box and T falls by
+    // ~ e^-5 per collision per particle: 100 of them stay within the float range.
+    c.collisions_per_particle = 100.0;
+    c.require = Require::Complete;
+    cases.push(c);
+    cases
+}
+
+fn run_md_case(case: &MdCase) -> CaseReport {
+    let started = Instant::now();
+    let result = catch_unwind(AssertUnwindSafe(|| match case.dim {
+        Dim::Two => md_case::<DVec2>(case, started),
+        Dim::Three => md_case::<DVec3>(case, started),
+    }));
+    let mut report = match result {
+        Ok(report) => report,
+        Err(payload) => {
+            let message = payload
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "a panic without a message".to_string());
+            CaseReport {
+                engine: "md",
+                case: case.name.clone(),
+                outcome: Outcome::Panic,
+                collisions: 0,
+                collisions_per_particle: 0.0,
+                ln_temperature: None,
+                wall_seconds: 0.0,
+                worst: Worst::default(),
+                message: Some(message),
+                failures: vec!["panicked".to_string()],
+            }
+        }
+    };
+    report.wall_seconds = started.elapsed().as_secs_f64();
+    report
+}
+
+/// The running worst values and the failures found.
+#[derive(Default)]
+struct Checker {
+    worst: Worst,
+    failures: Vec<String>,
+    ln_energy_start: Option<f64>,
+    ln_energy_last: Option<f64>,
+}
+
+impl Checker {
+    fn fail(&mut self, what: String) {
+        // One line per kind of failure is enough.
+        let kind = what.split(':').next().unwrap_or("").to_string();
+        if !self.failures.iter().any(|f| f.starts_with(&kind)) {
+            self.failures.push(what);
+        }
+    }
+
+    /// Every invariant at the current state.
+    fn check<V: Vector>(&mut self, sim: &Simulation<V>, alpha: f64) {
+        let overlap = sim.max_overlap();
+        let w = &mut self.worst;
+        w.overlap = Some(w.overlap.map_or(overlap, |o: f64| o.max(overlap)));
+        if overlap > MAX_OVERLAP {
+            self.fail(format!("overlap: {overlap:e} sigma > {MAX_OVERLAP:e}"));
+        }
+        let mut non_finite = 0u64;
+        let (mut p, mut speed_sum) = (V::zero(), 0.0);
+        let mut energy = Neumaier::default();
+        for (r, v) in sim.positions().zip(sim.velocities()) {
+            let mut buf = [0.0; 6];
+            r.write_to_slice(&mut buf[..3]);
+            v.write_to_slice(&mut buf[3..]);
+            non_finite += buf.iter().filter(|x| !x.is_finite()).count() as u64;
+            p += v;
+            speed_sum += v.length_squared().sqrt();
+            energy.add(0.5 * v.length_squared());
+        }
+        let ln_t = sim.ln_temperature();
+        non_finite += u64::from(!sim.real_time().is_finite());
+        // ln T = -inf is a state (every particle at rest), not a broken value.
+        non_finite += u64::from(ln_t.is_nan() || ln_t == f64::INFINITY);
+        self.worst.non_finite += non_finite;
+        if non_finite > 0 {
+            self.fail(format!("finite: {non_finite} non-finite values"));
+        }
+        if speed_sum > 0.0 {
+            let ratio = p.length_squared().sqrt() / speed_sum;
+            self.worst.momentum = Some(self.worst.momentum.map_or(ratio, |m: f64| m.max(ratio)));
+            if ratio > MAX_MOMENTUM_RATIO {
+                self.fail(format!(
+                    "momentum: |P|/sum|v| = {ratio:e} > {MAX_MOMENTUM_RATIO:e}"
+                ));
+            }
+        }
+        let e = energy.sum();
+        if e > 0.0 {
+            // Real energy E_engine / S^2, in logarithms (below the float range).
+            let ln_e = e.ln() - 2.0 * sim.ln_velocity_scale();
+            if alpha < 1.0 {
+                if let Some(last) = self.ln_energy_last {
+                    let rise = (ln_e - last).exp_m1();
+                    let w = &mut self.worst;
+                    w.energy_increase = Some(w.energy_increase.map_or(rise, |m: f64| m.max(rise)));
+                    if rise > MAX_ENERGY_INCREASE {
+                        self.fail(format!(
+                            "energy increase: kinetic energy rose by {rise:e} (relative) with \
+                             alpha < 1"
+                        ));
+                    }
+                }
+            } else {
+                let start = *self.ln_energy_start.get_or_insert(ln_e);
+                let drift = (ln_e - start).exp_m1().abs();
+                let w = &mut self.worst;
+                w.energy_drift = Some(w.energy_drift.map_or(drift, |m: f64| m.max(drift)));
+                if drift > MAX_ENERGY_DRIFT {
+                    self.fail(format!(
+                        "energy drift: |E/E(0) - 1| = {drift:e} at alpha = 1"
+                    ));
+                }
+            }
+            self.ln_energy_last = Some(ln_e);
+        }
+    }
+}
+
+/// Neumaier's compensated sum: the kinetic energy to a few ulps whatever N.
+#[derive(Default)]
+struct Neumaier {
+    sum: f64,
+    compensation: f64,
+}
+
+impl Neumaier {
+    fn add(&mut self, x: f64) {
+        let t = self.sum + x;
+        if self.sum.abs() >= x.abs() {
+            self.compensation += (self.sum - t) + x;
+        } else {
+            self.compensation += (x - t) + self.sum;
+        }
+        self.sum = t;
+    }
+    fn sum(&self) -> f64 {
+        self.sum + self.compensation
+    }
+}
+
+fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
+    let mut report = CaseReport {
+        engine: "md",
+        case: case.name.clone(),
+        outcome: Outcome::Completed,
+        collisions: 0,
+        collisions_per_particle: 0.0,
+        ln_temperature: None,
+        wall_seconds: 0.0,
+        worst: Worst::default(),
+        message: None,
+        failures: Vec::new(),
+    };
+    let mut sim = match build::<V>(case) {
+        Ok(sim) => sim,
+        Err(err) => {
+            report.outcome = Outcome::Refused;
+            report.message = Some(err.to_string());
+            if case.require != Require::AnyOutcome {
+                report.failures.push(format!("refused: {err}"));
+            }
+            return report;
+        }
+    };
+    let mut checker = Checker::default();
+    checker.check(&sim, case.alpha);
+    let target = (case.collisions_per_particle * case.n as f64).round() as u64;
+    let chunk = (target / CHECKS_PER_CASE).max(1);
+    let mut outcome = Outcome::Completed;
+    while sim.collisions() < target {
+        if started.elapsed() > case.budget {
+            outcome = Outcome::WallTimeBound;
+            report.message = Some(format!(
+                "stopped at its wall-time budget of {} s",
+                case.budget.as_secs()
+            ));
+            break;
+        }
+        let next = (sim.collisions() + chunk).min(target);
+        match sim.advance(Stop::at_collisions(next), &mut NoObserver) {
+            Ok(StopReason::NoEvents) => {
+                outcome = Outcome::AtRest;
+                break;
+            }
+            Ok(_) => checker.check(&sim, case.alpha),
+            Err(err) => {
+                outcome = match err {
+                    MdError::InelasticCollapse { .. } => Outcome::InelasticCollapse,
+                    MdError::NoProgress { .. } => Outcome::NoProgress,
+                    MdError::BeyondFloatRange { .. } => Outcome::ResourceBound,
+                    _ => Outcome::Refused,
+                };
+                report.message = Some(err.to_string());
+                break;
+            }
+        }
+    }
+    // The state at a stop is checked too: a stop must not leave a broken state behind.
+    checker.check(&sim, case.alpha);
+    let ln_t = sim.ln_temperature();
+    match case.require {
+        Require::AnyOutcome => {}
+        Require::Complete | Require::CompleteBelow1e300 if outcome != Outcome::Completed => checker
+            .fail(format!(
+                "requirement: must complete, ended {}",
+                outcome.name()
+            )),
+        Require::CompleteBelow1e300 if ln_t >= LN_1E_MINUS_300 => checker.fail(format!(
+            "requirement: must end below T = 1e-300, ended at ln T = {ln_t:.1}"
+        )),
+        _ => {}
+    }
+    report.outcome = outcome;
+    report.collisions = sim.collisions();
+    report.collisions_per_particle = sim.collisions_per_particle();
+    report.ln_temperature = Some(ln_t).filter(|x| x.is_finite());
+    report.worst = checker.worst;
+    report.failures = checker.failures;
+    report
+}
+
+fn build<V: Vector>(case: &MdCase) -> Result<Simulation<V>, MdError> {
+    let params = MdParams {
+        n_particles: case.n,
+        packing_fraction: case.phi,
+        alpha: 1.0,
+        tc: case.tc,
+        elastic_threshold: case.elastic_threshold,
+        ..MdParams::default()
+    };
+    let mut sim = match case.start {
+        Start::Protocol(equilibration) => {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(20_000_876);
+            let mut sim = Simulation::<V>::new(&params, &mut rng)?;
+            sim.equilibrate(equilibration)?;
+            sim
+        }
+        Start::ContactAndGrazing => {
+            let (positions, velocities) = contact_and_grazing::<V>(&params)?;
+            Simulation::<V>::from_state(&params, &positions, &velocities)?
+        }
+        Start::ThreeInALine => {
+            let y = 5.0;
+            let mut positions = vec![V::zero(); 3];
+            let mut velocities = vec![V::zero(); 3];
+            for (k, x) in [2.0, 3.5, 5.0].into_iter().enumerate() {
+                positions[k].set(0, x);
+                positions[k].set(1, y);
+            }
+            velocities[0].set(0, 1.0);
+            velocities[2].set(0, -1.0);
+            Simulation::<V>::from_state(&params, &positions, &velocities)?
+        }
+    };
+    sim.set_alpha(case.alpha)?;
+    Ok(sim)
+}
+
+/// `N / 2` pairs on a square (cubic) array of spacing `a`, in four kinds by turn: at contact
+/// approaching head-on, at contact receding, at contact sliding (velocities along the second
+/// axis), and grazing (moving towards each other along the first axis with an offset of
+/// exactly sigma along the second, so the pair touches tangentially: the discriminant of the
+/// contact time is exactly 0).
+fn contact_and_grazing<V: Vector>(params: &MdParams) -> Result<(Vec<V>, Vec<V>), MdError> {
+    let side = params.geometry_for(V::DIM)?.side;
+    let pairs = params.n_particles / 2;
+    let per_axis = (pairs as f64).powf(1.0 / V::D as f64).ceil() as usize;
+    let a = side / per_axis as f64;
+    let mut positions = Vec::with_capacity(params.n_particles);
+    let mut velocities = Vec::with_capacity(params.n_particles);
+    for k in 0..pairs {
+        let mut base = V::zero();
+        let mut rest = k;
+        for axis in 0..V::D {
+            base.set(axis, (rest % per_axis) as f64 * a + 0.25 * a);
+            rest /= per_axis;
+        }
+        let (mut offset, mut va, mut vb) = (V::zero(), V::zero(), V::zero());
+        match k % 4 {
+            0 => {
+                offset.set(0, 1.0);
+                va.set(0, 1.0);
+                vb.set(0, -1.0);
+            }
+            1 => {
+                offset.set(0, 1.0);
+                va.set(0, -1.0);
+                vb.set(0, 1.0);
+            }
+            2 => {
+                offset.set(0, 1.0);
+                va.set(1, 1.0);
+                vb.set(1, -1.0);
+            }
+            _ => {
+                offset.set(0, 0.25 * a);
+                offset.set(1, 1.0);
+                va.set(0, 1.0);
+                vb.set(0, -1.0);
+            }
+        }
+        positions.push(base);
+        positions.push(base + offset);
+        velocities.push(va);
+        velocities.push(vb);
+    }
+    // An odd N: one particle at rest in a free corner of the array.
+    if params.n_particles % 2 == 1 {
+        let mut p = V::zero();
+        p.set(0, side - 0.1 * a);
+        positions.push(p);
+        velocities.push(V::zero());
+    }
+    Ok((positions, velocities))
+}
+
+fn print_header() {
+    println!(
+        "{:<58} {:<19} {:>12} {:>10} {:>9} {:>8} {:>9} {:>4} {:>9} {:>9} {:>9}",
+        "case",
+        "outcome",
+        "collisions",
+        "coll/part",
+        "ln T",
+        "wall s",
+        "overlap",
+        "nan",
+        "momentum",
+        "E rise",
+        "E drift"
+    );
+}
+
+fn print_row(r: &CaseReport) {
+    let num = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.1e}"));
+    println!(
+        "{:<58} {:<19} {:>12} {:>10.2} {:>9} {:>8.2} {:>9} {:>4} {:>9} {:>9} {:>9}{}",
+        r.case,
+        r.outcome.name(),
+        r.collisions,
+        r.collisions_per_particle,
+        r.ln_temperature
+            .map_or("-".to_string(), |v| format!("{v:.1}")),
+        r.wall_seconds,
+        num(r.worst.overlap),
+        r.worst.non_finite,
+        num(r.worst.momentum),
+        num(r.worst.energy_increase),
+        num(r.worst.energy_drift),
+        if r.failures.is_empty() {
+            String::new()
+        } else {
+            format!("  FAILED: {}", r.failures.join("; "))
+        }
+    );
+}
+
+fn print_legend() {
+    println!(
+        "(overlap: deepest sigma - |r_ij| seen, bound {MAX_OVERLAP:e}; nan: non-finite values; \
+         momentum: largest |P|/sum|v|, bound {MAX_MOMENTUM_RATIO:e}; E rise: largest relative \
+         rise of the kinetic energy between checks with alpha < 1, bound {MAX_ENERGY_INCREASE:e}; \
+         E drift: largest |E/E(0) - 1| at alpha = 1, bound {MAX_ENERGY_DRIFT:e}; negative \
+         overlap = no pair touching at any check)"
+    );
+}
