@@ -7,16 +7,17 @@ use haff_theory::{d_star, msd_reduced, reduced_slope_normalisation, DStarForm, D
 
 use crate::cost::{self, CostLaw, CostPoint, Subset, Target};
 use crate::error::{AnalysisError, Result};
-use crate::haff::{self, Cooling, HaffReport, HaffSetup};
-use crate::homogeneity::{self, HomogeneityReport, HomogeneityRule};
-use crate::input::{DsmcMethod, DsmcRun, DsmcSeries, Inputs, Kind, MdTrajectory};
+use crate::haff::HaffReport;
+use crate::hcs::{self, HcsMember, HcsSetup, HcsVerdict, HomogeneitySlices};
+use crate::homogeneity::{HomogeneityReport, HomogeneityRule};
+use crate::input::{DsmcMethod, DsmcRun, DsmcSeries, Inputs, Kind, MdTrajectory, Outcome};
 use crate::plateau::{block_bounds, PlateauRule};
 use crate::sine::{self, SineInput, SineReport};
 use crate::slope::{self, Curve, Ensemble, SlopeResult, Span};
 use crate::stats::{fit_line, mean, mean_and_std_error};
 
 /// Identifier of the JSON layout written by `haff-analyze --format json`.
-pub const SCHEMA: &str = "haff-analyze/1";
+pub const SCHEMA: &str = "haff-analyze/2";
 
 /// The requested accuracy for the cost prediction.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -167,7 +168,9 @@ pub struct MsdLine {
 /// The error-against-cost study of a group.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct CostReport {
-    /// "cpu_seconds" (from summary.json) or "collisions" (when the CPU time is unknown).
+    /// "cpu_seconds" (from summary.json), "collisions" (when the CPU time is unknown; the
+    /// group's notes say why), or for DSMC files without collision counts "tau_particles"
+    /// (reduced time (E 36) times particles, a proxy of the work, not a count).
     pub unit: &'static str,
     /// Total cost of the group's members.
     pub total: f64,
@@ -177,6 +180,8 @@ pub struct CostReport {
     pub points: Vec<CostPoint>,
     /// The `1/sqrt(cost)` law fitted to the member-subset points and its check.
     pub law: Option<CostLaw>,
+    /// Why there is no law (`law` is null).
+    pub law_not_fitted: Option<String>,
     /// Exponent of a free power law through the window-subset points (for information).
     pub window_exponent: Option<f64>,
     /// The predicted cost of the requested error.
@@ -237,8 +242,30 @@ pub struct GroupReport {
     pub cost: Option<CostReport>,
     /// The D* the DSMC writer fitted (its own fixed window), for comparison.
     pub writer_d_star: Option<ValueError>,
-    /// Notes on this group.
-    pub warnings: Vec<String>,
+    /// Has the gas left the homogeneous cooling state? (MD; the verdicts and the warnings of
+    /// [`crate::hcs`], the same as `haff run` prints.)
+    pub hcs: Option<HcsVerdict>,
+    /// MD files left out of every estimate of the group because their run stopped early (a
+    /// typed `/parameters@outcome`).
+    pub excluded: Vec<FileOutcome>,
+    /// A DSMC file whose run stopped early: analysed up to the stop, and flagged here.
+    pub stopped: Option<FileOutcome>,
+    /// Files of the group without `/parameters@outcome` (written before it existed): used
+    /// as completed runs, and said so in the notes.
+    pub outcome_unknown: usize,
+    /// Notes on this group: what was not measured and why, what was left out, what was cut.
+    pub notes: Vec<String>,
+}
+
+/// A file and how its run ended.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FileOutcome {
+    /// The file.
+    pub file: String,
+    /// `/parameters@outcome`.
+    pub outcome: String,
+    /// `/parameters@outcome_message`, if written.
+    pub message: Option<String>,
 }
 
 /// The report of one `haff-analyze` run.
@@ -256,6 +283,11 @@ pub struct Report {
     pub settings: Settings,
     /// One entry per alpha (and DSMC method).
     pub groups: Vec<GroupReport>,
+    /// Paths of numbers that are not finite (written as `null` in JSON, empty in CSV). The
+    /// report types hold `null` (an `Option`) with a note wherever a number can be unknown,
+    /// so this list is empty unless something unforeseen happened; it is there so that no
+    /// output holds a NaN or an infinity without saying so.
+    pub non_finite_fields: Vec<String>,
 }
 
 fn theory_rows(value: f64, se: f64, alpha: f64, dim: Dim) -> Vec<TheoryRow> {
@@ -302,14 +334,17 @@ pub fn analyse(inputs: &Inputs, settings: &Settings) -> Result<Report> {
             (Kind::Dsmc, dim, reports)
         }
     };
-    Ok(Report {
+    let mut report = Report {
         schema: SCHEMA,
         generator: format!("haff-analyze {}", env!("CARGO_PKG_VERSION")),
         kind,
         dim: u32::from(dim),
         settings: *settings,
         groups,
-    })
+        non_finite_fields: Vec::new(),
+    };
+    report.non_finite_fields = crate::finite::non_finite_fields(&report);
+    Ok(report)
 }
 
 fn target_std_error(settings: &Settings, d: f64) -> Option<f64> {
@@ -327,7 +362,10 @@ fn cost_report(
     settings: &Settings,
     d: f64,
 ) -> CostReport {
-    let law = cost::fit_law(&points, settings.plateau.significance);
+    let (law, law_not_fitted) = match cost::fit_law(&points, settings.plateau.significance) {
+        Ok(l) => (Some(l), None),
+        Err(reason) => (None, Some(reason)),
+    };
     let per_member = mean(member_costs);
     let window: Vec<&CostPoint> = points
         .iter()
@@ -350,6 +388,7 @@ fn cost_report(
         per_member,
         points,
         law,
+        law_not_fitted,
         window_exponent,
         target,
     }
@@ -384,18 +423,111 @@ fn slope_window_points(
     out
 }
 
-fn analyse_md(alpha: f64, trajs: &[MdTrajectory], settings: &Settings) -> Result<GroupReport> {
-    let mut warnings = Vec::new();
-    let first = &trajs[0];
+fn file_outcome(path: &std::path::Path, outcome: &Outcome) -> FileOutcome {
+    FileOutcome {
+        file: path_string(path),
+        outcome: outcome.name().to_string(),
+        message: outcome.message().map(str::to_string),
+    }
+}
+
+/// "name (outcome: message)" of stopped files, for the notes.
+fn stopped_list(files: &[FileOutcome]) -> String {
+    files
+        .iter()
+        .map(|f| {
+            let name = std::path::Path::new(&f.file)
+                .file_name()
+                .map_or(f.file.clone(), |n| n.to_string_lossy().into_owned());
+            match &f.message {
+                Some(m) => format!("{name}: {} ({m})", f.outcome),
+                None => format!("{name}: {}", f.outcome),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+fn analyse_md(alpha: f64, all: &[MdTrajectory], settings: &Settings) -> Result<GroupReport> {
+    let mut notes: Vec<String> = Vec::new();
+    // Runs that stopped early are left out: their shorter series would otherwise cut the
+    // common sample grid of every trajectory, and they are not samples of the same process.
+    let excluded: Vec<FileOutcome> = all
+        .iter()
+        .filter(|t| t.outcome.is_stop())
+        .map(|t| file_outcome(&t.path, &t.outcome))
+        .collect();
+    let trajs: Vec<&MdTrajectory> = all.iter().filter(|t| !t.outcome.is_stop()).collect();
+    let outcome_unknown = trajs
+        .iter()
+        .filter(|t| t.outcome == Outcome::Unknown)
+        .count();
+    if !excluded.is_empty() {
+        notes.push(format!(
+            "{} of {} trajectories stopped early and are left out of every estimate of this \
+             alpha (D*, Haff, homogeneity, cost): {}; the estimates are over the {} that \
+             completed, which biases them if the stops select trajectories (an inelastic \
+             collapse picks those that cluster most)",
+            excluded.len(),
+            all.len(),
+            stopped_list(&excluded),
+            trajs.len()
+        ));
+    }
+    if outcome_unknown > 0 {
+        notes.push(format!(
+            "{outcome_unknown} file(s) have no /parameters@outcome (written before it was \
+             recorded): used as completed runs"
+        ));
+    }
+    for t in all {
+        notes.extend(t.notes.iter().cloned());
+    }
+    let first = trajs.first().copied().unwrap_or(&all[0]);
     let dim = first.dim;
+    let mut report = GroupReport {
+        kind: Kind::Md,
+        method: "md_reduced_slope",
+        alpha,
+        dim: u32::from(dim),
+        files: trajs.iter().map(|t| path_string(&t.path)).collect(),
+        member_kind: "trajectories",
+        members: trajs.len(),
+        samples: 0,
+        n_particles: first.n_particles,
+        number_density: first.number_density,
+        packing_fraction: Some(first.packing_fraction),
+        contact_value: Some(first.contact_value),
+        nu0_initial: first.nu0_initial,
+        bath: None,
+        primary_theory: DStarForm::FirstSonine.name(),
+        d_star: None,
+        theory: Vec::new(),
+        slope: None,
+        curve: None,
+        msd_line: None,
+        sine: None,
+        haff: None,
+        homogeneity: None,
+        cost: None,
+        writer_d_star: None,
+        hcs: None,
+        excluded,
+        stopped: None,
+        outcome_unknown,
+        notes: Vec::new(),
+    };
+    if trajs.is_empty() {
+        notes.push(format!(
+            "every trajectory of this alpha stopped early ({}): nothing measured",
+            all.len()
+        ));
+        report.notes = notes;
+        return Ok(report);
+    }
     let m = trajs.len();
     // The common sample grid.
     let n = trajs.iter().map(|t| t.time.len()).min().unwrap_or(0);
-    if trajs.iter().any(|t| t.time.len() != n) {
-        warnings.push(format!(
-            "trajectories have different lengths; the first {n} samples, common to all, are used"
-        ));
-    }
     let same_steps = trajs.iter().all(|t| t.step[..n] == first.step[..n]);
     let same_times = trajs.iter().all(|t| {
         t.time[..n]
@@ -407,6 +539,7 @@ fn analyse_md(alpha: f64, trajs: &[MdTrajectory], settings: &Settings) -> Result
         let other = trajs
             .iter()
             .find(|t| t.step[..n] != first.step[..n])
+            .copied()
             .unwrap_or(first);
         return Err(AnalysisError::Data {
             path: other.path.clone(),
@@ -417,26 +550,74 @@ fn analyse_md(alpha: f64, trajs: &[MdTrajectory], settings: &Settings) -> Result
             ),
         });
     }
-    let nu0_0 = first.nu0_initial;
-    let t_nu0: Vec<f64> = (0..n)
-        .map(|i| mean(&trajs.iter().map(|t| t.time[i]).collect::<Vec<_>>()) * nu0_0)
+    if m == 1 {
+        notes.push(
+            "one trajectory: no standard error between trajectories (errors are null, \"n/a\" \
+             in the table)"
+                .into(),
+        );
+    }
+
+    // Has the gas left the HCS? The rules of haff run's warning, on the same members.
+    let members: Vec<HcsMember> = trajs
+        .iter()
+        .map(|t| HcsMember {
+            source: &t.path,
+            time: &t.time,
+            ln_temperature: &t.ln_temperature,
+            tau: &t.tau,
+            homogeneity: t.homogeneity.as_ref().map(|h| HomogeneitySlices {
+                density_rms: &h.density_rms,
+                density_rms_ideal: &h.density_rms_ideal,
+                flow_energy_ratio: &h.flow_energy_ratio,
+                flow_energy_ratio_ideal: &h.flow_energy_ratio_ideal,
+            }),
+        })
         .collect();
-    let tau: Vec<f64> = (0..n)
-        .map(|i| mean(&trajs.iter().map(|t| t.tau[i]).collect::<Vec<_>>()))
-        .collect();
-    // The theory clock: c(t) = int 2 d D0_E(T(t')) dt' (E 39), (E 46), trapezoid.
+    let setup = HcsSetup {
+        alpha,
+        dim,
+        number_density: first.number_density,
+        contact_value: first.contact_value,
+        nu0_initial: first.nu0_initial,
+        settings: *settings,
+    };
+    let assessment = hcs::assess(&setup, &members)?;
+    notes.extend(assessment.notes.iter().cloned());
+    let (tau, t_nu0, bounds) = (&assessment.tau, &assessment.t_nu0, &assessment.bounds);
+    let cut_block = assessment.cut_block;
+    let usable = cut_block.unwrap_or(bounds.len());
+    if let (Some(h), Some(b)) = (&assessment.homogeneity, cut_block) {
+        let what = match (h.clustering, h.vortices) {
+            (true, true) => "clustering and vortices",
+            (true, false) => "clustering",
+            _ => "vortices",
+        };
+        notes.push(format!(
+            "{what} flagged from tau = {:.3} (t nu0(0) = {:.2}, block {b}); the D* window and \
+             the Haff fit are cut to the homogeneous period before it",
+            tau[bounds[b].0], t_nu0[bounds[b].0],
+        ));
+    } else if let Some(b) = assessment.homogeneity.as_ref().and_then(|h| h.end_block) {
+        notes.push(format!(
+            "the homogeneity flags fire from tau = {:.3} (block {b}); the D* window is NOT cut \
+             (--no-homogeneity-cut)",
+            tau[bounds[b].0]
+        ));
+    }
+
+    // The theory clock: c(t) = int 2 d D0_E(T(t')) dt' (E 39), (E 46), trapezoid; D0_E is
+    // proportional to sqrt(T) (E 32), so 2 d D0_E(T) = 2 d D0_E(1) exp(ln T / 2), finite for
+    // every T the file can hold.
     let clock: Vec<Vec<f64>> = trajs
         .iter()
         .map(|t| {
-            let norm = |temp: f64| {
-                reduced_slope_normalisation(t.number_density, temp, 1.0, 1.0, dim, t.contact_value)
-            };
+            let unit =
+                reduced_slope_normalisation(t.number_density, 1.0, 1.0, 1.0, dim, t.contact_value);
+            let norm = |i: usize| unit * (0.5 * t.ln_temperature[i]).exp();
             let mut c = vec![0.0; n];
             for i in 1..n {
-                c[i] = c[i - 1]
-                    + 0.5
-                        * (norm(t.temperature[i - 1]) + norm(t.temperature[i]))
-                        * (t.time[i] - t.time[i - 1]);
+                c[i] = c[i - 1] + 0.5 * (norm(i - 1) + norm(i)) * (t.time[i] - t.time[i - 1]);
             }
             c
         })
@@ -447,80 +628,17 @@ fn analyse_md(alpha: f64, trajs: &[MdTrajectory], settings: &Settings) -> Result
         y: trajs.iter().map(|t| t.msd[..n].to_vec()).collect(),
         clock,
     };
-    let bounds = block_bounds(&tau, settings.blocks);
-
-    // Homogeneity.
-    let with_h = trajs.iter().filter(|t| t.homogeneity.is_some()).count();
-    let homog: Option<HomogeneityReport> = if with_h == m {
-        let dens: Vec<Vec<f64>> = trajs
-            .iter()
-            .filter_map(|t| t.homogeneity.as_ref())
-            .map(|h| homogeneity::ratio_to_ideal(&h.density_rms[..n], &h.density_rms_ideal[..n]))
-            .collect();
-        let flow: Vec<Vec<f64>> = trajs
-            .iter()
-            .filter_map(|t| t.homogeneity.as_ref())
-            .map(|h| {
-                homogeneity::ratio_to_ideal(
-                    &h.flow_energy_ratio[..n],
-                    &h.flow_energy_ratio_ideal[..n],
-                )
-            })
-            .collect();
-        Some(homogeneity::analyse(
-            &dens,
-            &flow,
-            &bounds,
-            &tau,
-            &t_nu0,
-            &settings.homogeneity,
-        ))
-    } else {
-        if with_h > 0 {
-            warnings.push(format!(
-                "homogeneity was recorded in only {with_h} of {m} trajectories; not analysed"
-            ));
-        } else {
-            warnings.push("homogeneity not recorded; the homogeneous period is not checked".into());
-        }
-        None
-    };
-    let cut_block = homog
-        .as_ref()
-        .and_then(|h| h.end_block)
-        .filter(|_| settings.homogeneity_cut);
-    let usable = cut_block.unwrap_or(bounds.len());
-    if let Some(h) = &homog {
-        if let Some(b) = h.end_block {
-            let what = match (h.clustering, h.vortices) {
-                (true, true) => "clustering and vortices",
-                (true, false) => "clustering",
-                _ => "vortices",
-            };
-            warnings.push(format!(
-                "{what} flagged from tau = {:.3} (t nu0(0) = {:.2}, block {b}){}",
-                tau[bounds[b].0],
-                t_nu0[bounds[b].0],
-                if settings.homogeneity_cut {
-                    "; the D* window is cut to the homogeneous period before it"
-                } else {
-                    "; the D* window is NOT cut (--no-homogeneity-cut)"
-                }
-            ));
-        }
-    }
-
-    let slope_result = match slope::analyse(&ens, &bounds, usable, &settings.plateau, alpha) {
+    let slope_result = match slope::analyse(&ens, bounds, usable, &settings.plateau, alpha) {
         Ok(r) => Some(r),
         Err(AnalysisError::Insufficient { reason, .. }) => {
-            warnings.push(format!("D* not measured: {reason}"));
+            notes.push(format!("D* not measured: {reason}"));
             None
         }
         Err(e) => return Err(e),
     };
     if let Some(r) = &slope_result {
         if !r.plateau.found {
-            warnings.push(format!(
+            notes.push(format!(
                 "no block start passes the plateau test at significance {}; the best window (p = {:.3}) is used",
                 settings.plateau.significance, r.plateau.p_value
             ));
@@ -528,63 +646,71 @@ fn analyse_md(alpha: f64, trajs: &[MdTrajectory], settings: &Settings) -> Result
     }
     let curve = slope::curve(&ens, settings.curve_points);
 
-    // Haff's law.
-    let coolings: Vec<Cooling> = trajs
-        .iter()
-        .map(|t| Cooling {
-            time: &t.time[..n],
-            temperature: &t.temperature[..n],
-        })
-        .collect();
-    let fit_last = cut_block.map_or(n - 1, |b| bounds[b].0.max(2));
-    let haff_report: HaffReport = haff::analyse(
-        &coolings,
-        &HaffSetup {
-            alpha,
-            dim,
-            number_density: first.number_density,
-            contact_value: first.contact_value,
-            sigmas: settings.haff_sigmas,
-        },
-        &bounds,
-        &t_nu0,
-        &tau,
-        fit_last,
-        settings.curve_points,
-    );
-    if haff_report.departs {
-        warnings.push(format!(
-            "the cooling departs from Haff's law from tau = {:.3} (t nu0(0) = {:.2}){}",
-            haff_report.departure_tau.unwrap_or(f64::NAN),
-            haff_report.departure_t_nu0.unwrap_or(f64::NAN),
-            if haff_report
-                .departure_block
-                .is_some_and(|b| b + 4 >= bounds.len())
-            {
-                ": late in the run, the signature of the onset of clustering"
-            } else {
-                ""
+    // Haff's law: its failures are reported, never replaced by a number.
+    match &assessment.haff {
+        Ok(h) => {
+            if !h.failed_members.is_empty() {
+                let list: Vec<String> = h
+                    .failed_members
+                    .iter()
+                    .map(|f| format!("{}: {}", file_label(&trajs[f.member].path), f.reason))
+                    .collect();
+                notes.push(format!(
+                    "Haff fit failed for {} of {} trajectories, left out of the zeta* mean: {}",
+                    h.failed_members.len(),
+                    m,
+                    list.join("; ")
+                ));
             }
-        ));
+            if !h.running_fit_failures.is_empty() {
+                let mut who: Vec<usize> = h.running_fit_failures.iter().map(|f| f.member).collect();
+                who.sort_unstable();
+                who.dedup();
+                let f0 = &h.running_fit_failures[0];
+                notes.push(format!(
+                    "the running Haff fit failed in {} (trajectory, block) case(s), left out of \
+                     those blocks' departure test: trajectories {}; first: {} in block {}: {}",
+                    h.running_fit_failures.len(),
+                    who.iter()
+                        .map(|&j| file_label(&trajs[j].path))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    file_label(&trajs[f0.member].path),
+                    f0.block.map_or("-".into(), |b| b.to_string()),
+                    f0.reason
+                ));
+            }
+            if h.fitted_members == 1 && m > 1 {
+                notes.push(
+                    "zeta* from a single fitted trajectory: no standard error".to_string(),
+                );
+            }
+        }
+        Err(reason) => notes.push(format!("Haff's law not measured: {reason}")),
     }
 
-    // Error against cost.
+    // Error against cost. The cost of excluded (stopped) runs is not counted: the points
+    // are over the members used.
     let eq = first.equilibration_collisions_per_particle * first.n_particles as f64;
-    let known = trajs.iter().all(|t| t.cpu_seconds.is_some());
-    let (unit, member_costs): (&'static str, Vec<f64>) = if known {
-        (
-            "cpu_seconds",
-            trajs.iter().map(|t| t.cpu_seconds.unwrap_or(0.0)).collect(),
-        )
-    } else {
-        warnings.push(
-            "CPU seconds unknown (no summary.json beside the files naming them): cost in collisions"
-                .into(),
-        );
-        (
-            "collisions",
-            trajs.iter().map(|t| eq + t.step[n - 1] as f64).collect(),
-        )
+    let cpu: std::result::Result<Vec<f64>, String> = trajs
+        .iter()
+        .map(|t| {
+            t.cpu_seconds
+                .clone()
+                .map_err(|why| format!("{}: {why}", file_label(&t.path)))
+        })
+        .collect();
+    let (unit, member_costs): (&'static str, Vec<f64>) = match cpu {
+        Ok(c) => ("cpu_seconds", c),
+        Err(why) => {
+            notes.push(format!(
+                "CPU seconds unknown ({why}): cost in collisions (equilibration included)"
+            ));
+            (
+                "collisions",
+                trajs.iter().map(|t| eq + t.step[n - 1] as f64).collect(),
+            )
+        }
     };
     let cost = slope_result.as_ref().map(|r| {
         let vals = r.member_values.clone();
@@ -601,13 +727,16 @@ fn analyse_md(alpha: f64, trajs: &[MdTrajectory], settings: &Settings) -> Result
         };
         points.extend(slope_window_points(
             r,
-            &bounds,
+            bounds,
             &cost_at,
-            &tau,
+            tau,
             settings.plateau.min_blocks,
         ));
         cost_report(unit, &member_costs, points, settings, r.value)
     });
+    if let Some(why) = cost.as_ref().and_then(|c| c.law_not_fitted.as_ref()) {
+        notes.push(format!("cost law not fitted: {why}"));
+    }
 
     let d = slope_result.as_ref().map(|r| DStar {
         value: r.value,
@@ -616,42 +745,50 @@ fn analyse_md(alpha: f64, trajs: &[MdTrajectory], settings: &Settings) -> Result
         plateau_found: r.plateau.found,
         cut_to_homogeneous: cut_block.is_some(),
     });
-    let theory = d
+    report.theory = d
         .as_ref()
         .map(|d| theory_rows(d.value, d.std_error, alpha, dim))
         .unwrap_or_default();
-    Ok(GroupReport {
-        kind: Kind::Md,
-        method: "md_reduced_slope",
-        alpha,
-        dim: u32::from(dim),
-        files: trajs.iter().map(|t| path_string(&t.path)).collect(),
-        member_kind: "trajectories",
-        members: m,
-        samples: n,
-        n_particles: first.n_particles,
-        number_density: first.number_density,
-        packing_fraction: Some(first.packing_fraction),
-        contact_value: Some(first.contact_value),
-        nu0_initial: nu0_0,
-        bath: None,
-        primary_theory: DStarForm::FirstSonine.name(),
-        d_star: d,
-        theory,
-        slope: slope_result,
-        curve: Some(curve),
-        msd_line: None,
-        sine: None,
-        haff: Some(haff_report),
-        homogeneity: homog,
-        cost,
-        writer_d_star: None,
-        warnings,
-    })
+    report.samples = n;
+    report.d_star = d;
+    report.slope = slope_result;
+    report.curve = Some(curve);
+    report.hcs = Some(assessment.verdict());
+    report.haff = assessment.haff.ok();
+    report.homogeneity = assessment.homogeneity;
+    report.cost = cost;
+    report.notes = notes;
+    Ok(report)
+}
+
+/// The file name of a path, for notes.
+fn file_label(p: &std::path::Path) -> String {
+    p.file_name()
+        .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
 }
 
 fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = run.notes.clone();
+    let stopped = run
+        .outcome
+        .is_stop()
+        .then(|| file_outcome(&run.path, &run.outcome));
+    if let Some(s) = &stopped {
+        warnings.push(format!(
+            "the run stopped early ({}{}): analysed up to the stop (tau = {:.3}); its D* is \
+             that of a shorter run than the scene asked for",
+            s.outcome,
+            s.message.as_ref().map_or(String::new(), |m| format!(": {m}")),
+            run.tau[run.tau.len() - 1]
+        ));
+    }
+    if run.outcome == Outcome::Unknown {
+        warnings.push(
+            "the file has no /parameters@outcome (written before it was recorded): used as a \
+             completed run"
+                .into(),
+        );
+    }
     let dim = run.dim;
     let alpha = run.alpha;
     let n = run.tau.len();
@@ -666,20 +803,20 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
         .tagged_collisions_per_particle
         .as_ref()
         .map(|c| c[n - 1] * run.n_particles as f64);
-    let (unit, total): (&'static str, f64) = match (run.cpu_seconds, total_collisions) {
-        (Some(c), _) => ("cpu_seconds", c),
-        (None, Some(c)) => {
-            warnings.push(
-                "CPU seconds unknown (no summary.json beside the file naming it): cost in collisions"
-                    .into(),
-            );
+    let (unit, total): (&'static str, f64) = match (&run.cpu_seconds, total_collisions) {
+        (Ok(c), _) => ("cpu_seconds", *c),
+        (Err(why), Some(c)) => {
+            warnings.push(format!(
+                "CPU seconds unknown ({why}): cost in collisions of the tagged particles"
+            ));
             ("collisions", c)
         }
-        (None, None) => {
-            warnings.push(
-                "neither CPU seconds nor collision counts known: cost in tau x particles".into(),
-            );
-            ("collisions", run.tau[n - 1] * run.n_particles as f64)
+        (Err(why), None) => {
+            warnings.push(format!(
+                "CPU seconds unknown ({why}) and no observables/tagged_collisions_per_particle: \
+                 cost in tau x particles (unit \"tau_particles\", a proxy of the work, not a count)"
+            ));
+            ("tau_particles", run.tau[n - 1] * run.n_particles as f64)
         }
     };
     let member_costs = vec![total / run.replicas as f64; run.replicas];
@@ -720,7 +857,11 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
         writer_d_star: run
             .writer_d_star
             .map(|(value, std_error)| ValueError { value, std_error }),
-        warnings: Vec::new(),
+        hcs: None,
+        excluded: Vec::new(),
+        stopped,
+        outcome_unknown: usize::from(run.outcome == Outcome::Unknown),
+        notes: Vec::new(),
     };
     match &run.series {
         DsmcSeries::Msd(rows) => {
@@ -856,6 +997,9 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
     if let Some(d) = &report.d_star {
         report.theory = theory_rows(d.value, d.std_error, alpha, dim);
     }
-    report.warnings = warnings;
+    if let Some(why) = report.cost.as_ref().and_then(|c| c.law_not_fitted.as_ref()) {
+        warnings.push(format!("cost law not fitted: {why}"));
+    }
+    report.notes = warnings;
     Ok(report)
 }

@@ -156,9 +156,9 @@ pub fn member_points(
     out
 }
 
-/// Fits and checks the law on the member-subset points (`None` with fewer than two usable
-/// points). `significance` as in the plateau rule.
-pub fn fit_law(points: &[CostPoint], significance: f64) -> Option<CostLaw> {
+/// Fits and checks the law on the member-subset points. `Err` says why there is none (fewer
+/// than two usable points, no spread in cost). `significance` as in the plateau rule.
+pub fn fit_law(points: &[CostPoint], significance: f64) -> Result<CostLaw, String> {
     let pts: Vec<&CostPoint> = points
         .iter()
         .filter(|p| {
@@ -170,7 +170,11 @@ pub fn fit_law(points: &[CostPoint], significance: f64) -> Option<CostLaw> {
         })
         .collect();
     if pts.len() < 2 {
-        return None;
+        return Err(format!(
+            "{} member-subset point(s) with a positive cost and a finite positive standard \
+             error; the law needs at least 2 (at least 3 members)",
+            pts.len()
+        ));
     }
     let x: Vec<f64> = pts.iter().map(|p| p.cost.ln()).collect();
     let y: Vec<f64> = pts.iter().map(|p| p.std_error.ln()).collect();
@@ -189,11 +193,10 @@ pub fn fit_law(points: &[CostPoint], significance: f64) -> Option<CostLaw> {
     let chi2: f64 = (0..pts.len()).map(|i| w[i] * resid[i] * resid[i]).sum();
     let dof = pts.len() - 1;
     let p_value = chi2_sf(chi2, dof);
-    let (exponent, exponent_std_error) = match fit_line_weighted(&x, &y, &s) {
-        Some(f) => (f.slope, f.slope_std_error),
-        None => (f64::NAN, f64::NAN),
-    };
-    Some(CostLaw {
+    let f = fit_line_weighted(&x, &y, &s)
+        .ok_or_else(|| "the member-subset points have no spread in cost".to_string())?;
+    let (exponent, exponent_std_error) = (f.slope, f.slope_std_error);
+    Ok(CostLaw {
         exponent,
         exponent_std_error,
         exponent_deviation_std_errors: (exponent + 0.5) / exponent_std_error,

@@ -46,14 +46,18 @@ pub struct Indicator {
     pub threshold: f64,
     /// Per block: mean ratio to ideal over trajectories.
     pub value: Vec<f64>,
-    /// Per block: its standard error.
-    pub std_error: Vec<f64>,
+    /// Per block: its standard error (`None`: one trajectory, no error).
+    pub std_error: Vec<Option<f64>>,
     /// Per block: flagged.
     pub flagged: Vec<bool>,
     /// First flagged block.
     pub onset_block: Option<usize>,
     /// tau (E 36) at its start.
     pub onset_tau: Option<f64>,
+    /// t nu0(0) at its start.
+    pub onset_t_nu0: Option<f64>,
+    /// The block value at the onset.
+    pub onset_value: Option<f64>,
     /// Largest block value.
     pub max_value: f64,
 }
@@ -107,6 +111,8 @@ pub fn indicator(
         flagged: Vec::new(),
         onset_block: None,
         onset_tau: None,
+        onset_t_nu0: None,
+        onset_value: None,
         max_value: f64::NEG_INFINITY,
     };
     for (k, &b) in bounds.iter().enumerate() {
@@ -118,10 +124,15 @@ pub fn indicator(
             })
             .collect();
         let (m, se) = mean_and_std_error(&per);
-        let excess = if se.is_finite() { m - sigmas * se } else { m };
+        let se = se.is_finite().then_some(se);
+        let excess = match se {
+            Some(se) => m - sigmas * se,
+            None => m,
+        };
         let flagged = excess > threshold;
         if flagged && ind.onset_block.is_none() {
             ind.onset_block = Some(k);
+            ind.onset_value = Some(m);
         }
         ind.max_value = ind.max_value.max(m);
         ind.value.push(m);
@@ -131,18 +142,24 @@ pub fn indicator(
     ind
 }
 
-/// Ratio of a measured series to its ideal-gas reference (0/0 -> 1: no flow at all).
-pub fn ratio_to_ideal(measured: &[f64], ideal: &[f64]) -> Vec<f64> {
+/// Ratio of a measured series to its ideal-gas reference. The ideal values are positive for
+/// every grid the MD runner accepts (at least 2 cells per axis, at least one particle), so a
+/// non-positive or non-finite ideal value, or a non-finite ratio, is bad data: `Err` names
+/// the sample and the values.
+pub fn ratio_to_ideal(measured: &[f64], ideal: &[f64]) -> std::result::Result<Vec<f64>, String> {
     measured
         .iter()
         .zip(ideal)
-        .map(|(&m, &i)| {
-            if i > 0.0 {
-                m / i
-            } else if m == 0.0 {
-                1.0
+        .enumerate()
+        .map(|(k, (&m, &i))| {
+            let r = m / i;
+            if i > 0.0 && i.is_finite() && r.is_finite() {
+                Ok(r)
             } else {
-                f64::INFINITY
+                Err(format!(
+                    "sample {k}: measured {m} over ideal-gas value {i} is no finite ratio \
+                     (the ideal value must be positive)"
+                ))
             }
         })
         .collect()
@@ -161,6 +178,7 @@ pub fn analyse(
     let mut f = indicator(flow, bounds, rule.flow_threshold, rule.sigmas);
     for ind in [&mut d, &mut f] {
         ind.onset_tau = ind.onset_block.map(|b| tau[bounds[b].0]);
+        ind.onset_t_nu0 = ind.onset_block.map(|b| t_nu0[bounds[b].0]);
     }
     let end_block = match (d.onset_block, f.onset_block) {
         (Some(a), Some(b)) => Some(a.min(b)),

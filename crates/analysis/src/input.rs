@@ -6,15 +6,27 @@
 //! - MD (`/parameters@kind = "md"`), one file per (alpha, trajectory): parameters `dim`,
 //!   `n_particles`, `packing_fraction`, `number_density`, `alpha`, `trajectory`,
 //!   `trajectory_seed`, `contact_value` (g_e), `nu0_initial` (nu0 of (E 35) at T(0) = 1),
-//!   `equilibration_collisions_per_particle`; observables `temperature` (T(0) = 1) and `msd`
-//!   (sigma^2) are required, `tau` ((E 36)) and `homogeneity/*` are optional.
-//! - DSMC (no `kind` attribute; `/parameters@method` = "msd" or "sine"), one file per alpha:
-//!   parameters `alpha`, `dim`, `method`, `bath`, `n_particles`, `replicas`, `number_density`,
-//!   `nu0_initial`, and for the sine method `sine_reduced_wave_number` (k of (E 42));
-//!   observables `tau` and `msd/replicas` (reduced length^2, (E 36)) or
+//!   `equilibration_collisions_per_particle`, all required (a missing one is an error naming
+//!   the file and the attribute: none has a default that could pass for a measurement);
+//!   observables `temperature` (T(0) = 1) and `msd` (sigma^2) are required,
+//!   `ln_temperature` (`ln(T/T(0))`, exact where T underflows an f64; used instead of
+//!   `ln(temperature)` when present, and checked against it where T is a normal f64),
+//!   `tau` ((E 36)) and `homogeneity/*` are optional.
+//! - DSMC (`/parameters@kind = "dsmc"`, or older files without `kind` but with
+//!   `/parameters@method` = "msd" or "sine"), one file per alpha: parameters `alpha`, `dim`,
+//!   `method`, `bath`, `n_particles`, `replicas`, `number_density`, `nu0_initial`, and for the
+//!   sine method `sine_reduced_wave_number` (k of (E 42)), all required; optional
+//!   `sine_wave_number`, `fit_from_tau` and the writer's fit `d_star` with
+//!   `d_star_std_error`; observables `tau` and `msd/replicas` (reduced length^2, (E 36)) or
 //!   `sine/amplitude/replicas` (units of n0), `tagged_collisions_per_particle`.
+//! - Both: `/parameters@outcome` ("completed", or a typed stop "inelastic_collapse",
+//!   "no_progress", "resource_bound", with `outcome_message`; the file then holds the samples
+//!   up to the stop). Files written before the attribute existed have none: their outcome is
+//!   [`Outcome::Unknown`], reported in the group's notes, not an error.
 //! - `summary.json` beside the files, if present, for the CPU cost: per MD trajectory
-//!   `wall_seconds` (CPU seconds of a single-threaded job), per DSMC alpha `cpu_seconds`.
+//!   `wall_seconds` (CPU seconds of a single-threaded job), per DSMC alpha `cpu_seconds` (never
+//!   its `wall_seconds`, which is not CPU time). When the CPU time is not known, the reason is
+//!   kept ([`MdTrajectory::cpu_seconds`]) and the cost is counted in collisions.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -52,6 +64,83 @@ pub enum DsmcMethod {
     Msd,
     /// Decay of a sine perturbation (E 41)-(E 44).
     Sine,
+}
+
+/// The typed stops a run file may record in `/parameters@outcome`.
+pub const STOP_OUTCOMES: [&str; 3] = ["inelastic_collapse", "no_progress", "resource_bound"];
+
+/// How the run of a file ended (`/parameters@outcome`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// "completed": the run reached its end.
+    Completed,
+    /// A typed stop (one of [`STOP_OUTCOMES`]); the file holds the samples up to it.
+    Stopped {
+        /// The stop's name.
+        kind: String,
+        /// `/parameters@outcome_message`, if written.
+        message: Option<String>,
+    },
+    /// No `outcome` attribute (a file written before it existed).
+    Unknown,
+}
+
+impl Outcome {
+    /// "completed", the stop's name, or "unknown".
+    pub fn name(&self) -> &str {
+        match self {
+            Outcome::Completed => "completed",
+            Outcome::Stopped { kind, .. } => kind,
+            Outcome::Unknown => "unknown",
+        }
+    }
+
+    /// True for a typed stop.
+    pub fn is_stop(&self) -> bool {
+        matches!(self, Outcome::Stopped { .. })
+    }
+
+    /// The stop's message, if any.
+    pub fn message(&self) -> Option<&str> {
+        match self {
+            Outcome::Stopped { message, .. } => message.as_deref(),
+            _ => None,
+        }
+    }
+}
+
+/// Reads `/parameters@outcome` (and `outcome_message`).
+fn outcome_of(reader: &H5mdReader) -> Result<Outcome> {
+    match reader.parameter_str("outcome") {
+        Ok(o) if o == "completed" => Ok(Outcome::Completed),
+        Ok(o) if STOP_OUTCOMES.contains(&o.as_str()) => Ok(Outcome::Stopped {
+            kind: o,
+            message: opt(reader.parameter_str("outcome_message"))?,
+        }),
+        Ok(o) => Err(data_err(
+            reader.path(),
+            param_object("outcome"),
+            format!(
+                "unknown value {o:?} (allowed: \"completed\", {})",
+                STOP_OUTCOMES
+                    .iter()
+                    .map(|s| format!("{s:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )),
+        Err(H5mdError::NotFound { .. }) => Ok(Outcome::Unknown),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// An optional attribute: absent is `None`, any other failure (wrong type, ...) an error.
+fn opt<T>(r: std::result::Result<T, H5mdError>) -> Result<Option<T>> {
+    match r {
+        Ok(v) => Ok(Some(v)),
+        Err(H5mdError::NotFound { .. }) => Ok(None),
+        Err(e) => Err(e.into()),
+    }
 }
 
 /// The homogeneity series of one MD trajectory (Sec. IV of the paper; dimensionless), as
@@ -97,16 +186,23 @@ pub struct MdTrajectory {
     pub step: Vec<i64>,
     /// Real time since the switch-on, sigma sqrt(m/T(0)).
     pub time: Vec<f64>,
-    /// Granular temperature, T(0) = 1.
-    pub temperature: Vec<f64>,
+    /// `ln(T/T(0))` per sample: from `observables/ln_temperature` if the file has it (exact
+    /// where T underflows an f64), else `ln` of `observables/temperature`.
+    pub ln_temperature: Vec<f64>,
+    /// Which dataset `ln_temperature` came from: "ln_temperature" or "temperature".
+    pub temperature_source: &'static str,
     /// Mean-square displacement since the switch-on, sigma^2.
     pub msd: Vec<f64>,
     /// Reduced time tau (E 36) (from the file's `tau`, else integrated here from T).
     pub tau: Vec<f64>,
     /// Homogeneity indicators, if recorded.
     pub homogeneity: Option<HomogeneitySeries>,
-    /// CPU seconds of the trajectory's job (from summary.json), if known.
-    pub cpu_seconds: Option<f64>,
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// CPU seconds of the trajectory's job (from summary.json), or why they are not known.
+    pub cpu_seconds: std::result::Result<f64, String>,
+    /// Notes on the file (reported in its group's notes).
+    pub notes: Vec<String>,
 }
 
 /// The per-replica series of one DSMC file.
@@ -155,12 +251,17 @@ pub struct DsmcRun {
     pub tagged_collisions_per_particle: Option<Vec<f64>>,
     /// The replica series.
     pub series: DsmcSeries,
-    /// The D* and error the writer fitted (`/parameters@d_star`, `d_star_std_error`), if any.
+    /// The D* and error the writer fitted (`/parameters@d_star`, `d_star_std_error`), if both
+    /// are present and finite (otherwise a note says why it is not shown).
     pub writer_d_star: Option<(f64, f64)>,
     /// The writer's fit start (`fit_from_tau`), if any.
     pub fit_from_tau: Option<f64>,
-    /// CPU seconds of this alpha's run (summary.json), if known.
-    pub cpu_seconds: Option<f64>,
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// CPU seconds of this alpha's run (summary.json), or why they are not known.
+    pub cpu_seconds: std::result::Result<f64, String>,
+    /// Notes on the file (reported in its group's notes).
+    pub notes: Vec<String>,
 }
 
 /// All inputs, of one kind.
@@ -308,20 +409,30 @@ fn common_samples(
     Ok(n)
 }
 
+/// Largest difference between `observables/ln_temperature` and `ln` of
+/// `observables/temperature` accepted where T is a normal f64: both come from the same kinetic
+/// energy, so they agree to round-off (about 1e-15 relative in T); 1e-9 leaves a wide margin
+/// and still catches a series written in other units (e.g. the engine's rescaled T).
+pub const LN_TEMPERATURE_TOLERANCE: f64 = 1e-9;
+
 fn read_md(reader: &H5mdReader) -> Result<MdTrajectory> {
     let path = reader.path().to_path_buf();
     let temperature = scalar(reader, "temperature")?;
     let msd = scalar(reader, "msd")?;
     let mut n = common_samples(&path, "msd", &msd, &temperature)?;
-    let tau = match reader.observable("tau") {
-        Ok(_) => {
-            let s = scalar(reader, "tau")?;
-            n = n.min(common_samples(&path, "tau", &s, &temperature)?);
-            Some(s)
+    let optional = |name: &str, n: &mut usize| -> Result<Option<TimeSeries>> {
+        match reader.observable(name) {
+            Ok(_) => {
+                let s = scalar(reader, name)?;
+                *n = (*n).min(common_samples(&path, name, &s, &temperature)?);
+                Ok(Some(s))
+            }
+            Err(H5mdError::NotFound { .. }) => Ok(None),
+            Err(e) => Err(e.into()),
         }
-        Err(H5mdError::NotFound { .. }) => None,
-        Err(e) => return Err(e.into()),
     };
+    let tau = optional("tau", &mut n)?;
+    let ln_temperature = optional("ln_temperature", &mut n)?;
     let names = reader.observable_names()?;
     let homogeneity = if names.iter().any(|n| n == "homogeneity/density_rms") {
         let mut parts = Vec::new();
@@ -346,13 +457,57 @@ fn read_md(reader: &H5mdReader) -> Result<MdTrajectory> {
             format!("{n} sample(s); at least 3 are needed"),
         ));
     }
-    if let Some(i) = temperature.value[..n].iter().position(|&t| t <= 0.0) {
-        return Err(data_err(
-            &path,
-            "dataset /observables/temperature/value",
-            format!("non-positive temperature at sample {i}"),
-        ));
-    }
+    let temp = &temperature.value[..n];
+    let (ln_t, temperature_source) = match &ln_temperature {
+        Some(l) => {
+            let l = &l.value[..n];
+            if let Some(i) = temp.iter().position(|&t| t < 0.0) {
+                return Err(data_err(
+                    &path,
+                    "dataset /observables/temperature/value",
+                    format!("negative temperature {} at sample {i}", temp[i]),
+                ));
+            }
+            // Where T is a normal f64 its log must be ln T; where it is 0 or subnormal, ln T
+            // must lie below the normal range.
+            let ln_min = f64::MIN_POSITIVE.ln();
+            let bad = (0..n).find(|&i| {
+                if temp[i] >= f64::MIN_POSITIVE {
+                    (temp[i].ln() - l[i]).abs() > LN_TEMPERATURE_TOLERANCE
+                } else {
+                    l[i] > ln_min + LN_TEMPERATURE_TOLERANCE
+                }
+            });
+            if let Some(i) = bad {
+                return Err(data_err(
+                    &path,
+                    "dataset /observables/ln_temperature/value",
+                    format!(
+                        "sample {i}: ln T = {} but observables/temperature holds {} \
+                         (ln = {}); the two disagree by more than {LN_TEMPERATURE_TOLERANCE}",
+                        l[i],
+                        temp[i],
+                        temp[i].ln()
+                    ),
+                ));
+            }
+            (l.to_vec(), "ln_temperature")
+        }
+        None => {
+            if let Some(i) = temp.iter().position(|&t| t <= 0.0) {
+                return Err(data_err(
+                    &path,
+                    "dataset /observables/temperature/value",
+                    format!(
+                        "non-positive temperature {} at sample {i} (below the f64 range?), and \
+                         the file has no observables/ln_temperature to use instead",
+                        temp[i]
+                    ),
+                ));
+            }
+            (temp.iter().map(|t| t.ln()).collect(), "temperature")
+        }
+    };
     if temperature.time[..n].windows(2).any(|w| w[1] <= w[0]) {
         return Err(data_err(
             &path,
@@ -362,11 +517,26 @@ fn read_md(reader: &H5mdReader) -> Result<MdTrajectory> {
     }
     let dim = dim_of(reader)?;
     let number_density = reader.parameter_f64("number_density")?;
+    let contact_value = reader.parameter_f64("contact_value")?;
     let time = temperature.time[..n].to_vec();
-    let temp = temperature.value[..n].to_vec();
     let tau = match tau {
-        Some(s) => s.value[..n].to_vec(),
-        None => reduced_time(&time, &temp, number_density, dim),
+        Some(s) => {
+            let v = s.value[..n].to_vec();
+            if let Some(i) = v.windows(2).position(|w| w[1] <= w[0]) {
+                return Err(data_err(
+                    &path,
+                    "dataset /observables/tau/value",
+                    format!(
+                        "tau is not strictly increasing at sample {} ({} after {})",
+                        i + 1,
+                        v[i + 1],
+                        v[i]
+                    ),
+                ));
+            }
+            v
+        }
+        None => reduced_time(&time, &ln_t, number_density, contact_value, dim),
     };
     let homogeneity = homogeneity.map(|mut p| {
         let mut take = |i: usize| std::mem::take(&mut p[i])[..n].to_vec();
@@ -383,36 +553,45 @@ fn read_md(reader: &H5mdReader) -> Result<MdTrajectory> {
         n_particles: reader.parameter_i64("n_particles")?,
         packing_fraction: reader.parameter_f64("packing_fraction")?,
         number_density,
-        contact_value: reader.parameter_f64("contact_value")?,
+        contact_value,
         nu0_initial: reader.parameter_f64("nu0_initial")?,
         equilibration_collisions_per_particle: reader
-            .parameter_f64("equilibration_collisions_per_particle")
-            .unwrap_or(0.0),
+            .parameter_f64("equilibration_collisions_per_particle")?,
         trajectory: reader.parameter_i64("trajectory")?,
-        trajectory_seed: reader
-            .parameter_str("trajectory_seed")
-            .unwrap_or_else(|_| path.display().to_string()),
+        trajectory_seed: reader.parameter_str("trajectory_seed")?,
         step: temperature.step[..n].to_vec(),
         time,
-        temperature: temp,
+        ln_temperature: ln_t,
+        temperature_source,
         msd: msd.value[..n].to_vec(),
         tau,
         homogeneity,
-        cpu_seconds: None,
+        outcome: outcome_of(reader)?,
+        cpu_seconds: Err("not looked up".into()),
+        notes: Vec::new(),
         path,
     })
 }
 
-/// The reduced time (E 36), `tau = (1/2) int_0^t nu0(T(t')) dt'`, by the trapezoid rule over the
-/// samples, with nu0 of (E 35) (Boltzmann, as the MD writer records it). Dimensionless.
-pub fn reduced_time(time: &[f64], temperature: &[f64], number_density: f64, dim: Dim) -> Vec<f64> {
+/// The reduced time (E 36), `tau = (1/2) int_0^t g_e nu0(T(t')) dt'`, by the trapezoid rule
+/// in `sqrt(T)` over the samples, with nu0 of (E 35) times the contact value g_e, as the MD
+/// writer records `observables/tau`. `sqrt(T) = exp(ln T / 2)`, so a temperature below the
+/// f64 range still counts. Dimensionless.
+pub fn reduced_time(
+    time: &[f64],
+    ln_temperature: &[f64],
+    number_density: f64,
+    contact_value: f64,
+    dim: Dim,
+) -> Vec<f64> {
+    let half_nu_unit = 0.5 * contact_value * haff_theory::nu0(number_density, 1.0, 1.0, 1.0, dim);
     let mut tau = Vec::with_capacity(time.len());
     let mut acc = 0.0;
     for i in 0..time.len() {
         if i > 0 {
-            let nu_a = haff_theory::nu0(number_density, temperature[i - 1], 1.0, 1.0, dim);
-            let nu_b = haff_theory::nu0(number_density, temperature[i], 1.0, 1.0, dim);
-            acc += 0.25 * (nu_a + nu_b) * (time[i] - time[i - 1]);
+            let root_a = (0.5 * ln_temperature[i - 1]).exp();
+            let root_b = (0.5 * ln_temperature[i]).exp();
+            acc += 0.5 * half_nu_unit * (root_a + root_b) * (time[i] - time[i - 1]);
         }
         tau.push(acc);
     }
@@ -492,23 +671,42 @@ fn read_dsmc(reader: &H5mdReader) -> Result<DsmcRun> {
         DsmcMethod::Sine => DsmcSeries::Sine {
             amplitude: rows(&path, series_name, &s, n, replicas)?,
             k: reader.parameter_f64("sine_reduced_wave_number")?,
-            q: reader.parameter_f64("sine_wave_number").ok(),
+            q: opt(reader.parameter_f64("sine_wave_number"))?,
         },
     };
+    let mut notes = Vec::new();
     let writer_d_star = match (
-        reader.parameter_f64("d_star"),
-        reader.parameter_f64("d_star_std_error"),
+        opt(reader.parameter_f64("d_star"))?,
+        opt(reader.parameter_f64("d_star_std_error"))?,
     ) {
-        (Ok(v), Ok(e)) => Some((v, e)),
-        _ => None,
+        (Some(v), Some(e)) if v.is_finite() && e.is_finite() => Some((v, e)),
+        (Some(v), Some(e)) => {
+            notes.push(format!(
+                "the run's own D* fit (/parameters@d_star = {v}, d_star_std_error = {e}) is not \
+                 finite: not shown"
+            ));
+            None
+        }
+        (None, None) => None,
+        (v, e) => {
+            let missing = if v.is_none() {
+                "d_star"
+            } else {
+                "d_star_std_error"
+            };
+            notes.push(format!(
+                "the run's own D* fit is incomplete (attribute {missing} of group /parameters \
+                 not found): not shown"
+            ));
+            let _ = e;
+            None
+        }
     };
     Ok(DsmcRun {
         alpha: reader.parameter_f64("alpha")?,
         dim: dim_of(reader)?,
         method,
-        bath: reader
-            .parameter_str("bath")
-            .unwrap_or_else(|_| "first_sonine".into()),
+        bath: reader.parameter_str("bath")?,
         n_particles: reader.parameter_i64("n_particles")?,
         replicas,
         number_density: reader.parameter_f64("number_density")?,
@@ -518,23 +716,33 @@ fn read_dsmc(reader: &H5mdReader) -> Result<DsmcRun> {
         tagged_collisions_per_particle: collisions.map(|c| c[..n].to_vec()),
         series,
         writer_d_star,
-        fit_from_tau: reader.parameter_f64("fit_from_tau").ok(),
-        cpu_seconds: None,
+        fit_from_tau: opt(reader.parameter_f64("fit_from_tau"))?,
+        outcome: outcome_of(reader)?,
+        cpu_seconds: Err("not looked up".into()),
+        notes,
         path,
     })
 }
 
-/// The run summary beside a file, parsed, if there is one (`summary.json`).
+/// The run summary beside a file (`summary.json`), parsed: `Ok(None)` if there is none,
+/// `Err` with the reason if it cannot be read or parsed.
 fn summary_beside(
     path: &Path,
-    cache: &mut BTreeMap<PathBuf, Option<serde_json::Value>>,
-) -> Option<serde_json::Value> {
+    cache: &mut BTreeMap<PathBuf, std::result::Result<Option<serde_json::Value>, String>>,
+) -> std::result::Result<Option<serde_json::Value>, String> {
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     cache
         .entry(dir.clone())
         .or_insert_with(|| {
-            let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
-            serde_json::from_str(&text).ok()
+            let file = dir.join("summary.json");
+            let text = match std::fs::read_to_string(&file) {
+                Ok(t) => t,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+                Err(e) => return Err(format!("{}: cannot be read: {e}", file.display())),
+            };
+            serde_json::from_str(&text)
+                .map(Some)
+                .map_err(|e| format!("{}: not valid JSON: {e}", file.display()))
         })
         .clone()
 }
@@ -543,19 +751,38 @@ fn file_name(p: &Path) -> Option<String> {
     p.file_name().map(|n| n.to_string_lossy().into_owned())
 }
 
-/// Finds the summary entry of `path` in `list` (entries with a "file" field naming the file by
-/// path or by file name) and returns its `key` as a number.
-fn summary_seconds(list: Option<&serde_json::Value>, path: &Path, keys: &[&str]) -> Option<f64> {
-    let name = file_name(path)?;
-    let entry = list?.as_array()?.iter().find(|e| {
-        e.get("file")
-            .and_then(|f| f.as_str())
-            .and_then(|f| file_name(Path::new(f)))
-            .is_some_and(|f| f == name)
-    })?;
-    keys.iter()
-        .find_map(|k| entry.get(*k).and_then(|v| v.as_f64()))
-        .filter(|v| v.is_finite() && *v >= 0.0)
+/// Finds the entry of `path` in the summary's list `list_key` (entries with a "file" field
+/// naming the file by path or by file name) and returns its `key` as a number of seconds, or
+/// why it is not known.
+fn summary_seconds(
+    summary: std::result::Result<Option<serde_json::Value>, String>,
+    list_key: &str,
+    path: &Path,
+    key: &str,
+) -> std::result::Result<f64, String> {
+    let summary = summary?.ok_or_else(|| "no summary.json beside the file".to_string())?;
+    let name = file_name(path).ok_or_else(|| "the file has no name".to_string())?;
+    let entry = summary
+        .get(list_key)
+        .and_then(|l| l.as_array())
+        .and_then(|l| {
+            l.iter().find(|e| {
+                e.get("file")
+                    .and_then(|f| f.as_str())
+                    .and_then(|f| file_name(Path::new(f)))
+                    .is_some_and(|f| f == name)
+            })
+        })
+        .ok_or_else(|| format!("summary.json has no entry for {name} in {list_key:?}"))?;
+    match entry.get(key) {
+        Some(v) => match v.as_f64() {
+            Some(s) if s.is_finite() && s >= 0.0 => Ok(s),
+            _ => Err(format!(
+                "summary.json: {key} of {name} is {v} (not measured, or not a time)"
+            )),
+        },
+        None => Err(format!("summary.json: no {key} for {name}")),
+    }
 }
 
 fn mismatch(
@@ -617,21 +844,13 @@ pub fn load(paths: &[PathBuf]) -> Result<Inputs> {
             Kind::Md => {
                 let mut t = read_md(&reader)?;
                 let summary = summary_beside(file, &mut summaries);
-                t.cpu_seconds = summary_seconds(
-                    summary.as_ref().and_then(|s| s.get("trajectories")),
-                    file,
-                    &["wall_seconds"],
-                );
+                t.cpu_seconds = summary_seconds(summary, "trajectories", file, "wall_seconds");
                 md.push(t);
             }
             Kind::Dsmc => {
                 let mut r = read_dsmc(&reader)?;
                 let summary = summary_beside(file, &mut summaries);
-                r.cpu_seconds = summary_seconds(
-                    summary.as_ref().and_then(|s| s.get("results")),
-                    file,
-                    &["cpu_seconds", "wall_seconds"],
-                );
+                r.cpu_seconds = summary_seconds(summary, "results", file, "cpu_seconds");
                 dsmc.push(r);
             }
         }

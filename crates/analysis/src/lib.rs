@@ -24,7 +24,9 @@
 pub mod analysis;
 pub mod cost;
 pub mod error;
+pub mod finite;
 pub mod haff;
+pub mod hcs;
 pub mod homogeneity;
 pub mod input;
 pub mod plateau;

@@ -15,7 +15,16 @@ fn num(x: f64, prec: usize) -> String {
     opt(Some(x), prec)
 }
 
-/// JSON (pretty-printed; non-finite numbers become `null`).
+/// A standard error, "n/a" where there is none (one member).
+fn err(v: Option<f64>, prec: usize) -> String {
+    match v {
+        Some(x) if x.is_finite() => format!("{x:.prec$}"),
+        _ => "n/a".into(),
+    }
+}
+
+/// JSON (pretty-printed). Unknown numbers are `null` with a note saying why; a non-finite
+/// number (none is expected) is `null` too and listed in `non_finite_fields`.
 pub fn to_json(report: &Report) -> serde_json::Result<String> {
     serde_json::to_string_pretty(report).map(|s| s + "\n")
 }
@@ -61,6 +70,12 @@ pub const CSV_COLUMNS: &[&str] = &[
     "cost_exponent_std_error",
     "target_std_error",
     "target_cost",
+    "haff_fitted_members",
+    "haff_failed_members",
+    "left_hcs",
+    "excluded_files",
+    "stopped_early",
+    "notes",
 ];
 
 fn csv_field(s: String) -> String {
@@ -78,7 +93,9 @@ fn csv_num(v: Option<f64>) -> String {
     }
 }
 
-/// CSV: a header and one row per group (empty cells where a quantity does not apply).
+/// CSV: a header and one row per group. An empty cell is a quantity that does not apply or
+/// is not known (e.g. a standard error with one member); the last column, `notes`, says why
+/// (the group's notes and HCS warnings, joined by " | ").
 pub fn to_csv(report: &Report) -> String {
     let mut out = CSV_COLUMNS.join(",");
     out.push('\n');
@@ -117,7 +134,7 @@ pub fn to_csv(report: &Report) -> String {
         row.push(csv_num(g.sine.as_ref().map(|s| s.r_squared)));
         let h = g.haff.as_ref();
         row.push(csv_num(h.map(|h| h.zeta_star)));
-        row.push(csv_num(h.map(|h| h.zeta_star_std_error)));
+        row.push(csv_num(h.and_then(|h| h.zeta_star_std_error)));
         row.push(csv_num(h.map(|h| h.zeta_star_theory)));
         row.push(csv_num(h.map(|h| h.max_deviation_from_theory)));
         row.push(csv_num(h.and_then(|h| h.departure_tau)));
@@ -131,6 +148,16 @@ pub fn to_csv(report: &Report) -> String {
         row.push(csv_num(c.and_then(|c| c.law).map(|l| l.exponent_std_error)));
         row.push(csv_num(c.and_then(|c| c.target).map(|t| t.std_error)));
         row.push(csv_num(c.and_then(|c| c.target).map(|t| t.cost)));
+        row.push(h.map_or(String::new(), |h| h.fitted_members.to_string()));
+        row.push(h.map_or(String::new(), |h| h.failed_members.len().to_string()));
+        row.push(g.hcs.as_ref().map_or(String::new(), |v| v.left_hcs.to_string()));
+        row.push(g.excluded.len().to_string());
+        row.push(g.stopped.as_ref().map_or(String::new(), |s| s.outcome.clone()));
+        let mut notes: Vec<&str> = g.notes.iter().map(String::as_str).collect();
+        if let Some(v) = &g.hcs {
+            notes.extend(v.warnings.iter().map(String::as_str));
+        }
+        row.push(notes.join(" | "));
         let row: Vec<String> = row.into_iter().map(csv_field).collect();
         out.push_str(&row.join(","));
         out.push('\n');
@@ -162,7 +189,7 @@ fn group_table(g: &GroupReport, out: &mut String) {
                 out,
                 "D* = {} +- {} ({}); window tau {} .. {} (t nu0(0) {} .. {}){}{}",
                 num(d.value, 5),
-                num(d.std_error, 5),
+                err(Some(d.std_error), 5),
                 if g.sine.is_some() {
                     "jackknife standard error over replicas".to_string()
                 } else {
@@ -245,17 +272,20 @@ fn group_table(g: &GroupReport, out: &mut String) {
     if let Some(h) = &g.haff {
         let _ = writeln!(
             out,
-            "Haff: zeta* = {} +- {} (theory {}, {}% = {} se); max |T/T_theory - 1| = {} at t nu0(0) = {}; {}",
+            "Haff: zeta* = {} +- {} (theory {}, {}% = {} se; {} of {} trajectories fitted); max |T/T_theory - 1| = {} at t nu0(0) = {}; {}",
             num(h.zeta_star, 5),
-            num(h.zeta_star_std_error, 5),
+            err(h.zeta_star_std_error, 5),
             num(h.zeta_star_theory, 5),
             opt(h.deviation_percent, 2),
             opt(h.deviation_std_errors, 1),
+            h.fitted_members,
+            h.members,
             num(h.max_deviation_from_theory, 4),
             num(h.max_deviation_t_nu0, 1),
-            match h.departure_tau {
-                Some(t) => format!("DEPARTS from Haff's law from tau = {t:.3}"),
-                None => format!("no departure (running fit, {} se)", h.departure_sigmas),
+            match (h.departs, h.departure_tau) {
+                (Some(true), Some(t)) => format!("DEPARTS from Haff's law from tau = {t:.3}"),
+                (None, _) => "departure not tested".into(),
+                _ => format!("no departure (running fit, {} se)", h.departure_sigmas),
             }
         );
     }
@@ -338,7 +368,30 @@ fn group_table(g: &GroupReport, out: &mut String) {
             );
         }
     }
-    for w in &g.warnings {
+    if let Some(v) = &g.hcs {
+        for w in &v.warnings {
+            let _ = writeln!(out, "  HCS WARNING: {w}");
+        }
+    }
+    for f in &g.excluded {
+        let _ = writeln!(
+            out,
+            "  excluded (stopped early: {}{}): {}",
+            f.outcome,
+            f.message.as_ref().map_or(String::new(), |m| format!(": {m}")),
+            f.file
+        );
+    }
+    if let Some(f) = &g.stopped {
+        let _ = writeln!(
+            out,
+            "  STOPPED EARLY ({}{}), analysed up to the stop: {}",
+            f.outcome,
+            f.message.as_ref().map_or(String::new(), |m| format!(": {m}")),
+            f.file
+        );
+    }
+    for w in &g.notes {
         let _ = writeln!(out, "  note: {w}");
     }
     out.push('\n');
@@ -364,6 +417,14 @@ pub fn to_table(report: &Report) -> String {
     );
     for g in &report.groups {
         group_table(g, &mut out);
+    }
+    if !report.non_finite_fields.is_empty() {
+        let _ = writeln!(
+            out,
+            "note: {} number(s) are not finite (shown as \"-\"): {}",
+            report.non_finite_fields.len(),
+            report.non_finite_fields.join(", ")
+        );
     }
     out
 }

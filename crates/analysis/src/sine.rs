@@ -241,11 +241,27 @@ pub fn analyse(
     let bounds = block_bounds(tau, blocks);
     let mut values = Vec::new();
     let mut errors = Vec::new();
-    for &b in &bounds {
-        let v = block_d_star(input, &a, b).unwrap_or(f64::NAN);
-        let l: Option<Vec<f64>> = loo.iter().map(|la| block_d_star(input, la, b)).collect();
+    // Within the signal-to-noise window every mean and leave-one-out amplitude is positive,
+    // so these fits succeed; should one not, the analysis says so instead of using a number.
+    for (k, &b) in bounds.iter().enumerate() {
+        let v = block_d_star(input, &a, b).ok_or_else(|| {
+            insufficient(format!(
+                "the local decay rate of block {k} (samples {}..{}) cannot be fitted",
+                b.0, b.1
+            ))
+        })?;
+        let l: Vec<f64> = loo
+            .iter()
+            .map(|la| block_d_star(input, la, b))
+            .collect::<Option<_>>()
+            .ok_or_else(|| {
+                insufficient(format!(
+                    "a leave-one-out decay rate of block {k} (samples {}..{}) cannot be fitted",
+                    b.0, b.1
+                ))
+            })?;
         values.push(v);
-        errors.push(l.map_or(f64::NAN, |l| jackknife_std_error(&l)));
+        errors.push(jackknife_std_error(&l));
     }
     let centres: Vec<f64> = bounds
         .iter()
@@ -259,8 +275,14 @@ pub fn analyse(
         .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
     let loo_d: Vec<f64> = loo
         .iter()
-        .map(|la| fit_d_star(input, la, &sigma, window).map_or(f64::NAN, |x| x.0))
-        .collect();
+        .map(|la| fit_d_star(input, la, &sigma, window).map(|x| x.0))
+        .collect::<Option<_>>()
+        .ok_or_else(|| insufficient("a leave-one-out fit of ln(amplitude) failed".into()))?;
+    if fit.dof == 0 {
+        return Err(insufficient(
+            "the fit window holds 2 samples: no chi-squared per degree of freedom".into(),
+        ));
+    }
     let unit = sine_decay_rate(1.0, input.k, input.dim);
     let d_se = jackknife_std_error(&loo_d);
     let span = |(s, e): (usize, usize)| Span {

@@ -113,8 +113,8 @@ pub struct Curve {
     pub t_nu0: Vec<f64>,
     /// Mean slope over the members.
     pub value: Vec<f64>,
-    /// Standard error between the members.
-    pub std_error: Vec<f64>,
+    /// Standard error between the members (`None`: one member).
+    pub std_error: Vec<Option<f64>>,
 }
 
 /// The D* found on the plateau.
@@ -222,7 +222,7 @@ pub fn curve(ens: &Ensemble, points: usize) -> Curve {
         c.tau.push(0.5 * (ens.tau[s] + ens.tau[e]));
         c.t_nu0.push(0.5 * (ens.t_nu0[s] + ens.t_nu0[e]));
         c.value.push(m);
-        c.std_error.push(se);
+        c.std_error.push(se.is_finite().then_some(se));
     }
     c
 }

@@ -20,6 +20,7 @@ struct Synthetic {
     time: Vec<f64>,
     tau: Vec<f64>,
     t_nu0: Vec<f64>,
+    /// ln T per trajectory and sample.
     temps: Vec<Vec<f64>>,
 }
 
@@ -53,7 +54,7 @@ fn synthetic(
                         Some(tc) if ta > tc => 1.0 + 0.1 * ((ta - tc) / (tau_end - tc)).powi(2),
                         _ => 1.0,
                     };
-                    haff.temperature(t) * walk.exp() * late
+                    haff.temperature(t).ln() + walk + late.ln()
                 })
                 .collect()
         })
@@ -72,7 +73,7 @@ fn run(s: &Synthetic) -> haff::HaffReport {
         .iter()
         .map(|t| Cooling {
             time: &s.time,
-            temperature: t,
+            ln_temperature: t,
         })
         .collect();
     let bounds = block_bounds(&s.tau, 20);
@@ -91,6 +92,7 @@ fn run(s: &Synthetic) -> haff::HaffReport {
         s.tau.len() - 1,
         50,
     )
+    .expect("Haff analysis")
 }
 
 #[test]
@@ -99,20 +101,22 @@ fn haff_curve_with_noise_gives_zeta_star_within_error() {
     for seed in 0..5 {
         let r = run(&synthetic(20, 0.002, None, seed));
         eprintln!(
-            "seed {seed}: zeta* = {:.5} +- {:.5} (theory {theory:.5}), max dev {:.4}, departs {}",
-            r.zeta_star, r.zeta_star_std_error, r.max_deviation_from_theory, r.departs
+            "seed {seed}: zeta* = {:.5} +- {:.5} (theory {theory:.5}), max dev {:.4}, departs {:?}",
+            r.zeta_star,
+            r.zeta_star_std_error.unwrap(),
+            r.max_deviation_from_theory,
+            r.departs
         );
-        assert!(
-            (r.zeta_star - theory).abs() < 3.0 * r.zeta_star_std_error,
-            "seed {seed}: {r:?}"
-        );
-        assert!(
-            r.zeta_star_std_error < 0.01 * theory,
-            "seed {seed}: error {}",
-            r.zeta_star_std_error
-        );
+        let se = r.zeta_star_std_error.expect("20 trajectories: a standard error");
+        assert!((r.zeta_star - theory).abs() < 3.0 * se, "seed {seed}: {r:?}");
+        assert!(se < 0.01 * theory, "seed {seed}: error {se}");
         assert!((r.zeta_star_theory - theory).abs() < 1e-15);
-        assert!(!r.departs, "seed {seed}: false departure: {:?}", r.blocks);
+        assert_eq!(
+            r.departs,
+            Some(false),
+            "seed {seed}: false departure: {:?}",
+            r.blocks
+        );
         // The mean of 20 walks of 400 steps of 0.002: about 0.04/sqrt(20) = 0.009 at the end.
         assert!(
             r.max_deviation_from_theory < 0.05,
@@ -135,11 +139,12 @@ fn late_departure_is_flagged_late() {
     for seed in 0..5 {
         let r = run(&synthetic(20, 0.002, Some(15.0), 100 + seed));
         eprintln!(
-            "seed {seed}: departs {} from tau = {:?}, zeta* = {:.5}",
+            "seed {seed}: departs {:?} from tau = {:?}, zeta* = {:.5}",
             r.departs, r.departure_tau, r.zeta_star
         );
-        assert!(
+        assert_eq!(
             r.departs,
+            Some(true),
             "seed {seed}: departure not flagged: {:?}",
             r.blocks
         );
@@ -151,7 +156,7 @@ fn late_departure_is_flagged_late() {
         // The fit stops at the departure, so zeta* is still that of Haff's law.
         let theory = zeta_star(ALPHA, Dim::Two);
         assert!(
-            (r.zeta_star - theory).abs() < 3.0 * r.zeta_star_std_error,
+            (r.zeta_star - theory).abs() < 3.0 * r.zeta_star_std_error.unwrap(),
             "seed {seed}: {}",
             r.zeta_star
         );

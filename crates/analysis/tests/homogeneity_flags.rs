@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use glam::DVec2;
 use haff_analysis::analysis::{analyse, Settings};
 use haff_analysis::homogeneity::{self, HomogeneityRule};
-use haff_analysis::input::{HomogeneitySeries, Inputs, MdTrajectory};
+use haff_analysis::input::{HomogeneitySeries, Inputs, MdTrajectory, Outcome};
 use haff_analysis::plateau::block_bounds;
 use haff_md::observables::CoarseGrid;
 use haff_md::Vector;
@@ -151,7 +151,7 @@ fn md_trajectory(index: i64, d_star: f64, cluster_tau: Option<f64>, seed: u64) -
     let mut rng = common::rng(seed);
     let tau: Vec<f64> = (0..=300).map(|i| i as f64 * 0.1).collect();
     let time: Vec<f64> = tau.iter().map(|&t| haff.time(t)).collect();
-    let temperature: Vec<f64> = time.iter().map(|&t| haff.temperature(t)).collect();
+    let ln_temperature: Vec<f64> = time.iter().map(|&t| haff.temperature(t).ln()).collect();
     let mut msd = vec![0.0];
     for i in 1..time.len() {
         let rate = |t: f64| {
@@ -186,7 +186,8 @@ fn md_trajectory(index: i64, d_star: f64, cluster_tau: Option<f64>, seed: u64) -
         trajectory_seed: index.to_string(),
         step: (0..tau.len() as i64).collect(),
         time,
-        temperature,
+        ln_temperature,
+        temperature_source: "temperature",
         msd,
         tau: tau.clone(),
         homogeneity: Some(HomogeneitySeries {
@@ -195,7 +196,9 @@ fn md_trajectory(index: i64, d_star: f64, cluster_tau: Option<f64>, seed: u64) -
             flow_energy_ratio_ideal: vec![0.01; tau.len()],
             flow_energy_ratio: flow,
         }),
-        cpu_seconds: Some(10.0),
+        outcome: Outcome::Completed,
+        cpu_seconds: Ok(10.0),
+        notes: Vec::new(),
     }
 }
 
@@ -234,11 +237,11 @@ fn md_window_is_cut_to_the_homogeneous_period() {
                 d.window.tau_end
             );
             assert!(
-                g.warnings
+                g.notes
                     .iter()
                     .any(|w| w.contains("clustering") && w.contains("cut")),
                 "{:?}",
-                g.warnings
+                g.notes
             );
         } else {
             assert!((d.window.tau_end - 30.0).abs() < 1e-9);

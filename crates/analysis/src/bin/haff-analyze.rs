@@ -139,11 +139,23 @@ fn run() -> Result<()> {
             }
         }
     }
-    for g in &report.groups {
-        if matches!(args.format, Format::Json | Format::Csv) || args.output.is_some() {
-            for w in &g.warnings {
+    if matches!(args.format, Format::Json | Format::Csv) || args.output.is_some() {
+        for g in &report.groups {
+            if let Some(v) = &g.hcs {
+                for w in &v.warnings {
+                    eprintln!("haff-analyze: HCS warning: {w}");
+                }
+            }
+            for w in &g.notes {
                 eprintln!("haff-analyze: alpha = {}: {w}", g.alpha);
             }
+        }
+        if !report.non_finite_fields.is_empty() {
+            eprintln!(
+                "haff-analyze: {} number(s) are not finite (null in JSON, empty in CSV): {}",
+                report.non_finite_fields.len(),
+                report.non_finite_fields.join(", ")
+            );
         }
     }
     Ok(())
