@@ -277,7 +277,7 @@ fn group_table(g: &GroupReport, out: &mut String) {
             err(h.zeta_star_std_error, 5),
             num(h.zeta_star_theory, 5),
             opt(h.deviation_percent, 2),
-            opt(h.deviation_std_errors, 1),
+            err(h.deviation_std_errors, 1),
             h.fitted_members,
             h.members,
             num(h.max_deviation_from_theory, 4),

@@ -263,6 +263,13 @@ pub fn analyse(
         values.push(v);
         errors.push(jackknife_std_error(&l));
     }
+    if let Some(k) = errors.iter().position(|e| !(e.is_finite() && *e > 0.0)) {
+        return Err(insufficient(format!(
+            "block {k}: jackknife error {} of the local decay rate; the plateau test needs a \
+             positive scatter between replicas in every block",
+            errors[k]
+        )));
+    }
     let centres: Vec<f64> = bounds
         .iter()
         .map(|&(s, e)| 0.5 * (input.tau[s] + input.tau[e]))

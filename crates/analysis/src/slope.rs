@@ -173,6 +173,16 @@ pub fn analyse(
             ),
         });
     }
+    if let Some(b) = err[..usable].iter().position(|e| !(e.is_finite() && *e > 0.0)) {
+        return Err(AnalysisError::Insufficient {
+            alpha,
+            reason: format!(
+                "block {b}: standard error {} between the members; the plateau test needs a \
+                 positive scatter in every block",
+                err[b]
+            ),
+        });
+    }
     let centres: Vec<f64> = bounds[..usable]
         .iter()
         .map(|&(s, e)| 0.5 * (ens.tau[s] + ens.tau[e]))
