@@ -681,9 +681,7 @@ fn analyse_md(alpha: f64, all: &[MdTrajectory], settings: &Settings) -> Result<G
                 ));
             }
             if h.fitted_members == 1 && m > 1 {
-                notes.push(
-                    "zeta* from a single fitted trajectory: no standard error".to_string(),
-                );
+                notes.push("zeta* from a single fitted trajectory: no standard error".to_string());
             }
         }
         Err(reason) => notes.push(format!("Haff's law not measured: {reason}")),
@@ -763,8 +761,10 @@ fn analyse_md(alpha: f64, all: &[MdTrajectory], settings: &Settings) -> Result<G
 
 /// The file name of a path, for notes.
 fn file_label(p: &std::path::Path) -> String {
-    p.file_name()
-        .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
+    p.file_name().map_or_else(
+        || p.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
 }
 
 fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
@@ -778,7 +778,9 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
             "the run stopped early ({}{}): analysed up to the stop (tau = {:.3}); its D* is \
              that of a shorter run than the scene asked for",
             s.outcome,
-            s.message.as_ref().map_or(String::new(), |m| format!(": {m}")),
+            s.message
+                .as_ref()
+                .map_or(String::new(), |m| format!(": {m}")),
             run.tau[run.tau.len() - 1]
         ));
     }

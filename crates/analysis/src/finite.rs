@@ -144,7 +144,12 @@ impl<'a> ser::Serializer for &'a mut Finder {
     fn serialize_unit_struct(self, _: &'static str) -> Result<(), FindError> {
         Ok(())
     }
-    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> Result<(), FindError> {
+    fn serialize_unit_variant(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+    ) -> Result<(), FindError> {
         Ok(())
     }
     fn serialize_newtype_struct<T: Serialize + ?Sized>(
@@ -173,7 +178,11 @@ impl<'a> ser::Serializer for &'a mut Finder {
     fn serialize_tuple(self, len: usize) -> Result<Compound<'a>, FindError> {
         self.serialize_seq(Some(len))
     }
-    fn serialize_tuple_struct(self, _: &'static str, len: usize) -> Result<Compound<'a>, FindError> {
+    fn serialize_tuple_struct(
+        self,
+        _: &'static str,
+        len: usize,
+    ) -> Result<Compound<'a>, FindError> {
         self.serialize_seq(Some(len))
     }
     fn serialize_tuple_variant(
@@ -271,7 +280,10 @@ impl ser::SerializeMap for Compound<'_> {
         Ok(())
     }
     fn serialize_value<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), FindError> {
-        let key = self.key.take().unwrap_or_else(|| format!("[{}]", self.index));
+        let key = self
+            .key
+            .take()
+            .unwrap_or_else(|| format!("[{}]", self.index));
         self.finder.within(key, value)
     }
     fn end(self) -> Result<(), FindError> {

@@ -50,9 +50,17 @@
 //! block is flagged when `|z| > k` (default `k = 3`): under Haff's law each block is then a
 //! false alarm with probability `P(|Z| > k) = 0.27 %` at `k = 3`, whatever the number of
 //! trajectories. Residuals below [`RESOLUTION`] are never flagged. The cooling departs from
-//! Haff's law at the first flagged block that is followed by another flagged block, or is the
-//! last block (a persistent departure). The test needs at least two trajectories; with fewer it
-//! is reported as not made ([`HaffReport::departs`] is `None`), never as "no departure".
+//! Haff's law at the first flagged block whose next [`PERSISTENCE`] = 2 blocks are flagged
+//! too, with residuals of the same sign (blocks past the end of the run count as flagged): a
+//! persistent departure in one direction. Successive block residuals of one run are strongly
+//! correlated (the fluctuations of ln T accumulate like a random walk), so a flagged block is
+//! often followed by another; requiring two more keeps the false departures of a run that
+//! follows Haff's law rare: 4 in 400 ensembles of 6 trajectories with 18 tested blocks
+//! (`tests/hcs_assess.rs`; 3 of them a flag of the last block alone, the price of seeing a
+//! departure that begins at the end of a run), against 6 with one confirming block. Each block
+//! alone is a false alarm with probability `P(|Z| > k)`. The test needs at least
+//! two trajectories; with fewer it is reported as not made ([`HaffReport::departs`] is
+//! `None`), never as "no departure".
 //!
 //! How much: with the final fit (which stops at the departure), `<T/T_fit> - 1` over the
 //! departure block ([`HaffReport::excess_at_departure`]) and at the last sample
@@ -63,6 +71,11 @@ use haff_theory::{nu0, zeta_star, Dim, HaffCooling};
 
 use crate::error::{AnalysisError, Result};
 use crate::stats::{mean, mean_and_std_error, t_to_z};
+
+/// Blocks after a flagged block that must be flagged too, with a residual of the same sign,
+/// for a departure (blocks past the end of the run count as flagged, so that a departure in
+/// the last blocks is reported).
+pub const PERSISTENCE: usize = 2;
 
 /// Relative deviations of T below this are never flagged: they are below the accuracy of the
 /// engine's energy accounting (the bound on the energy drift of an elastic run is
@@ -116,9 +129,7 @@ impl HaffLine {
         for i in 0..=last {
             let (t, l) = (c.time[i], c.ln_temperature[i]);
             if !(t.is_finite() && l.is_finite()) {
-                return Err(format!(
-                    "sample {i}: time {t} or ln T {l} is not finite"
-                ));
+                return Err(format!("sample {i}: time {t} or ln T {l} is not finite"));
             }
             // u = sqrt(T), v = t sqrt(T).
             let u = (0.5 * l).exp();
@@ -145,7 +156,9 @@ impl HaffLine {
         let a = (su * svv - sv * suv) / det;
         let slope = (suu * sv - suv * su) / det;
         if !(a.is_finite() && slope.is_finite()) {
-            return Err(format!("the fitted line is not finite (a = {a}, c = {slope})"));
+            return Err(format!(
+                "the fitted line is not finite (a = {a}, c = {slope})"
+            ));
         }
         if a <= 0.0 {
             return Err(format!(
@@ -291,7 +304,7 @@ fn log_mean_exp(l: &[f64]) -> (f64, Option<f64>) {
     let scaled: Vec<f64> = l.iter().map(|v| (v - lmax).exp()).collect();
     let (m, se) = mean_and_std_error(&scaled);
     let scale = lmax.exp();
-    (lmax + m.ln(), se.is_finite().then(|| se * scale))
+    (lmax + m.ln(), se.is_finite().then_some(se * scale))
 }
 
 fn std_error(v: &[f64]) -> (f64, Option<f64>) {
@@ -326,12 +339,59 @@ pub fn analyse(
     // ln T_theory(t) = -2 ln(1 + zeta0 t / 2) (E 9), T(0) = 1.
     let ln_theory = |t: f64| -2.0 * (0.5 * theory.zeta0() * t).ln_1p();
 
+    // A member with a non-finite or missing sample is left out of everything.
+    let mut failed_members = Vec::new();
+    let valid: Vec<bool> = members
+        .iter()
+        .enumerate()
+        .map(|(j, c)| {
+            let bad = if c.time.len() < n || c.ln_temperature.len() < n {
+                Some(format!(
+                    "{} times and {} ln T values for {n} samples",
+                    c.time.len(),
+                    c.ln_temperature.len()
+                ))
+            } else {
+                (0..n)
+                    .find(|&i| !(c.time[i].is_finite() && c.ln_temperature[i].is_finite()))
+                    .map(|i| {
+                        format!(
+                            "sample {i}: time {} or ln T {} is not finite",
+                            c.time[i], c.ln_temperature[i]
+                        )
+                    })
+            };
+            if let Some(reason) = &bad {
+                failed_members.push(MemberFailure {
+                    member: j,
+                    block: None,
+                    reason: reason.clone(),
+                });
+            }
+            bad.is_none()
+        })
+        .collect();
+    let usable = || members.iter().enumerate().filter(|(j, _)| valid[*j]);
+    if !valid.iter().any(|&v| v) {
+        return Err(AnalysisError::Insufficient {
+            alpha: setup.alpha,
+            reason: format!(
+                "Haff's law: no trajectory could be fitted ({})",
+                failed_members
+                    .iter()
+                    .map(|f| format!("trajectory {}: {}", f.member, f.reason))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ),
+        });
+    }
+
     // Running-fit departure test.
     let mut blocks = Vec::new();
     let mut running_fit_failures = Vec::new();
     for (b, &(s, e)) in bounds.iter().enumerate().skip(2) {
         let mut res = Vec::with_capacity(members.len());
-        for (j, c) in members.iter().enumerate() {
+        for (j, c) in usable() {
             let line = match HaffLine::fit(c, s) {
                 Ok(l) => l,
                 Err(reason) => {
@@ -382,8 +442,15 @@ pub fn analyse(
         });
     }
     let any_tested = blocks.iter().any(|b| b.tested);
-    let departure = (0..blocks.len())
-        .find(|&k| blocks[k].flagged && (k + 1 == blocks.len() || blocks[k + 1].flagged));
+    let departure = (0..blocks.len()).find(|&k| {
+        let sign = |b: &HaffBlock| b.residual.map(f64::signum);
+        blocks[k].flagged
+            && (1..=PERSISTENCE).all(|d| {
+                blocks
+                    .get(k + d)
+                    .is_none_or(|next| next.flagged && sign(next) == sign(&blocks[k]))
+            })
+    });
     let departure_block = departure.map(|k| k + 2);
     let departure_not_tested = (!any_tested).then(|| {
         if members.len() < 2 {
@@ -409,9 +476,8 @@ pub fn analyse(
     }
     .max(1)
     .min(n.saturating_sub(1));
-    let mut failed_members = Vec::new();
-    let mut lines: Vec<Option<HaffLine>> = Vec::with_capacity(members.len());
-    for (j, c) in members.iter().enumerate() {
+    let mut lines: Vec<Option<HaffLine>> = vec![None; members.len()];
+    for (j, c) in usable() {
         let line = HaffLine::fit(c, fit_last).and_then(|l| {
             // The line must predict a temperature at every sample of the run.
             match (0..n).find(|&i| l.ln_temperature(c.time[i]).is_none()) {
@@ -423,17 +489,15 @@ pub fn analyse(
             }
         });
         match line {
-            Ok(l) => lines.push(Some(l)),
-            Err(reason) => {
-                failed_members.push(MemberFailure {
-                    member: j,
-                    block: None,
-                    reason,
-                });
-                lines.push(None);
-            }
+            Ok(l) => lines[j] = Some(l),
+            Err(reason) => failed_members.push(MemberFailure {
+                member: j,
+                block: None,
+                reason,
+            }),
         }
     }
+    failed_members.sort_by_key(|f| f.member);
     let fitted: Vec<(usize, HaffLine)> = lines
         .iter()
         .enumerate()
@@ -476,11 +540,7 @@ pub fn analyse(
     let mut scratch = Vec::with_capacity(members.len());
     for i in 0..n {
         scratch.clear();
-        scratch.extend(
-            members
-                .iter()
-                .map(|c| (c.ln_temperature[i] - ln_theory(c.time[i])).exp()),
-        );
+        scratch.extend(usable().map(|(_, c)| (c.ln_temperature[i] - ln_theory(c.time[i])).exp()));
         ratio_th[i] = mean(&scratch);
         let d = (ratio_th[i] - 1.0).abs();
         if d > max_th.0 {
@@ -505,7 +565,7 @@ pub fn analyse(
     let mut curve = HaffCurve::default();
     let step = (n / curve_points.max(1)).max(1);
     for i in (0..n).step_by(step) {
-        let l: Vec<f64> = members.iter().map(|c| c.ln_temperature[i]).collect();
+        let l: Vec<f64> = usable().map(|(_, c)| c.ln_temperature[i]).collect();
         let (lm, se) = log_mean_exp(&l);
         curve.t_nu0.push(t_nu0[i]);
         curve.temperature.push(lm.exp());

@@ -233,7 +233,10 @@ impl HcsAssessment {
                 {
                     let at = h.excess_at_departure.unwrap_or(0.0);
                     let how = if at >= 0.0 {
-                        ("above", "slower cooling, as in clustering or shear (vortex) modes")
+                        (
+                            "above",
+                            "slower cooling, as in clustering or shear (vortex) modes",
+                        )
                     } else {
                         ("below", "faster cooling than Haff's law")
                     };
@@ -410,7 +413,9 @@ pub fn assess(setup: &HcsSetup, members: &[HcsMember]) -> Result<HcsAssessment> 
             let Some(h) = &m.homogeneity else { continue };
             dens.push(
                 homogeneity::ratio_to_ideal(&h.density_rms[..n], &h.density_rms_ideal[..n])
-                    .map_err(|r| bad(m.source, "dataset /observables/homogeneity/density_rms", r))?,
+                    .map_err(|r| {
+                        bad(m.source, "dataset /observables/homogeneity/density_rms", r)
+                    })?,
             );
             flow.push(
                 homogeneity::ratio_to_ideal(

@@ -150,9 +150,17 @@ pub fn to_csv(report: &Report) -> String {
         row.push(csv_num(c.and_then(|c| c.target).map(|t| t.cost)));
         row.push(h.map_or(String::new(), |h| h.fitted_members.to_string()));
         row.push(h.map_or(String::new(), |h| h.failed_members.len().to_string()));
-        row.push(g.hcs.as_ref().map_or(String::new(), |v| v.left_hcs.to_string()));
+        row.push(
+            g.hcs
+                .as_ref()
+                .map_or(String::new(), |v| v.left_hcs.to_string()),
+        );
         row.push(g.excluded.len().to_string());
-        row.push(g.stopped.as_ref().map_or(String::new(), |s| s.outcome.clone()));
+        row.push(
+            g.stopped
+                .as_ref()
+                .map_or(String::new(), |s| s.outcome.clone()),
+        );
         let mut notes: Vec<&str> = g.notes.iter().map(String::as_str).collect();
         if let Some(v) = &g.hcs {
             notes.extend(v.warnings.iter().map(String::as_str));
@@ -378,7 +386,9 @@ fn group_table(g: &GroupReport, out: &mut String) {
             out,
             "  excluded (stopped early: {}{}): {}",
             f.outcome,
-            f.message.as_ref().map_or(String::new(), |m| format!(": {m}")),
+            f.message
+                .as_ref()
+                .map_or(String::new(), |m| format!(": {m}")),
             f.file
         );
     }
@@ -387,7 +397,9 @@ fn group_table(g: &GroupReport, out: &mut String) {
             out,
             "  STOPPED EARLY ({}{}), analysed up to the stop: {}",
             f.outcome,
-            f.message.as_ref().map_or(String::new(), |m| format!(": {m}")),
+            f.message
+                .as_ref()
+                .map_or(String::new(), |m| format!(": {m}")),
             f.file
         );
     }

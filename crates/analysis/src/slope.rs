@@ -173,7 +173,10 @@ pub fn analyse(
             ),
         });
     }
-    if let Some(b) = err[..usable].iter().position(|e| !(e.is_finite() && *e > 0.0)) {
+    if let Some(b) = err[..usable]
+        .iter()
+        .position(|e| !(e.is_finite() && *e > 0.0))
+    {
         return Err(AnalysisError::Insufficient {
             alpha,
             reason: format!(

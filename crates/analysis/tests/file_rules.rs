@@ -87,7 +87,10 @@ fn temperature_below_the_f64_range_is_analysed_from_ln_temperature() {
         (z / zs - 1.0).abs() < 1e-12,
         "zeta* = {z} against the input {zs}"
     );
-    assert!(h["max_deviation_from_theory"].as_f64().unwrap() < 1e-10, "{h}");
+    assert!(
+        h["max_deviation_from_theory"].as_f64().unwrap() < 1e-10,
+        "{h}"
+    );
     assert_eq!(h["departs"], false, "{}", h["blocks"]);
     // D* from S(t), whose D0_E(T) ~ sqrt(T) is exp(ln T / 2): within 3 of its standard errors.
     let d = g["d_star"]["value"].as_f64().expect("D*");
@@ -98,6 +101,42 @@ fn temperature_below_the_f64_range_is_analysed_from_ln_temperature() {
     let tau_last = g["d_star"]["window"]["tau_end"].as_f64().unwrap();
     assert!((tau_last / tau_end - 1.0).abs() < 1e-12, "{tau_last}");
     assert_eq!(r["non_finite_fields"], Value::Array(vec![]));
+}
+
+#[test]
+fn a_fit_that_cannot_be_made_in_t_is_never_zeta_star_zero() {
+    // An older file (no ln_temperature) whose T falls into the subnormals (1e-312): T itself
+    // is positive, so it is read, and its logarithm is exact to ~1e-13. The old fit weighted by
+    // T^-1 overflowed there, failed, and each failure became zeta* = 0.
+    let tmp = tempfile::tempdir().unwrap();
+    let alpha = 0.5;
+    let zs = zeta_star(alpha, Dim::Two);
+    let tau_end = 312.0 * std::f64::consts::LN_10 / (2.0 * zs);
+    let files: Vec<SynthMd> = (0..3)
+        .map(|j| {
+            let mut s = SynthMd::new(alpha, j);
+            s.tau_end = tau_end;
+            s.samples = 1000;
+            s.ln_temperature = false;
+            s
+        })
+        .collect();
+    let paths = write_all(tmp.path(), &files);
+    let r = analyse_json(&paths);
+    let h = &r["groups"][0]["haff"];
+    let members: Vec<f64> = h["member_zeta_star"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().expect("every member fitted"))
+        .collect();
+    eprintln!("member zeta* {members:?} (input {zs})");
+    // ln of a subnormal near 1e-312 carries ~1e-12 relative error in T (quantum 4.9e-324), so
+    // 1e-10 on zeta* is generous and still far from 0.
+    for z in members {
+        assert!((z / zs - 1.0).abs() < 1e-10, "{z} against {zs}");
+    }
+    assert_eq!(h["failed_members"], Value::Array(vec![]));
 }
 
 #[test]
@@ -135,7 +174,10 @@ fn one_trajectory_prints_no_nan_and_flags_every_missing_error() {
     let table = report::to_table(&rep);
     eprintln!("{table}");
     assert!(!table.contains("NaN") && !table.contains("inf"), "{table}");
-    assert!(table.contains("zeta* = ") && table.contains("+- n/a"), "{table}");
+    assert!(
+        table.contains("zeta* = ") && table.contains("+- n/a"),
+        "{table}"
+    );
     let json = report::to_json(&rep).unwrap();
     assert!(!json.contains("NaN"));
     let r: Value = serde_json::from_str(&json).unwrap();
@@ -148,7 +190,11 @@ fn one_trajectory_prints_no_nan_and_flags_every_missing_error() {
     assert!(g["haff"]["departure_not_tested"]
         .as_str()
         .is_some_and(|s| s.contains("at least 2")));
-    assert!(notes(g).iter().any(|n| n.contains("one trajectory")), "{:?}", notes(g));
+    assert!(
+        notes(g).iter().any(|n| n.contains("one trajectory")),
+        "{:?}",
+        notes(g)
+    );
     let warnings = g["hcs"]["warnings"].as_array().expect("hcs warnings");
     assert!(
         warnings
@@ -205,7 +251,9 @@ fn stopped_runs_are_left_out_of_md_estimates_and_flagged_in_dsmc() {
     let g = &r["groups"][0];
     assert_eq!(g["stopped"]["outcome"], "resource_bound", "{g}");
     assert!(notes(g).iter().any(|n| n.contains("stopped early")));
-    let table = report::to_table(&analyse_paths(&[tmp.path().to_path_buf()], &Settings::default()).unwrap());
+    let table = report::to_table(
+        &analyse_paths(&[tmp.path().to_path_buf()], &Settings::default()).unwrap(),
+    );
     assert!(table.contains("STOPPED EARLY (resource_bound"), "{table}");
 
     // No outcome attribute (an older file): used, and said so.
@@ -214,7 +262,9 @@ fn stopped_runs_are_left_out_of_md_estimates_and_flagged_in_dsmc() {
     let r = analyse_json(&[p]);
     let g = &r["groups"][0];
     assert_eq!(g["outcome_unknown"], 1);
-    assert!(notes(g).iter().any(|n| n.contains("no /parameters@outcome")));
+    assert!(notes(g)
+        .iter()
+        .any(|n| n.contains("no /parameters@outcome")));
 
     // An outcome that is none of the allowed ones: an error naming them.
     let tmp = tempfile::tempdir().unwrap();
@@ -270,7 +320,10 @@ fn reduced_time_without_tau_is_that_of_the_md_writer() {
     // Boltzmann frequency of the old fallback) would be 30 % off.
     let dtau = 20.0 / 400.0;
     let bound = 2.0 * (zeta_star(0.8, Dim::Two) * dtau).powi(2) / 6.0;
-    eprintln!("tau at the end {tau_end}, relative error {:.2e}, bound {bound:.2e}", tau_end / 20.0 - 1.0);
+    eprintln!(
+        "tau at the end {tau_end}, relative error {:.2e}, bound {bound:.2e}",
+        tau_end / 20.0 - 1.0
+    );
     assert!(
         (tau_end / 20.0 - 1.0).abs() < bound,
         "tau at the end = {tau_end}, the grid's 20"
@@ -301,7 +354,10 @@ fn hcs_warnings_are_in_the_table_and_the_json() {
     assert_eq!(v["haff_departure"], true);
     assert_eq!(v["clustering"], Value::Null);
     let w = v["warnings"][0].as_str().unwrap();
-    assert!(w.contains("above Haff's law") && w.contains("from tau = "), "{w}");
+    assert!(
+        w.contains("above Haff's law") && w.contains("from tau = "),
+        "{w}"
+    );
 
     // The same with clustering in the homogeneity series from tau = 12.
     let tmp = tempfile::tempdir().unwrap();
@@ -333,5 +389,8 @@ fn hcs_warnings_are_in_the_table_and_the_json() {
             .any(|w| w.contains("clustering: from tau = ") && w.contains("density_rms")),
         "{all:?}"
     );
-    assert!(table.contains("HCS WARNING: alpha = 0.8: clustering"), "{table}");
+    assert!(
+        table.contains("HCS WARNING: alpha = 0.8: clustering"),
+        "{table}"
+    );
 }

@@ -107,8 +107,13 @@ fn haff_curve_with_noise_gives_zeta_star_within_error() {
             r.max_deviation_from_theory,
             r.departs
         );
-        let se = r.zeta_star_std_error.expect("20 trajectories: a standard error");
-        assert!((r.zeta_star - theory).abs() < 3.0 * se, "seed {seed}: {r:?}");
+        let se = r
+            .zeta_star_std_error
+            .expect("20 trajectories: a standard error");
+        assert!(
+            (r.zeta_star - theory).abs() < 3.0 * se,
+            "seed {seed}: {r:?}"
+        );
         assert!(se < 0.01 * theory, "seed {seed}: error {se}");
         assert!((r.zeta_star_theory - theory).abs() < 1e-15);
         assert_eq!(

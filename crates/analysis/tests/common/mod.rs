@@ -162,7 +162,11 @@ impl SynthMd {
             (0..grid.len())
                 .map(|i| {
                     if i > 0 {
-                        acc += 0.25 * g_e * nu_unit * (root(i - 1) + root(i)) * (time[i] - time[i - 1]);
+                        acc += 0.25
+                            * g_e
+                            * nu_unit
+                            * (root(i - 1) + root(i))
+                            * (time[i] - time[i - 1]);
                     }
                     acc
                 })
@@ -233,10 +237,13 @@ impl SynthMd {
                 w.set_parameter_str(name, v).expect("parameter");
             }
         }
-        let mut t_obs = w.add_scalar_observable("temperature", Some("T(0)")).unwrap();
-        let mut l_obs = self
-            .ln_temperature
-            .then(|| w.add_scalar_observable("ln_temperature", Some("1")).unwrap());
+        let mut t_obs = w
+            .add_scalar_observable("temperature", Some("T(0)"))
+            .unwrap();
+        let mut l_obs = self.ln_temperature.then(|| {
+            w.add_scalar_observable("ln_temperature", Some("1"))
+                .unwrap()
+        });
         let mut tau_obs = self
             .tau
             .then(|| w.add_scalar_observable("tau", Some("1")).unwrap());
@@ -305,7 +312,11 @@ pub fn write_dsmc_msd(
     )
     .expect("create");
     let omit = |name: &str| omit.contains(&name);
-    let mut strings = vec![("kind", "dsmc"), ("method", "msd"), ("bath", "first_sonine")];
+    let mut strings = vec![
+        ("kind", "dsmc"),
+        ("method", "msd"),
+        ("bath", "first_sonine"),
+    ];
     if let Some((o, m)) = outcome {
         strings.push(("outcome", o));
         if let Some(m) = m {
@@ -317,7 +328,11 @@ pub fn write_dsmc_msd(
             w.set_parameter_str(name, v).unwrap();
         }
     }
-    for (name, v) in [("dim", 3), ("n_particles", 8000), ("replicas", replicas as i64)] {
+    for (name, v) in [
+        ("dim", 3),
+        ("n_particles", 8000),
+        ("replicas", replicas as i64),
+    ] {
         if !omit(name) {
             w.set_parameter_i64(name, v).unwrap();
         }
