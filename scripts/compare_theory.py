@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Figures of Brey et al., "Self-diffusion in freely evolving granular gases", Phys. Fluids 12,
-876 (2000), from the JSON of `haff-analyze --format json` (schema "haff-analyze/1").
+876 (2000), from the JSON of `haff-analyze --format json` (schema "haff-analyze/2").
 
     python3 scripts/compare_theory.py ANALYSIS.json [MORE.json ...] --out DIR
 
@@ -40,7 +40,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-SCHEMA = "haff-analyze/1"
+SCHEMA = "haff-analyze/2"
 # Relative tolerance of the theory check (the formulas are the same closed expressions).
 THEORY_RTOL = 1e-9
 

@@ -11,6 +11,10 @@
 //!   Sonine (E 31).
 //! - The comparison script writes every figure it has data for, and the numbers it reports
 //!   having plotted are those of the analysis JSON.
+//! - One MD trajectory: no NaN in table, JSON or CSV; "n/a" error bars, `null` errors with a
+//!   note ("one trajectory").
+//! - No NaN or infinity anywhere (`non_finite_fields` empty); the MD groups are in the HCS
+//!   (`hcs.left_hcs` false, no warning).
 //! - Errors: a non-HDF5 file, a truncated file, a missing dataset, MD and DSMC mixed: non-zero
 //!   exit, the file and the dataset (or attribute) named.
 //!
@@ -328,8 +332,13 @@ fn runs_analysis_and_figures() {
     // MD.
     let md_json = dir.join("md.json");
     let r = analyze_json(&[&md], &md_json);
-    assert_eq!(r["schema"], "haff-analyze/1");
+    assert_eq!(r["schema"], "haff-analyze/2");
     assert_eq!(r["kind"], "md");
+    assert_eq!(
+        r["non_finite_fields"],
+        Value::Array(vec![]),
+        "no NaN or infinity"
+    );
     let el = group(&r, "md_reduced_slope", 1.0);
     let (d, se) = (f(el, "d_star.value"), f(el, "d_star.std_error"));
     eprintln!("MD elastic: D* = {d:.4} +- {se:.4}");
@@ -374,6 +383,11 @@ fn runs_analysis_and_figures() {
             "{}",
             g["homogeneity"]
         );
+        // Still in the HCS: the verdict of the same rules as haff run's warning.
+        assert_eq!(g["hcs"]["left_hcs"], false, "{}", g["hcs"]);
+        assert_eq!(g["hcs"]["haff_departure"], false, "{}", g["hcs"]);
+        assert_eq!(g["hcs"]["warnings"], Value::Array(vec![]));
+        assert_eq!(g["haff"]["fitted_members"], 6);
         assert_eq!(g["homogeneity"]["vortices"], false);
         assert_eq!(g["d_star"]["cut_to_homogeneous"], false);
         assert_eq!(g["cost"]["unit"], "cpu_seconds");
@@ -381,10 +395,49 @@ fn runs_analysis_and_figures() {
         assert!(f(g, "cost.target.cost") > 0.0);
     }
 
+    // One trajectory: no error bars ("n/a"), no NaN, and the missing errors flagged.
+    let one = haff_run(
+        dir,
+        "md_one",
+        &MD.replace("trajectories = 6", "trajectories = 1"),
+    );
+    let table = ok(
+        Command::new(analyze_bin()).arg(&one),
+        "haff-analyze, one trajectory",
+    );
+    eprintln!("{table}");
+    assert!(
+        !table.contains("NaN") && table.contains("+- n/a"),
+        "{table}"
+    );
+    let r1 = analyze_json(&[&one], &dir.join("md_one.json"));
+    assert_eq!(r1["non_finite_fields"], Value::Array(vec![]));
+    for g in r1["groups"].as_array().expect("groups") {
+        assert_eq!(g["members"], 1);
+        assert_eq!(g["haff"]["zeta_star_std_error"], Value::Null);
+        assert_eq!(g["haff"]["departs"], Value::Null);
+        assert!(g["notes"]
+            .as_array()
+            .expect("notes")
+            .iter()
+            .any(|n| n.as_str().is_some_and(|n| n.contains("one trajectory"))));
+    }
+    let csv = ok(
+        Command::new(analyze_bin())
+            .arg(&one)
+            .args(["--format", "csv"]),
+        "haff-analyze --format csv, one trajectory",
+    );
+    assert!(
+        !csv.contains("NaN") && csv.contains("one trajectory"),
+        "{csv}"
+    );
+
     // DSMC, MSD and sine together.
     let dsmc_json = dir.join("dsmc.json");
     let r = analyze_json(&[&msd, &sine], &dsmc_json);
     assert_eq!(r["kind"], "dsmc");
+    assert_eq!(r["non_finite_fields"], Value::Array(vec![]));
     for (method, alpha) in [("dsmc_msd", 0.8), ("dsmc_msd", 1.0), ("dsmc_sine", 0.8)] {
         let g = group(&r, method, alpha);
         let (d, se) = (f(g, "d_star.value"), f(g, "d_star.std_error"));

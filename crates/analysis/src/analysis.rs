@@ -768,13 +768,13 @@ fn file_label(p: &std::path::Path) -> String {
 }
 
 fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
-    let mut warnings: Vec<String> = run.notes.clone();
+    let mut notes: Vec<String> = run.notes.clone();
     let stopped = run
         .outcome
         .is_stop()
         .then(|| file_outcome(&run.path, &run.outcome));
     if let Some(s) = &stopped {
-        warnings.push(format!(
+        notes.push(format!(
             "the run stopped early ({}{}): analysed up to the stop (tau = {:.3}); its D* is \
              that of a shorter run than the scene asked for",
             s.outcome,
@@ -785,7 +785,7 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
         ));
     }
     if run.outcome == Outcome::Unknown {
-        warnings.push(
+        notes.push(
             "the file has no /parameters@outcome (written before it was recorded): used as a \
              completed run"
                 .into(),
@@ -808,13 +808,13 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
     let (unit, total): (&'static str, f64) = match (&run.cpu_seconds, total_collisions) {
         (Ok(c), _) => ("cpu_seconds", *c),
         (Err(why), Some(c)) => {
-            warnings.push(format!(
+            notes.push(format!(
                 "CPU seconds unknown ({why}): cost in collisions of the tagged particles"
             ));
             ("collisions", c)
         }
         (Err(why), None) => {
-            warnings.push(format!(
+            notes.push(format!(
                 "CPU seconds unknown ({why}) and no observables/tagged_collisions_per_particle: \
                  cost in tau x particles (unit \"tau_particles\", a proxy of the work, not a count)"
             ));
@@ -882,7 +882,7 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
             match slope::analyse(&ens, &bounds, bounds.len(), &settings.plateau, alpha) {
                 Ok(r) => {
                     if !r.plateau.found {
-                        warnings.push(format!(
+                        notes.push(format!(
                             "no block start passes the plateau test at significance {}; the best window (p = {:.3}) is used",
                             settings.plateau.significance, r.plateau.p_value
                         ));
@@ -920,7 +920,7 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
                     report.slope = Some(r);
                 }
                 Err(AnalysisError::Insufficient { reason, .. }) => {
-                    warnings.push(format!("D* not measured: {reason}"));
+                    notes.push(format!("D* not measured: {reason}"));
                 }
                 Err(e) => return Err(e),
             }
@@ -938,7 +938,7 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
                 // (E 42): k = q / ((K_d/2) n sigma^(d-1)).
                 let expected = haff_theory::reduced_wave_number(*q, run.number_density, 1.0, dim);
                 if (expected / k - 1.0).abs() > 1e-9 {
-                    warnings.push(format!(
+                    notes.push(format!(
                         "the file's reduced wave number k = {k} differs from (E 42) with its q = {q}: {expected}; the file's k is used"
                     ));
                 }
@@ -952,7 +952,7 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
             ) {
                 Ok(s) => {
                     if !s.plateau.found {
-                        warnings.push(format!(
+                        notes.push(format!(
                             "no block start passes the plateau test on the local decay rate at significance {}; the best start (p = {:.3}) is used",
                             settings.plateau.significance, s.plateau.p_value
                         ));
@@ -990,7 +990,7 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
                     report.sine = Some(s);
                 }
                 Err(AnalysisError::Insufficient { reason, .. }) => {
-                    warnings.push(format!("D* not measured: {reason}"));
+                    notes.push(format!("D* not measured: {reason}"));
                 }
                 Err(e) => return Err(e),
             }
@@ -1000,8 +1000,8 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
         report.theory = theory_rows(d.value, d.std_error, alpha, dim);
     }
     if let Some(why) = report.cost.as_ref().and_then(|c| c.law_not_fitted.as_ref()) {
-        warnings.push(format!("cost law not fitted: {why}"));
+        notes.push(format!("cost law not fitted: {why}"));
     }
-    report.notes = warnings;
+    report.notes = notes;
     Ok(report)
 }

@@ -12,8 +12,12 @@
 //! - [`slope`], [`plateau`]: D* from the plateau of the MSD slope (MD reduced slope S(t), paper
 //!   Fig. 4; DSMC MSD (E 38)) with the objective plateau rule.
 //! - [`sine`]: D* from the decay of a sine perturbation (E 41)-(E 44).
-//! - [`haff`]: Haff's law (E 9), (E 14): fitted cooling rate, deviation, departure flag.
+//! - [`haff`]: Haff's law (E 9), (E 14): fitted cooling rate, deviation, departure flag, all
+//!   in `ln T` (valid where T underflows an f64).
 //! - [`homogeneity`]: clustering and vortex flags (Sec. IV).
+//! - [`hcs`]: has the gas left the homogeneous cooling state? The verdict and warnings of one
+//!   alpha from in-memory series, shared by `haff-analyze` and `haff run`.
+//! - [`finite`]: finds non-finite numbers in a report (none may reach the output unflagged).
 //! - [`cost`]: error against CPU time and the `1/sqrt(cost)` law.
 //! - [`analysis`]: all of it per group, as a serialisable [`analysis::Report`];
 //!   [`report`]: table, JSON and CSV output.
@@ -37,6 +41,7 @@ pub mod stats;
 
 pub use analysis::{analyse, Report, Settings, TargetError, SCHEMA};
 pub use error::{AnalysisError, Result};
+pub use hcs::{assess, HcsAssessment, HcsMember, HcsSetup, HcsVerdict, HomogeneitySlices};
 pub use input::{load, Inputs, Kind};
 
 /// Loads the files (and directories) and analyses them.

@@ -284,7 +284,7 @@ fn group_table(g: &GroupReport, out: &mut String) {
             num(h.zeta_star, 5),
             err(h.zeta_star_std_error, 5),
             num(h.zeta_star_theory, 5),
-            opt(h.deviation_percent, 2),
+            err(h.deviation_percent, 2),
             err(h.deviation_std_errors, 1),
             h.fitted_members,
             h.members,
