@@ -113,8 +113,8 @@ pub struct Curve {
     pub t_nu0: Vec<f64>,
     /// Mean slope over the members.
     pub value: Vec<f64>,
-    /// Standard error between the members.
-    pub std_error: Vec<f64>,
+    /// Standard error between the members (`None`: one member).
+    pub std_error: Vec<Option<f64>>,
 }
 
 /// The D* found on the plateau.
@@ -173,6 +173,19 @@ pub fn analyse(
             ),
         });
     }
+    if let Some(b) = err[..usable]
+        .iter()
+        .position(|e| !(e.is_finite() && *e > 0.0))
+    {
+        return Err(AnalysisError::Insufficient {
+            alpha,
+            reason: format!(
+                "block {b}: standard error {} between the members; the plateau test needs a \
+                 positive scatter in every block",
+                err[b]
+            ),
+        });
+    }
     let centres: Vec<f64> = bounds[..usable]
         .iter()
         .map(|&(s, e)| 0.5 * (ens.tau[s] + ens.tau[e]))
@@ -222,7 +235,7 @@ pub fn curve(ens: &Ensemble, points: usize) -> Curve {
         c.tau.push(0.5 * (ens.tau[s] + ens.tau[e]));
         c.t_nu0.push(0.5 * (ens.t_nu0[s] + ens.t_nu0[e]));
         c.value.push(m);
-        c.std_error.push(se);
+        c.std_error.push(se.is_finite().then_some(se));
     }
     c
 }
