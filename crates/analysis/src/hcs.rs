@@ -281,15 +281,21 @@ impl HcsAssessment {
                 if let (Some(tau), Some(t), Some(v)) =
                     (ind.onset_tau, ind.onset_t_nu0, ind.onset_value)
                 {
+                    // With one trajectory there is no standard error: the rule is then the
+                    // threshold alone (crate::homogeneity), and the words must say so.
+                    let margin = if self.members_with_homogeneity >= 2 {
+                        format!("by more than {} standard errors", h.rule.sigmas)
+                    } else {
+                        "one trajectory: no standard error, the threshold alone".to_string()
+                    };
                     out.push(format!(
                         "alpha = {alpha}: {name}: from tau = {} (t nu0(0) = {}) on, {what} is \
-                         {} times its ideal-gas value (threshold {}, by more than {} standard \
-                         errors), up to {} times; see {series}.",
+                         {} times its ideal-gas value (threshold {}, {margin}), up to {} times; \
+                         see {series}.",
                         g4(tau),
                         g4(t),
                         g4(v),
                         ind.threshold,
-                        h.rule.sigmas,
                         g4(ind.max_value)
                     ));
                 }

@@ -103,6 +103,17 @@ impl Outcome {
     }
 }
 
+/// The per-sample series of one trajectory that the HCS check needs (kept in memory: 7
+/// numbers per sample).
+#[derive(Clone, Debug, Default)]
+struct Series {
+    time: Vec<f64>,
+    ln_temperature: Vec<f64>,
+    tau: Vec<f64>,
+    /// density_rms, density_rms_ideal, flow_energy_ratio, flow_energy_ratio_ideal.
+    homogeneity: Option<[Vec<f64>; 4]>,
+}
+
 /// What one trajectory reports for the summary.
 #[derive(Clone, Debug, Serialize)]
 struct TrajectoryResult {
@@ -134,6 +145,8 @@ struct TrajectoryResult {
     /// Velocity rescales during the run.
     rescales: u64,
     wall_seconds: f64,
+    #[serde(skip)]
+    series: Series,
 }
 
 /// The per-alpha summary.
@@ -155,6 +168,12 @@ struct AlphaSummary {
     outcomes: std::collections::BTreeMap<&'static str, usize>,
     /// Wall-clock seconds summed over the trajectories (each runs on one thread).
     cpu_seconds: f64,
+    /// Whether the gas left the homogeneous cooling state by the rules of `haff-analyze`
+    /// (`haff_analysis::hcs`); null when that could not be tested (see `hcs_warnings`).
+    left_hcs: Option<bool>,
+    /// The HCS check in words: which alpha left the HCS, from when, by how much, and which
+    /// observables show it; or why it could not be checked.
+    hcs_warnings: Vec<String>,
     /// Why a field is null, and other remarks.
     notes: Vec<String>,
 }
@@ -512,7 +531,10 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         collisions: if obs.collisions {
             Some((
                 writer.add_scalar_observable("collisions_per_particle", Some("1"))?,
-                writer.add_scalar_observable("tau", Some("1 (E 36) with g_e nu0, trapezoid"))?,
+                writer.add_scalar_observable(
+                    "tau",
+                    Some("1 (E 36) with g_e nu0, Haff-exact quadrature between samples"),
+                )?,
             ))
         } else {
             None
@@ -580,12 +602,12 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     let grid_kind = md.sampling.grid();
 
     // (E 36) tau = (1/2) int nu(T(t')) dt' with the Enskog collision frequency g_e nu0 (E 35)
-    // at the measured T(t), by the trapezoid rule in sqrt(T) over the samples; in the dilute
-    // limit it equals the counted collisions per particle. sqrt(T) = exp(ln T / 2) holds down to
-    // T ~ 1e-616 (then t ~ 1e308), far below where T itself underflows.
+    // at the measured T(t), integrated over the samples by `sqrt_t_integral` (exact when T
+    // follows a Haff law between two samples); in the dilute limit it equals the counted
+    // collisions per particle.
     let half_nu_at_unit_t = 0.5 * contact_value * nu0(density, 1.0, 1.0, 1.0, dim);
     let mut tau_e36 = 0.0;
-    let mut last = (0.0_f64, (0.5 * sim.ln_temperature()).exp());
+    let mut last = (0.0_f64, sim.ln_temperature());
     let mut max_haff_deviation: f64 = 0.0;
     let mut max_density: Option<f64> = None;
     let mut max_flow: Option<f64> = None;
@@ -593,18 +615,24 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     let mut reported = 0u64;
     let mut k = 0u64;
     let mut outcome = Outcome::Completed;
+    let mut series = Series {
+        homogeneity: obs.homogeneity.then(Default::default),
+        ..Series::default()
+    };
     loop {
         // Take sample k at the current state.
         let t = sim.real_time();
         let ln_temperature = sim.ln_temperature();
-        let sqrt_temperature = (0.5 * ln_temperature).exp();
-        tau_e36 += 0.5 * half_nu_at_unit_t * (last.1 + sqrt_temperature) * (t - last.0);
-        last = (t, sqrt_temperature);
+        tau_e36 += half_nu_at_unit_t * sqrt_t_integral(last.0, last.1, t, ln_temperature);
+        last = (t, ln_temperature);
         // T / T_Haff from the logarithms: exact where both underflow.
         let ratio = (ln_temperature - haff.ln_temperature(t)).exp();
         if ratio.is_finite() {
             max_haff_deviation = max_haff_deviation.max((ratio - 1.0).abs());
         }
+        series.time.push(t);
+        series.ln_temperature.push(ln_temperature);
+        series.tau.push(tau_e36);
         let step = sim.collisions() as i64;
         let mut sample = writer.sample(step, t);
         if let Some((w, ln_w)) = writers.temperature.as_mut() {
@@ -647,6 +675,16 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
             sample.scalar(rms_ideal, h.density_rms_ideal)?;
             sample.scalar(flow, h.flow_energy_ratio)?;
             sample.scalar(flow_ideal, h.flow_energy_ratio_ideal)?;
+            if let Some(hs) = series.homogeneity.as_mut() {
+                for (v, x) in hs.iter_mut().zip([
+                    h.density_rms,
+                    h.density_rms_ideal,
+                    h.flow_energy_ratio,
+                    h.flow_energy_ratio_ideal,
+                ]) {
+                    v.push(x);
+                }
+            }
             let d = h.density_rms / h.density_rms_ideal;
             let f = h.flow_energy_ratio / h.flow_energy_ratio_ideal.max(f64::MIN_POSITIVE);
             max_density = Some(max_density.map_or(d, |m: f64| m.max(d)));
@@ -751,6 +789,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         max_flow_ratio_over_ideal: max_flow,
         rescales: sim.event_counts().rescales,
         wall_seconds: started.elapsed().as_secs_f64(),
+        series,
     })
 }
 
@@ -781,6 +820,7 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
              the stopped ones up to their stop"
         ));
     }
+    let (left_hcs, hcs_warnings) = assess_hcs(md, alpha, &mine);
     AlphaSummary {
         alpha,
         trajectories: mine.len(),
@@ -799,7 +839,111 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
         max_flow_ratio_over_ideal: max_opt(|r| r.max_flow_ratio_over_ideal),
         outcomes,
         cpu_seconds: mine.iter().map(|r| r.wall_seconds).sum(),
+        left_hcs,
+        hcs_warnings,
         notes,
+    }
+}
+
+/// `int sqrt(T) dt` from `t1` to `t2` given `ln T` at both ends (T in units of T(0), time in
+/// `sigma sqrt(m/T(0))`), assuming Haff's form `sqrt(T) = 1/(a + b t)` in between (E 9): then
+/// `1/sqrt(T)` is linear in `t` and the integral is
+/// `(t2 - t1) ln(f1/f2) / (1/f2 - 1/f1)`, `f = sqrt(T)`: exact for any Haff law, where the
+/// trapezoid rule overestimates by 4.6 % when T falls by e^1.5 between samples. Written with
+/// `x = (ln T1 - ln T2)/2` as `(t2 - t1) x f2 / (-expm1(-x))`, which needs no `T` itself (valid
+/// down to `T ~ 1e-616`); the trapezoid where `x` is at round-off level, or where an end is
+/// `T = 0` (every particle at rest).
+fn sqrt_t_integral(t1: f64, ln_t1: f64, t2: f64, ln_t2: f64) -> f64 {
+    let dt = t2 - t1;
+    let (f1, f2) = ((0.5 * ln_t1).exp(), (0.5 * ln_t2).exp());
+    let x = 0.5 * (ln_t1 - ln_t2);
+    if !(x.is_finite()) || x.abs() < 1e-9 {
+        return 0.5 * (f1 + f2) * dt;
+    }
+    dt * x * f2 / -(-x).exp_m1()
+}
+
+/// The HCS check of one alpha with the rules of `haff-analyze` (`haff_analysis::hcs`), on the
+/// completed trajectories cut to their common number of samples (the grid is the same for
+/// all: sample `i` at the same collision count or time). Returns the verdict (None if it could
+/// not be made) and its words.
+fn assess_hcs(md: &MdScene, alpha: f64, mine: &[&TrajectoryResult]) -> (Option<bool>, Vec<String>) {
+    use haff_analysis::hcs::{assess, HcsMember, HcsSetup, HomogeneitySlices};
+    let mut completed: Vec<&TrajectoryResult> = mine
+        .iter()
+        .copied()
+        .filter(|r| r.outcome == "completed")
+        .collect();
+    let mut preface = Vec::new();
+    if completed.is_empty() {
+        // Every trajectory stopped: check the samples before the earliest stop (what the
+        // gas did on its way to the stop is the most useful thing to know then).
+        completed = mine.to_vec();
+        preface.push(format!(
+            "alpha = {alpha}: no trajectory completed; the HCS check below covers the samples \
+             before the earliest stop"
+        ));
+    }
+    let len = completed
+        .iter()
+        .map(|r| r.series.time.len())
+        .min()
+        .unwrap_or(0);
+    let members: Vec<HcsMember> = completed
+        .iter()
+        .map(|r| HcsMember {
+            source: r.file.as_path(),
+            time: &r.series.time[..len],
+            ln_temperature: &r.series.ln_temperature[..len],
+            tau: &r.series.tau[..len],
+            homogeneity: r.series.homogeneity.as_ref().map(|h| HomogeneitySlices {
+                density_rms: &h[0][..len],
+                density_rms_ideal: &h[1][..len],
+                flow_energy_ratio: &h[2][..len],
+                flow_energy_ratio_ideal: &h[3][..len],
+            }),
+        })
+        .collect();
+    let density = md.dim.number_density(md.packing_fraction, 1.0);
+    let setup = HcsSetup::new(
+        alpha,
+        md.dim,
+        density,
+        md.dim.contact_value(md.packing_fraction),
+    );
+    match assess(&setup, &members) {
+        Ok(a) => {
+            let tested = a.haff.as_ref().is_ok_and(|h| h.departs.is_some());
+            preface.extend(a.warnings());
+            if !tested {
+                // No verdict, but the numbers against the theory curve, so that a gross
+                // departure is not passed over in silence.
+                let worst = completed
+                    .iter()
+                    .map(|r| r.max_haff_deviation)
+                    .fold(0.0, f64::max);
+                preface.push(format!(
+                    "alpha = {alpha}: without the departure test, against the theory curve \
+                     (E 9 with the Enskog zeta): T/T_Haff ends at {} and deviates by up to {:.2} \
+                     % ({} trajectory(ies)); more trajectories give the test",
+                    completed
+                        .iter()
+                        .map(|r| format!("{:.4}", r.temperature_over_haff))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    100.0 * worst,
+                    completed.len()
+                ));
+            }
+            ((tested || a.left_hcs()).then(|| a.left_hcs()), preface)
+        }
+        Err(err) => {
+            preface.push(format!(
+                "alpha = {alpha}: whether the gas stayed in the homogeneous cooling state could \
+                 not be checked: {err}"
+            ));
+            (None, preface)
+        }
     }
 }
 
@@ -866,4 +1010,83 @@ fn print_summary(md: &MdScene, summaries: &[AlphaSummary]) {
     println!(
         "(rho_rms/ideal, flow/ideal: largest ratio over the run of the local-density rms and of the flow/thermal kinetic-energy ratio to those of an ideal homogeneous gas with the same cell occupancy; ~1 = homogeneous)"
     );
+    for s in summaries {
+        for w in &s.hcs_warnings {
+            println!("HCS: {w}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use haff_theory::HaffCooling;
+
+    /// The quadrature is exact for Haff's law (E 9) over any interval, where `T` falls by
+    /// factors the trapezoid rule gets wrong, and below the float range of `T`.
+    #[test]
+    fn sqrt_t_integral_is_exact_for_haff() {
+        let h = HaffCooling::new(0.5, Dim::Two, 0.1, 1.0, 1.0, 1.0, 1.0);
+        for (t1, t2) in [
+            (0.0, 1e-3),
+            (0.0, 10.0),
+            (3.0, 400.0),
+            (h.time(500.0), h.time(502.0)),
+        ] {
+            // tau(t) = (1/2) int nu0 sqrt(T) dt, so int sqrt(T) dt = 2 (tau2 - tau1) / nu0(1).
+            let exact = 2.0 * (h.tau(t2) - h.tau(t1)) / h.nu0_initial;
+            let got = sqrt_t_integral(t1, h.ln_temperature(t1), t2, h.ln_temperature(t2));
+            assert!(
+                (got / exact - 1.0).abs() < 1e-11,
+                "[{t1}, {t2}]: {got} vs {exact}"
+            );
+        }
+        // Equal temperatures: the plain product.
+        assert_eq!(sqrt_t_integral(1.0, -2.0, 3.0, -2.0), 2.0 * (-1.0f64).exp());
+        // At rest at the end: finite.
+        assert!(sqrt_t_integral(1.0, -2.0, 3.0, f64::NEG_INFINITY).is_finite());
+    }
+
+    /// A grid far finer than the dynamics (every_tau = 1e-300: astronomically many marks
+    /// round to the same collision count) finds its next mark at once; the old loop stepped
+    /// through the marks one by one, for ever.
+    #[test]
+    fn next_mark_skips_marks_that_round_to_the_present() {
+        let params = MdParams {
+            n_particles: 200,
+            packing_fraction: 0.05,
+            ..MdParams::default()
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut sim = Simulation::<DVec2>::new(&params, &mut rng).expect("init");
+        sim.advance(Stop::at_collisions(500), &mut NoObserver)
+            .expect("advance");
+        let end = Mark::Collisions(2000);
+        // Marks finer than one collision (5000 of them per collision here) or than the
+        // time between collisions, but with representable indices.
+        for (grid, k0) in [
+            (SamplingGrid::EveryTau(1e-6), 0),
+            (SamplingGrid::EveryTau(1e-6), 7),
+            (SamplingGrid::EveryTime(1e-9), 0),
+            (SamplingGrid::EveryTau(0.5), 0),
+            (SamplingGrid::EveryTime(0.01), 3),
+        ] {
+            let (k, mark) = next_mark(grid, k0, 200, end, &sim).expect("a mark ahead");
+            assert!(k > k0);
+            assert!(!mark.reached(&sim), "{grid:?}");
+            // The first one: the mark before it is reached (or is the one given).
+            if k > k0 + 1 {
+                let before = sampling_mark(grid, k - 1, 200, end).expect("mark");
+                assert!(before.reached(&sim), "{grid:?}: mark {} not reached", k - 1);
+            }
+        }
+        // every_tau = 1e-300: the next mark's index (2.5e300) is beyond u64, so no mark lies
+        // ahead and the run goes to its end (the config check refuses such grids first).
+        for grid in [
+            SamplingGrid::EveryTau(1e-300),
+            SamplingGrid::EveryTime(1e-300),
+        ] {
+            assert!(next_mark(grid, 0, 200, end, &sim).is_none(), "{grid:?}");
+        }
+    }
 }
