@@ -3,11 +3,18 @@
 //! - every `tests/configs/good/*.toml` passes `haff check`;
 //! - every `tests/configs/bad/*.toml` states on a `# expect: ...` line the message it must
 //!   produce; `haff check` must fail (non-zero exit) with that message on stderr;
+//! - every bad fixture is refused by `haff check` and by `haff run`, which create nothing;
 //! - `haff theory` prints the values of the table in physics.md;
-//! - `haff run` refuses to touch an existing output without `--force`.
+//! - `haff run` refuses to touch an existing output without `--force`, changing no byte and no
+//!   modification time;
+//! - the resource estimates of `haff check` bound what a run takes (samples, peak memory);
+//! - a few hundred mutated configs go through `haff check` without a panic, each failure
+//!   naming its file.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::time::SystemTime;
 
 fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -19,6 +26,42 @@ fn haff(args: &[&str]) -> Output {
         .current_dir(repo_root())
         .output()
         .expect("the haff binary runs")
+}
+
+/// Runs `haff` with `args` in the working directory `dir`.
+fn haff_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_haff"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the haff binary runs")
+}
+
+/// Every file and directory below `dir` (relative path -> bytes and modification time; `None`
+/// for directories), to show that a command changed nothing.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Option<(Vec<u8>, SystemTime)>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).expect("read dir") {
+            let path = entry.expect("entry").path();
+            let rel = path.strip_prefix(dir).expect("below dir").to_path_buf();
+            let meta = std::fs::metadata(&path).expect("metadata");
+            if meta.is_dir() {
+                out.insert(rel, None);
+                stack.push(path);
+            } else {
+                let bytes = std::fs::read(&path).expect("read");
+                out.insert(rel, Some((bytes, meta.modified().expect("mtime"))));
+            }
+        }
+    }
+    out
+}
+
+/// A panic of the binary: Rust's exit code 101 or its message.
+fn panicked(out: &Output) -> bool {
+    out.status.code() == Some(101) || String::from_utf8_lossy(&out.stderr).contains("panicked")
 }
 
 fn toml_files(dir: &str) -> Vec<PathBuf> {
@@ -56,6 +99,11 @@ fn good_configs_validate() {
         );
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert!(stdout.contains(": ok: "), "{}: {stdout}", file.display());
+        assert!(
+            stdout.contains("  resources: <= ") && stdout.contains("(bound 1000000)"),
+            "{}: the check states the resource estimates and bounds: {stdout}",
+            file.display()
+        );
     }
 }
 
@@ -87,6 +135,72 @@ fn bad_configs_fail_with_their_stated_message() {
                 "{}: expected the message\n  {message}\ngot:\n{stderr}",
                 file.display()
             );
+        }
+    }
+}
+
+/// The output directory a fixture names (`dir = "..."` under `[output]`), if any.
+fn fixture_output_dir(text: &str) -> Option<PathBuf> {
+    let mut in_output = false;
+    for line in text.lines().map(str::trim) {
+        if line.starts_with('[') {
+            in_output = line == "[output]";
+        } else if in_output {
+            if let Some(value) = line.strip_prefix("dir") {
+                let value = value.trim_start().strip_prefix('=')?.trim();
+                return Some(PathBuf::from(value.trim_matches('"')));
+            }
+        }
+    }
+    None
+}
+
+/// Every bad fixture is refused by `haff check` and by `haff run` (which goes through the same
+/// checks) with a non-zero exit, no panic, and nothing created: each runs in an empty working
+/// directory holding only the fixture and a plain file `Cargo.toml` (the file that
+/// `output_dir_is_file.toml` writes below), which must hold exactly those two files afterwards;
+/// an absolute output directory named by the fixture must not appear either.
+#[test]
+fn bad_configs_are_refused_by_check_and_run_and_create_nothing() {
+    for file in toml_files("tests/configs/bad") {
+        let name = file
+            .file_name()
+            .expect("name")
+            .to_string_lossy()
+            .into_owned();
+        let text = std::fs::read_to_string(&file).expect("read fixture");
+        let absolute_out = fixture_output_dir(&text).filter(|d| d.is_absolute());
+        if let Some(out) = &absolute_out {
+            assert!(
+                !out.exists(),
+                "{name}: {} exists before the test",
+                out.display()
+            );
+        }
+        let work = tempfile::tempdir().expect("tempdir");
+        std::fs::write(work.path().join(&name), &text).expect("copy fixture");
+        std::fs::write(work.path().join("Cargo.toml"), b"not a directory").expect("write");
+        let before = snapshot(work.path());
+        for args in [
+            vec!["check", name.as_str()],
+            vec!["run", name.as_str(), "--threads", "1"],
+        ] {
+            let out = haff_in(work.path(), &args);
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert!(!out.status.success(), "haff {args:?} must fail");
+            assert!(!panicked(&out), "haff {args:?} panicked:\n{stderr}");
+            assert!(
+                stderr.contains(&name),
+                "haff {args:?}: the error must name the file; got:\n{stderr}"
+            );
+            assert_eq!(
+                snapshot(work.path()),
+                before,
+                "haff {args:?} changed its working directory"
+            );
+            if let Some(out) = &absolute_out {
+                assert!(!out.exists(), "haff {args:?} created {}", out.display());
+            }
         }
     }
 }
@@ -175,24 +289,361 @@ fn theory_rejects_bad_arguments_by_name() {
 #[test]
 fn run_refuses_to_replace_an_earlier_output() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let earlier = dir.path().join("traj_000.h5");
-    std::fs::write(&earlier, b"an earlier run").expect("write");
+    // An earlier run's files (HDF5 and summary), a file of the user's and a subdirectory.
+    std::fs::write(dir.path().join("traj_000.h5"), b"an earlier run").expect("write");
+    std::fs::write(dir.path().join("summary.json"), b"{\"earlier\": true}\n").expect("write");
+    std::fs::write(dir.path().join("notes.txt"), b"mine").expect("write");
+    std::fs::create_dir(dir.path().join("plots")).expect("mkdir");
+    std::fs::write(dir.path().join("plots/fig.svg"), b"<svg/>").expect("write");
+    let before = snapshot(dir.path());
     let config = repo_root().join("tests/configs/good/md_minimal.toml");
-    let out = haff(&[
-        "run",
-        config.to_str().expect("utf-8"),
-        "--out",
-        dir.path().to_str().expect("utf-8"),
-    ]);
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    for threads in [None, Some("1")] {
+        let mut args = vec![
+            "run",
+            config.to_str().expect("utf-8"),
+            "--out",
+            dir.path().to_str().expect("utf-8"),
+        ];
+        if let Some(t) = threads {
+            args.extend(["--threads", t]);
+        }
+        let out = haff(&args);
+        assert!(!out.status.success());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("already holds 2 run file(s) (summary.json, traj_000.h5)"),
+            "{stderr}"
+        );
+        assert!(stderr.contains("nothing was changed"), "{stderr}");
+        assert!(stderr.contains("--force"), "{stderr}");
+        // Every file keeps its bytes and its modification time; nothing is added or removed.
+        assert_eq!(
+            snapshot(dir.path()),
+            before,
+            "{args:?} changed the output directory"
+        );
+    }
+}
+
+/// The check's sample bound is the runner's count: for a run in collisions per particle
+/// sampled in the same measure the MD runner takes exactly `1 + run / every_tau` samples (the
+/// start and every grid point, the last one at the end), and the check says `<=` that.
+#[test]
+fn check_states_the_samples_an_md_run_takes() {
+    let work = tempfile::tempdir().expect("tempdir");
+    let config = repo_root().join("tests/configs/good/md_minimal.toml");
+    let config = config.to_str().expect("utf-8");
+    let check = haff_in(work.path(), &["check", config]);
     assert!(
-        stderr.contains("already holds 1 run file(s) (traj_000.h5)"),
-        "{stderr}"
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
     );
-    assert!(stderr.contains("--force"), "{stderr}");
+    let stdout = String::from_utf8_lossy(&check.stdout);
+    // md_minimal: 5 collisions per particle, the default grid every 0.1.
+    let expected = 1 + 50;
+    assert!(
+        stdout.contains(&format!("resources: <= {expected} samples per trajectory")),
+        "{stdout}"
+    );
+    let run = haff_in(
+        work.path(),
+        &["run", config, "--out", "out", "--threads", "1"],
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(work.path().join("out/summary.json")).expect("summary"),
+    )
+    .expect("json");
     assert_eq!(
-        std::fs::read(&earlier).expect("still there"),
-        b"an earlier run"
+        summary["trajectories"][0]["samples"].as_u64(),
+        Some(expected)
+    );
+}
+
+/// The largest resident set of the process `child` until it ends (`VmHWM` of
+/// `/proc/<pid>/status`, a high-water mark, polled), in bytes, and its output.
+fn run_measuring_peak(dir: &Path, args: &[&str]) -> (u64, Output) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_haff"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn haff");
+    let status_path = format!("/proc/{}/status", child.id());
+    let mut peak_kib = 0u64;
+    loop {
+        if let Ok(status) = std::fs::read_to_string(&status_path) {
+            if let Some(kib) = status
+                .lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            {
+                peak_kib = peak_kib.max(kib);
+            }
+        }
+        if child.try_wait().expect("wait").is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    (peak_kib * 1024, child.wait_with_output().expect("output"))
+}
+
+/// The "memory ~ X" of a check line, in bytes.
+fn estimated_memory(check_stdout: &str) -> u64 {
+    let text = check_stdout
+        .split("memory ~ ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no memory estimate in {check_stdout}"));
+    let mut words = text.split_whitespace();
+    let value: f64 = words.next().expect("number").parse().expect("a number");
+    let scale = match words.next().expect("unit") {
+        "B" => 1.0,
+        "KiB" => 1024.0,
+        "MiB" => 1024.0 * 1024.0,
+        "GiB" => 1024.0 * 1024.0 * 1024.0,
+        other => panic!("unit {other}"),
+    };
+    (value * scale) as u64
+}
+
+/// The memory estimate of `haff check` bounds the peak resident memory of the run, measured by
+/// the kernel, for an MD scene with every buffer the runner can allocate (MSD of all particles,
+/// a2, the coarse grid, trajectory frames) and a DSMC sine scene with wide per-replica and
+/// profile observables; and it is an estimate, not a blanket: within a factor 1.6 of the peak.
+#[test]
+fn memory_estimate_bounds_the_measured_peak() {
+    if std::fs::read_to_string("/proc/self/status").is_err() {
+        eprintln!("skipped: no /proc/self/status to measure the peak resident memory");
+        return;
+    }
+    let scenes = [
+        (
+            "md.toml",
+            r#"format_version = 1
+kind = "md"
+[md]
+dim = 3
+n_particles = 200000
+packing_fraction = 0.01
+alpha = 0.9
+equilibration_collisions_per_particle = 0.1
+run = { collisions_per_particle = 0.1 }
+sampling = { every_tau = 0.05 }
+observables = { msd = "all", a2 = true, homogeneity = true, coarse_grid = 32 }
+[output.trajectory]
+every_samples = 1
+velocity = true
+"#,
+        ),
+        (
+            "dsmc.toml",
+            r#"format_version = 1
+kind = "dsmc"
+[dsmc]
+dim = 3
+method = "sine"
+alpha = 0.8
+n_particles = 500000
+replicas = 500
+fit_from_tau = 0.2
+run = { collisions_per_particle = 0.5 }
+sampling = { every_tau = 0.01 }
+sine = { layers = 500 }
+"#,
+        ),
+    ];
+    for (name, text) in scenes {
+        let work = tempfile::tempdir().expect("tempdir");
+        std::fs::write(work.path().join(name), text).expect("write");
+        let check = haff_in(work.path(), &["check", name]);
+        assert!(
+            check.status.success(),
+            "{}",
+            String::from_utf8_lossy(&check.stderr)
+        );
+        let estimate = estimated_memory(&String::from_utf8_lossy(&check.stdout));
+        let (peak, run) = run_measuring_peak(work.path(), &["run", name, "--out", "out"]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        assert!(peak > 0, "{name}: no peak measured");
+        assert!(
+            peak <= estimate,
+            "{name}: measured peak {peak} B above the estimate {estimate} B"
+        );
+        assert!(
+            (estimate as f64) <= 1.6 * peak as f64,
+            "{name}: estimate {estimate} B far above the measured peak {peak} B"
+        );
+    }
+}
+
+/// splitmix64: a small deterministic generator for the end-to-end fuzz cases.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+/// Values a number or a whole value is replaced by (the edges of the format's types).
+const EXTREMES: [&str; 22] = [
+    "0",
+    "-1",
+    "1e308",
+    "1e-320",
+    "5e-324",
+    "1e-300",
+    "nan",
+    "inf",
+    "-inf",
+    "4294967296",
+    "18446744073709551616",
+    "9223372036854775807",
+    "100000001",
+    "0.70001",
+    "2.5",
+    "\"x\"",
+    "[]",
+    "[0, 1]",
+    "{}",
+    "true",
+    "1e6",
+    "3",
+];
+
+/// One mutated text of a corpus file (half the time one of the `valid` ones): 1 to 3 of byte
+/// flips, deletions, duplications, lines spliced from another corpus file, numbers or values
+/// replaced by extreme ones.
+fn mutate(rng: &mut SplitMix, corpus: &[String], valid: &[String]) -> String {
+    let base = if rng.below(2) == 0 {
+        &valid[rng.below(valid.len())]
+    } else {
+        &corpus[rng.below(corpus.len())]
+    };
+    let mut lines: Vec<String> = base.lines().map(str::to_string).collect();
+    for _ in 0..1 + rng.below(3) {
+        if lines.is_empty() {
+            lines.push(String::new());
+        }
+        let at = rng.below(lines.len());
+        match rng.below(6) {
+            0 => {
+                // Flip a bit of one byte (kept as text by lossy decoding).
+                let mut bytes = lines[at].clone().into_bytes();
+                if !bytes.is_empty() {
+                    let i = rng.below(bytes.len());
+                    bytes[i] ^= 1 << rng.below(8);
+                }
+                lines[at] = String::from_utf8_lossy(&bytes).into_owned();
+            }
+            1 => {
+                lines.remove(at);
+            }
+            2 => {
+                let copy = lines[at].clone();
+                lines.insert(at, copy);
+            }
+            3 => {
+                let other = &corpus[rng.below(corpus.len())];
+                let other: Vec<&str> = other.lines().collect();
+                if !other.is_empty() {
+                    lines.insert(at, other[rng.below(other.len())].to_string());
+                }
+            }
+            4 => {
+                // Replace the value of a `key = value` line.
+                if let Some((key, _)) = lines[at].split_once('=') {
+                    lines[at] = format!("{key}= {}", EXTREMES[rng.below(EXTREMES.len())]);
+                }
+            }
+            _ => {
+                // Replace the first number of the line.
+                let line = &lines[at];
+                if let Some(start) = line.find(|c: char| c.is_ascii_digit()) {
+                    let end = line[start..]
+                        .find(|c: char| !(c.is_ascii_alphanumeric() || c == '.' || c == '_'))
+                        .map_or(line.len(), |e| start + e);
+                    let value = EXTREMES[rng.below(EXTREMES.len())];
+                    lines[at] = format!("{}{value}{}", &line[..start], &line[end..]);
+                }
+            }
+        }
+    }
+    lines.join("\n") + "\n"
+}
+
+/// A few hundred mutated configs through `haff check`: no panic, a non-zero exit that names the
+/// file for every failure, an `ok` line naming it for every success, and nothing written into
+/// the working directory.
+#[test]
+fn check_survives_mutated_configs() {
+    const CASES: usize = 300;
+    let read = |dir: &str| -> Vec<String> {
+        toml_files(dir)
+            .iter()
+            .map(|p| std::fs::read_to_string(p).expect("read corpus"))
+            .collect()
+    };
+    let valid = read("tests/configs/good");
+    let mut corpus = valid.clone();
+    corpus.extend(read("tests/configs/bad"));
+    corpus.extend(read("tests/fuzz/corpus"));
+    let work = tempfile::tempdir().expect("tempdir");
+    let mut rng = SplitMix(20_000_876);
+    let (mut accepted, mut refused) = (0, 0);
+    for case in 0..CASES {
+        let name = format!("case_{case:03}.toml");
+        let text = mutate(&mut rng, &corpus, &valid);
+        std::fs::write(work.path().join(&name), &text).expect("write case");
+        let before = snapshot(work.path());
+        let out = haff_in(work.path(), &["check", &name]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            !panicked(&out),
+            "haff check panicked on {name}:\n{text}\nstderr:\n{stderr}"
+        );
+        if out.status.success() {
+            assert!(
+                stdout.contains(&format!("{name}: ok: ")),
+                "{name}: {stdout}"
+            );
+            accepted += 1;
+        } else {
+            assert!(
+                stderr.contains(&format!("haff: error: {name}: ")),
+                "{name}: the error must name the file:\n{text}\nstderr:\n{stderr}"
+            );
+            refused += 1;
+        }
+        assert_eq!(
+            snapshot(work.path()),
+            before,
+            "haff check wrote into {name}'s folder"
+        );
+    }
+    // Both outcomes occur, so the cases reach past the TOML parser.
+    assert!(
+        accepted >= 5 && refused >= 5,
+        "{accepted} accepted, {refused} refused"
     );
 }

@@ -197,21 +197,59 @@ fn parse_list<T: std::str::FromStr>(option: &str, text: &str) -> Result<Vec<T>> 
         .collect()
 }
 
-/// Loads a scene and checks its output location; the error names the file and every problem.
-fn load_checked(config: &Path, out: Option<&Path>) -> Result<(Scene, PathBuf)> {
+/// Loads a scene and checks its output location and its resources on this machine with
+/// `threads` worker threads (`None`: the default pool); the error names the file and every
+/// problem, and nothing is written.
+fn load_checked(
+    config: &Path,
+    out: Option<&Path>,
+    threads: Option<usize>,
+) -> Result<(Scene, PathBuf)> {
     let scene = load_scene(config)?;
     let dir = scene.output_dir(out);
-    check_output_writable(&dir).map_err(|v| anyhow::anyhow!("{}: {v}", config.display()))?;
+    let mut problems = Vec::new();
+    if let Err(v) = check_output_writable(&dir) {
+        problems.push(v);
+    }
+    match resources::check_scene(&scene, resources::Machine::this(threads)) {
+        Ok(report) => {
+            if let Some(note) = report.memory_note() {
+                eprintln!("haff: warning: {}: {note}", config.display());
+            }
+        }
+        Err(violations) => problems.extend(violations),
+    }
+    if !problems.is_empty() {
+        return Err(haff_io::config::ConfigError::Invalid {
+            path: config.to_path_buf(),
+            violations: problems,
+        }
+        .into());
+    }
     Ok((scene, dir))
 }
 
 fn check(configs: &[PathBuf]) -> Result<()> {
     let mut failures = 0usize;
     for config in configs {
-        match load_checked(config, None) {
+        match load_checked(config, None, None) {
             Ok((scene, dir)) => {
+                // The estimates load_checked accepted, recomputed for the user to see.
+                let report = match resources::check_scene(&scene, resources::Machine::this(None)) {
+                    Ok(report) => report,
+                    Err(violations) => {
+                        let err = haff_io::config::ConfigError::Invalid {
+                            path: config.clone(),
+                            violations,
+                        };
+                        eprintln!("haff: error: {err}");
+                        failures += 1;
+                        continue;
+                    }
+                };
                 println!("{}: ok: {}", config.display(), describe(&scene));
                 println!("  output: {}", dir.display());
+                println!("  {}", report.summary());
                 if output::holds_run_files(&dir) {
                     println!(
                         "  note: {} already holds run files; `haff run` will refuse to replace them without --force",
@@ -256,7 +294,7 @@ fn describe(scene: &Scene) -> String {
 }
 
 fn run(config: &Path, out: Option<&Path>, threads: Option<usize>, force: bool) -> Result<()> {
-    let (scene, dir) = load_checked(config, out)?;
+    let (scene, dir) = load_checked(config, out, threads)?;
     if threads == Some(0) {
         anyhow::bail!("--threads: 0 is not allowed; allowed: an integer >= 1");
     }

@@ -1,6 +1,770 @@
 //! Resource bounds of a scene, checked by `haff check` and `haff run` before anything runs.
+//!
+//! [`check_scene`] estimates what a valid scene will take (samples per run, cells of the MD
+//! grid, peak memory, output files) and reports every estimate beyond its bound as a
+//! [`Violation`] (key = value: allowed: ...), all at once, so that a scene that cannot finish
+//! is refused before a file is written. It also checks the DSMC fit window against the
+//! runner's own sampling grid ([`crate::dsmc_run::sample_times`]), which the config validator
+//! cannot do because the grid depends on the engine's units.
+//!
+//! Every count is computed by arithmetic first; a sampling grid is built only once its length
+//! is known to be within [`MAX_SAMPLES_PER_RUN`] (a grid of `every_tau = 1e-300` would not fit
+//! in memory, and building it is what made the DSMC runner panic).
+
+use std::mem::size_of;
+
+use haff_dsmc::fit::{fit_window, MIN_FIT_POINTS};
+use haff_dsmc::{DsmcError, Units};
+use haff_io::config::{
+    format_number, DsmcMethod, DsmcScene, MdScene, MsdParticles, QueueChoice, Sampling,
+    SamplingGrid, Scene, SceneBody, Violation,
+};
+use haff_io::h5md::OBSERVABLE_CHUNK;
+use haff_md::params::MAX_CELLS;
+use haff_md::{MdError, MdParams};
+use haff_theory::{Dim, HaffCooling};
+
+use crate::dsmc_run::{run_end, sample_times};
 
 /// Most samples one MD trajectory or one DSMC alpha may take. Every sample is written and
 /// flushed to its HDF5 file, so a million samples already cost minutes of I/O; a finer grid
 /// is a mistake in the config (e.g. `every_tau = 1e-300`), not a study.
 pub const MAX_SAMPLES_PER_RUN: u64 = 1_000_000;
+
+/// Largest share of this machine's physical memory (`MemTotal`) a scene's estimated peak may
+/// take: the rest is left for the system, the HDF5 library's own buffers and the error of the
+/// estimate; a run that swaps does not finish.
+pub const MEMORY_FRACTION: f64 = 0.8;
+
+/// Most HDF5 output files one scene may write (MD: one per alpha and trajectory; DSMC: one per
+/// alpha): more files than this in one directory are slow on every file system, and the run
+/// summary holds one entry per file.
+pub const MAX_FILES_PER_SCENE: u64 = 100_000;
+
+/// Most values in an alpha list (the paper's scans have 11). Each is a separate run with its
+/// own files, and `haff check` builds each DSMC alpha's sampling grid (up to
+/// [`MAX_SAMPLES_PER_RUN`] times, ~25 ms) to check its fit window: 100 values keep the check
+/// within seconds; a longer scan belongs in several scenes.
+pub const MAX_ALPHA_VALUES: usize = 100;
+
+/// Widest vector observable of a DSMC file: `dsmc.replicas` (one column per replica) and
+/// `dsmc.sine.layers` (one column per profile layer). HDF5 chunks each observable by
+/// [`OBSERVABLE_CHUNK`] samples, a chunk must stay below 4 GiB (HDF5's limit: at most 524287
+/// columns of f64), and a chunk larger than the chunk cache is held in memory in full at every
+/// write (800 MB at this bound). The standard error needs tens of replicas, and a profile of
+/// more layers than particles per layer is noise.
+pub const MAX_OBSERVABLE_COLUMNS: usize = 100_000;
+
+/// Extra heap bytes per particle of `queue = "reference"` over the default queue, which
+/// [`haff_md::estimated_peak_bytes`] counts: the `priority-queue` crate's index map holds per
+/// particle the item and priority (24 B), two index words (16 B) and a hash (8 B) (the figure of
+/// the engine's own `memory_bytes`), plus its hash table's index and control bytes (~ 16 B).
+pub const REFERENCE_QUEUE_BYTES_PER_PARTICLE: u64 = 64;
+
+/// The process itself, whatever the scene: code, the HDF5 library and its caches, the worker
+/// threads' stacks; rounded up from the 17 MiB peak resident memory of `haff run` on the
+/// smallest scene (`tests/configs/good/md_minimal.toml`, measured with `/usr/bin/time -f %M`).
+pub const PROCESS_BASELINE_BYTES: u64 = 32 << 20;
+
+/// Heap bytes per MD job (alpha, trajectory) held for the whole run whatever the threads: the
+/// job, its result for the summary and its share of the summary JSON; rounded up.
+const BYTES_PER_MD_JOB: u64 = 1024;
+
+/// What the machine offers: the threads a run uses and the physical memory.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Machine {
+    /// Worker threads: MD trajectories run this many at a time.
+    pub threads: usize,
+    /// Physical memory in bytes (`MemTotal`), or `None` if it could not be read.
+    pub physical_memory: Option<u64>,
+}
+
+impl Machine {
+    /// This machine with `threads` worker threads (`None`: rayon's default, i.e.
+    /// `RAYON_NUM_THREADS` if set, else the number of cores) and `MemTotal` of `/proc/meminfo`.
+    pub fn this(threads: Option<usize>) -> Machine {
+        let threads = threads
+            .or_else(|| {
+                std::env::var("RAYON_NUM_THREADS")
+                    .ok()
+                    .and_then(|s| s.trim().parse::<usize>().ok())
+                    .filter(|&n| n > 0)
+            })
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+            .max(1);
+        Machine {
+            threads,
+            physical_memory: physical_memory(),
+        }
+    }
+
+    /// The memory a scene may use: [`MEMORY_FRACTION`] of the physical memory.
+    pub fn memory_bound(&self) -> Option<u64> {
+        self.physical_memory
+            .map(|total| (total as f64 * MEMORY_FRACTION) as u64)
+    }
+}
+
+/// `MemTotal` of `/proc/meminfo` in bytes (the file gives kB, i.e. KiB).
+pub fn physical_memory() -> Option<u64> {
+    parse_mem_total(&std::fs::read_to_string("/proc/meminfo").ok()?)
+}
+
+fn parse_mem_total(meminfo: &str) -> Option<u64> {
+    let line = meminfo.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let mut fields = line["MemTotal:".len()..].split_whitespace();
+    let value: u64 = fields.next()?.parse().ok()?;
+    match fields.next() {
+        Some("kB") => value.checked_mul(1024),
+        _ => None,
+    }
+}
+
+/// The estimates of a scene that is within every bound, for `haff check` to print.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResourceReport {
+    /// Largest number of samples of one MD trajectory or one DSMC alpha (an upper bound).
+    pub samples: u64,
+    /// True when `samples` was converted between time and collisions with Haff's law (MD: an
+    /// estimate, since a real gas deviates from it).
+    pub samples_from_haff_law: bool,
+    /// Cells of the MD engine's grid (`None` for DSMC).
+    pub cells: Option<usize>,
+    /// Estimated peak memory of the whole run, bytes.
+    pub memory_bytes: u64,
+    /// MD trajectories that run at the same time (1 for DSMC: one alpha at a time).
+    pub concurrent_runs: usize,
+    /// The machine the estimate was made for.
+    pub machine: Machine,
+    /// The scene's kind (for the wording).
+    pub kind_is_md: bool,
+}
+
+impl ResourceReport {
+    /// One line: the estimates and their bounds.
+    pub fn summary(&self) -> String {
+        let per = if self.kind_is_md {
+            "trajectory"
+        } else {
+            "alpha"
+        };
+        let haff = if self.samples_from_haff_law {
+            ", estimated from Haff's law"
+        } else {
+            ""
+        };
+        let cells = self
+            .cells
+            .map(|c| format!("{c} cells (bound {MAX_CELLS}), "))
+            .unwrap_or_default();
+        let plural =
+            |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+        let who = if self.kind_is_md {
+            format!(
+                "for {} at a time on {}",
+                plural(self.concurrent_runs, "trajectory", "trajectories"),
+                plural(self.machine.threads, "thread", "threads")
+            )
+        } else {
+            "for one alpha at a time".to_string()
+        };
+        let bound = match (self.machine.memory_bound(), self.machine.physical_memory) {
+            (Some(bound), Some(total)) => format!(
+                "bound {} = {:.0}% of {}",
+                format_bytes(bound),
+                100.0 * MEMORY_FRACTION,
+                format_bytes(total)
+            ),
+            _ => memory_not_checked().to_string(),
+        };
+        format!(
+            "resources: <= {} samples per {per}{haff} (bound {MAX_SAMPLES_PER_RUN}), {cells}memory ~ {} {who} ({bound})",
+            self.samples,
+            format_bytes(self.memory_bytes),
+        )
+    }
+
+    /// The warning to print when memory could not be checked.
+    pub fn memory_note(&self) -> Option<&'static str> {
+        self.machine
+            .physical_memory
+            .is_none()
+            .then(memory_not_checked)
+    }
+}
+
+fn memory_not_checked() -> &'static str {
+    "memory not checked: cannot read /proc/meminfo"
+}
+
+/// `bytes` with a binary unit and one decimal (`0.2 GiB`, `3.1 TiB`).
+pub fn format_bytes(bytes: u64) -> String {
+    const UNITS: [&str; 6] = ["KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
+    if bytes < 1024 {
+        return format!("{bytes} B");
+    }
+    let mut value = bytes as f64 / 1024.0;
+    let mut unit = 0;
+    while value >= 1024.0 && unit + 1 < UNITS.len() {
+        value /= 1024.0;
+        unit += 1;
+    }
+    format!("{value:.1} {}", UNITS[unit])
+}
+
+/// A count held as an f64 (it may be far beyond `u64`): exact below 1e15, else scientific.
+fn format_count(count: f64) -> String {
+    if count < 1e15 {
+        format!("{count:.0}")
+    } else {
+        format!("{count:.3e}")
+    }
+}
+
+/// Same for an estimate that may exceed `u64` (an f64 count of bytes).
+fn format_bytes_f64(bytes: f64) -> String {
+    if bytes < u64::MAX as f64 {
+        format_bytes(bytes as u64)
+    } else {
+        format!("{bytes:.1e} B")
+    }
+}
+
+/// Checks every resource bound of a validated scene on `machine`; all problems at once.
+pub fn check_scene(scene: &Scene, machine: Machine) -> Result<ResourceReport, Vec<Violation>> {
+    match &scene.body {
+        SceneBody::Md(md) => check_md(scene, md, machine),
+        SceneBody::Dsmc(dsmc) => check_dsmc(dsmc, machine),
+    }
+}
+
+fn violation(key: impl Into<String>, value: impl std::fmt::Display, allowed: String) -> Violation {
+    Violation {
+        key: key.into(),
+        value: value.to_string(),
+        allowed,
+    }
+}
+
+/// The key and value of the sampling grid a scene uses (its default if none is set).
+fn grid_key(table: &str, sampling: &Sampling) -> (String, String) {
+    match sampling.grid() {
+        SamplingGrid::EveryTau(dtau) if sampling.every_tau.is_none() => (
+            format!("{table}.sampling.every_tau"),
+            format!("(default {})", format_number(dtau)),
+        ),
+        SamplingGrid::EveryTau(dtau) => {
+            (format!("{table}.sampling.every_tau"), format_number(dtau))
+        }
+        SamplingGrid::EveryTime(dt) => (format!("{table}.sampling.every_time"), format_number(dt)),
+        SamplingGrid::Log { points, .. } => {
+            (format!("{table}.sampling.log_points"), points.to_string())
+        }
+    }
+}
+
+/// Samples of a uniform grid of step `step` from 0 over a run of length `run` (same measure),
+/// as both runners take them: the start, every grid point up to the end, and the end. An
+/// upper bound, as an f64 so that a huge count does not overflow.
+fn uniform_grid_samples(run: f64, step: f64) -> f64 {
+    let ratio = run / step;
+    // The tolerance keeps a grid point planned exactly at the end from counting twice.
+    1.0 + (ratio * (1.0 - 1e-9)).ceil().max(0.0)
+}
+
+/// Bytes of one `Vec<V>` element of the MD engine's vector type in `dim` dimensions.
+fn md_vector_bytes(dim: Dim) -> u64 {
+    match dim {
+        Dim::Two => size_of::<glam::DVec2>() as u64,
+        Dim::Three => size_of::<glam::DVec3>() as u64,
+    }
+}
+
+/// MD: the samples of one trajectory at restitution `alpha` (an upper bound), and whether the
+/// run and the grid use different measures, so that Haff's law converted between them.
+///
+/// The conversion is the MD runner's bookkeeping: Haff's law (E 9) with the Enskog collision
+/// frequency `g_e nu0` (E 35) at the scene's number density, and "collisions per particle" =
+/// `tau` of (E 36) (exact in the dilute limit; the runner counts real collisions).
+fn md_samples(md: &MdScene, alpha: f64) -> (f64, bool) {
+    let dim = md.dim;
+    let haff = HaffCooling::new(
+        alpha,
+        dim,
+        dim.number_density(md.packing_fraction, 1.0),
+        1.0,
+        1.0,
+        1.0,
+        dim.contact_value(md.packing_fraction),
+    );
+    let (collisions, time) = (md.run.collisions_per_particle, md.run.time);
+    match md.sampling.grid() {
+        // k = 0 and the marks k = 1..=points (the last one at the end of the run).
+        SamplingGrid::Log { points, .. } => (f64::from(points) + 1.0, false),
+        SamplingGrid::EveryTau(dtau) => match (collisions, time) {
+            (Some(c), _) => (uniform_grid_samples(c, dtau), false),
+            (None, Some(t)) => (uniform_grid_samples(haff.tau(t), dtau), true),
+            (None, None) => (1.0, false),
+        },
+        SamplingGrid::EveryTime(dt) => match (collisions, time) {
+            (_, Some(t)) => (uniform_grid_samples(t, dt), false),
+            (Some(c), None) => (uniform_grid_samples(haff.time(c), dt), true),
+            (None, None) => (1.0, false),
+        },
+    }
+}
+
+/// The MD cell grid as the engine builds it, or the engine's objection under the scene's key.
+fn md_cells(md: &MdScene) -> Result<usize, Violation> {
+    let params = MdParams {
+        n_particles: md.n_particles,
+        packing_fraction: md.packing_fraction,
+        cell_side: md.engine.cell_side,
+        ..Default::default()
+    };
+    match params.geometry_for(md.dim) {
+        Ok(g) => Ok(g.cells_per_axis.pow(md.dim.as_usize() as u32)),
+        Err(MdError::InvalidParameter {
+            name,
+            value,
+            allowed,
+        }) => Err(match name {
+            "cell_side" => match md.engine.cell_side {
+                Some(side) => violation("md.engine.cell_side", format_number(side), allowed),
+                None => violation(
+                    "md.engine.cell_side",
+                    format!("(default {value})"),
+                    format!("{allowed}; set a larger cell_side"),
+                ),
+            },
+            "n_particles" => violation("md.n_particles", value, allowed),
+            "packing_fraction" => violation("md.packing_fraction", value, allowed),
+            other => violation(format!("md.{other}"), value, allowed),
+        }),
+        Err(other) => Err(violation(
+            "md",
+            "(the scene)",
+            format!("a scene the MD engine accepts ({other})"),
+        )),
+    }
+}
+
+/// The parts of one MD trajectory's peak memory, bytes, with their names.
+fn md_trajectory_memory(scene: &Scene, md: &MdScene, cells: usize) -> Vec<(&'static str, u64)> {
+    let n = md.n_particles as u64;
+    let d = md.dim.as_usize() as u64;
+    let vector = md_vector_bytes(md.dim);
+    let obs = &md.observables;
+    // What md_run.rs allocates per trajectory beside the engine.
+    let tagged = match obs.msd {
+        MsdParticles::None => 0,
+        MsdParticles::All => n,
+        MsdParticles::Tagged => obs.tagged.map_or(n, |k| k as u64).min(n),
+    };
+    let mut parts = vec![(
+        "engine",
+        haff_md::estimated_peak_bytes(md.dim, md.n_particles, cells),
+    )];
+    if md.engine.queue == QueueChoice::Reference {
+        parts.push(("reference queue", REFERENCE_QUEUE_BYTES_PER_PARTICLE * n));
+    }
+    if tagged > 0 {
+        parts.push(("MSD start positions", tagged * vector));
+    }
+    // One positions buffer: the tagged particles for the MSD, all of them for the coarse grid.
+    let positions = if obs.homogeneity { n } else { tagged };
+    if positions > 0 {
+        parts.push(("position snapshots", positions * vector));
+    }
+    if obs.a2 || obs.homogeneity {
+        parts.push(("velocity snapshots", n * vector));
+    }
+    if obs.homogeneity {
+        // CoarseGrid: per cell a u32 count and a momentum vector; per particle a u32 cell.
+        let coarse_cells = (obs.coarse_grid as u64).pow(d as u32);
+        parts.push((
+            "coarse grid",
+            coarse_cells * (size_of::<u32>() as u64 + vector) + n * size_of::<u32>() as u64,
+        ));
+    }
+    if let Some(t) = &scene.output.trajectory {
+        // md_run's frame buffers (f64 positions, i32 images, f64 velocities), then the HDF5
+        // writer's row copy of one field and HDF5's buffer of the one-frame chunk.
+        let f64_field = n * d * size_of::<f64>() as u64;
+        let mut frames = 0;
+        if t.position {
+            frames += f64_field + n * d * size_of::<i32>() as u64;
+        }
+        if t.velocity {
+            frames += f64_field;
+        }
+        parts.push(("trajectory frames", frames + 2 * f64_field));
+    }
+    parts
+}
+
+fn check_md(
+    scene: &Scene,
+    md: &MdScene,
+    machine: Machine,
+) -> Result<ResourceReport, Vec<Violation>> {
+    let mut problems = Vec::new();
+    let alphas = md.alpha.0.len();
+    if alphas > MAX_ALPHA_VALUES {
+        problems.push(violation(
+            "md.alpha",
+            format!("({alphas} values)"),
+            format!("at most {MAX_ALPHA_VALUES} values (each is a run of its own)"),
+        ));
+    }
+    let files = alphas as u64 * md.trajectories as u64;
+    if files > MAX_FILES_PER_SCENE {
+        let per_alpha = MAX_FILES_PER_SCENE / alphas.max(1) as u64;
+        problems.push(violation(
+            "md.trajectories",
+            md.trajectories,
+            format!(
+                "at most {MAX_FILES_PER_SCENE} HDF5 files per scene, one per alpha and \
+                 trajectory: with {alphas} alpha value(s), trajectories <= {per_alpha}"
+            ),
+        ));
+    }
+
+    // Samples: the largest count over the alphas (a mixed run and grid depend on alpha).
+    let (mut samples, mut from_haff, mut worst_alpha) = (0.0_f64, false, f64::NAN);
+    for &alpha in md.alpha.0.iter().take(MAX_ALPHA_VALUES) {
+        let (count, converted) = md_samples(md, alpha);
+        if !(count <= samples) {
+            samples = count;
+            worst_alpha = alpha;
+        }
+        from_haff |= converted;
+    }
+    if !(samples <= MAX_SAMPLES_PER_RUN as f64) {
+        let (key, value) = grid_key("md", &md.sampling);
+        let run = match (md.run.collisions_per_particle, md.run.time) {
+            (Some(c), _) => format!("{} collisions per particle", format_number(c)),
+            (_, Some(t)) => format!("time {}", format_number(t)),
+            _ => "the run".to_string(),
+        };
+        let how = if from_haff {
+            format!(
+                ", estimated from Haff's law with the Enskog collision frequency at alpha = \
+                 {worst_alpha}"
+            )
+        } else {
+            String::new()
+        };
+        problems.push(violation(
+            key,
+            value,
+            format!(
+                "a sampling grid giving at most {MAX_SAMPLES_PER_RUN} samples per trajectory \
+                 (this one gives {} over a run of {run}{how})",
+                format_count(samples)
+            ),
+        ));
+    }
+
+    let cells = match md_cells(md) {
+        Ok(cells) => Some(cells),
+        Err(v) => {
+            problems.push(v);
+            None
+        }
+    };
+
+    let jobs = files.max(1);
+    let concurrent = (machine.threads as u64).min(jobs).max(1);
+    let memory_bytes;
+    {
+        // Without a valid grid the estimate leaves the cells out (a lower bound), so that a
+        // scene too big anyway is told so at once.
+        let parts = md_trajectory_memory(scene, md, cells.unwrap_or(0));
+        let per_trajectory: u64 = parts.iter().map(|(_, b)| b).sum();
+        let total = per_trajectory as f64 * concurrent as f64
+            + (BYTES_PER_MD_JOB * jobs) as f64
+            + PROCESS_BASELINE_BYTES as f64;
+        memory_bytes = total.min(u64::MAX as f64) as u64;
+        if let Some(bound) = machine.memory_bound() {
+            if total > bound as f64 {
+                let breakdown: Vec<String> = parts
+                    .iter()
+                    .map(|(name, b)| format!("{name} {}", format_bytes(*b)))
+                    .collect();
+                problems.push(violation(
+                    "md.n_particles",
+                    md.n_particles,
+                    format!(
+                        "a scene whose estimated peak memory fits in {} ({:.0}% of this \
+                         machine's {}): this one needs ~ {} = {concurrent} trajectories at a \
+                         time ({} thread(s)) x {} each ({}); use fewer particles or \
+                         observables, or fewer threads (--threads)",
+                        format_bytes(bound),
+                        100.0 * MEMORY_FRACTION,
+                        format_bytes(machine.physical_memory.unwrap_or(0)),
+                        format_bytes_f64(total),
+                        machine.threads,
+                        format_bytes(per_trajectory),
+                        breakdown.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    if problems.is_empty() {
+        Ok(ResourceReport {
+            samples: samples as u64,
+            samples_from_haff_law: from_haff,
+            cells,
+            memory_bytes,
+            concurrent_runs: concurrent as usize,
+            machine,
+            kind_is_md: true,
+        })
+    } else {
+        Err(problems)
+    }
+}
+
+/// DSMC: an upper bound of the length of `sample_times(grid, .., t_end, tau_end)`, from
+/// arithmetic only: the grid points from 0 to the end, and the end.
+fn dsmc_samples_upper_bound(grid: SamplingGrid, t_end: f64, tau_end: f64) -> f64 {
+    match grid {
+        SamplingGrid::EveryTau(dtau) => uniform_grid_samples(tau_end, dtau) + 1.0,
+        SamplingGrid::EveryTime(dt) => uniform_grid_samples(t_end, dt) + 1.0,
+        // t = 0, the points, and the end if the last point fell short of it.
+        SamplingGrid::Log { points, .. } => f64::from(points) + 2.0,
+    }
+}
+
+fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<Violation>> {
+    let mut problems = Vec::new();
+    let alphas = dsmc.alpha.0.len();
+    if alphas as u64 > MAX_FILES_PER_SCENE || alphas > MAX_ALPHA_VALUES {
+        problems.push(violation(
+            "dsmc.alpha",
+            format!("({alphas} values)"),
+            format!(
+                "at most {MAX_ALPHA_VALUES} values (each is a run of its own, with its own HDF5 \
+                 file)"
+            ),
+        ));
+    }
+    if dsmc.replicas > MAX_OBSERVABLE_COLUMNS {
+        problems.push(violation(
+            "dsmc.replicas",
+            dsmc.replicas,
+            format!(
+                "1 <= replicas <= {MAX_OBSERVABLE_COLUMNS} (each replica is a column of the \
+                 per-replica observables, stored in HDF5 chunks of {OBSERVABLE_CHUNK} samples)"
+            ),
+        ));
+    }
+    let layers = match (dsmc.method, &dsmc.sine) {
+        (DsmcMethod::Sine, Some(sine)) => sine.layers,
+        (DsmcMethod::Sine, None) => haff_io::config::SineOptions::default().layers,
+        (DsmcMethod::Msd, _) => 0,
+    };
+    if layers > MAX_OBSERVABLE_COLUMNS {
+        problems.push(violation(
+            "dsmc.sine.layers",
+            layers,
+            format!(
+                "2 <= layers <= {MAX_OBSERVABLE_COLUMNS} (each layer is a column of the density \
+                 profile written at every sample, in HDF5 chunks of {OBSERVABLE_CHUNK} samples)"
+            ),
+        ));
+    }
+    let grid = dsmc.sampling.grid();
+    let (grid_key, grid_value) = grid_key("dsmc", &dsmc.sampling);
+    let run_text = match (dsmc.run.collisions_per_particle, dsmc.run.time) {
+        (Some(c), _) => format!("{} collisions per particle", format_number(c)),
+        (_, Some(t)) => format!("time {}", format_number(t)),
+        _ => "the run".to_string(),
+    };
+    let units = Units::new(dsmc.dim);
+    let mut samples_max = 0usize;
+    let mut memory_max = 0u64;
+    let mut memory_alpha = f64::NAN;
+    // Problems of the same kind at several alphas are reported once, at the first.
+    let (mut run_reported, mut grid_reported, mut fit_reported) = (false, false, false);
+    for &alpha in dsmc.alpha.0.iter().take(MAX_ALPHA_VALUES) {
+        // The bath's Haff law, exactly the one the run uses: the conversion is exact for DSMC.
+        let haff = units.haff(alpha);
+        let (t_end, tau_end) = match run_end(dsmc, &haff) {
+            Ok(ends) => ends,
+            Err(e) => {
+                problems.push(violation("dsmc.run", "(invalid)", e.to_string()));
+                break;
+            }
+        };
+        if !(t_end.is_finite() && tau_end.is_finite() && t_end > 0.0 && tau_end > 0.0) {
+            if !run_reported {
+                let key = if dsmc.run.time.is_some() {
+                    "dsmc.run.time"
+                } else {
+                    "dsmc.run.collisions_per_particle"
+                };
+                let value = dsmc
+                    .run
+                    .time
+                    .or(dsmc.run.collisions_per_particle)
+                    .unwrap_or(0.0);
+                problems.push(violation(
+                    key,
+                    format_number(value),
+                    format!(
+                        "a run whose length is finite and > 0 both in time and in tau under the \
+                         bath's Haff law (at alpha = {alpha}: time {t_end:e}, tau {tau_end:e})"
+                    ),
+                ));
+                run_reported = true;
+            }
+            continue;
+        }
+        let bound = dsmc_samples_upper_bound(grid, t_end, tau_end);
+        if !(bound <= MAX_SAMPLES_PER_RUN as f64) {
+            if !grid_reported {
+                problems.push(violation(
+                    grid_key.clone(),
+                    grid_value.clone(),
+                    format!(
+                        "a sampling grid giving at most {MAX_SAMPLES_PER_RUN} samples per alpha \
+                         (this one gives {} at alpha = {alpha} over a run of {run_text}, \
+                         {} in tau)",
+                        format_count(bound),
+                        format_number(tau_end)
+                    ),
+                ));
+                grid_reported = true;
+            }
+            continue;
+        }
+        // Within the bound: the runner's own grid can be built.
+        let times = match sample_times(grid, &haff, t_end, tau_end) {
+            Ok(times) => times,
+            Err(e) => {
+                if !grid_reported {
+                    let text = e.to_string();
+                    // sample_times names its key and the allowed range itself.
+                    let (key, rest) = text.split_once(" = ").unwrap_or(("dsmc.sampling", &text));
+                    let (value, allowed) = rest.split_once(": allowed: ").unwrap_or(("?", rest));
+                    problems.push(violation(
+                        key,
+                        value,
+                        format!("{allowed} (at alpha = {alpha})"),
+                    ));
+                    grid_reported = true;
+                }
+                continue;
+            }
+        };
+        let strictly_increasing = times.windows(2).all(|w| w[1] > w[0]);
+        if times.iter().any(|t| !t.is_finite()) || !strictly_increasing {
+            if !grid_reported {
+                problems.push(violation(
+                    grid_key.clone(),
+                    grid_value.clone(),
+                    format!(
+                        "a grid of finite, distinct sampling times (at alpha = {alpha} some \
+                         coincide in floating point over a run of {run_text})"
+                    ),
+                ));
+                grid_reported = true;
+            }
+            continue;
+        }
+        if !fit_reported {
+            let fit = dsmc.fit_from_tau;
+            if fit >= tau_end {
+                problems.push(violation(
+                    "dsmc.fit_from_tau",
+                    format_number(fit),
+                    format!(
+                        "0 <= fit_from_tau < the run length in tau ({tau_end:.6} at alpha = \
+                         {alpha}: {run_text} converted with the bath's Haff law)"
+                    ),
+                ));
+                fit_reported = true;
+            } else {
+                let tau: Vec<f64> = times.iter().map(|&t| haff.tau(t)).collect();
+                if let Err(DsmcError::FitWindow { points, .. }) = fit_window(&tau, fit) {
+                    let (first, last) = (
+                        tau.iter().find(|&&x| x >= fit).copied().unwrap_or(tau_end),
+                        tau_end,
+                    );
+                    problems.push(violation(
+                        "dsmc.fit_from_tau",
+                        format_number(fit),
+                        format!(
+                            "a fit window [fit_from_tau, end of run] holding at least \
+                             {MIN_FIT_POINTS} samples of the sampling grid (at alpha = {alpha} \
+                             it holds {points}: tau from {first:.6} to {last:.6}); lower \
+                             fit_from_tau or sample more often ({grid_key})"
+                        ),
+                    ));
+                    fit_reported = true;
+                }
+            }
+        }
+        samples_max = samples_max.max(times.len());
+        let memory = haff_dsmc::estimated_peak_bytes(
+            dsmc.dim,
+            dsmc.n_particles,
+            dsmc.replicas,
+            times.len(),
+            layers,
+        )
+        .saturating_add(hdf5_chunk_buffer(dsmc.replicas.max(layers)))
+        .saturating_add(PROCESS_BASELINE_BYTES);
+        if memory > memory_max {
+            memory_max = memory;
+            memory_alpha = alpha;
+        }
+    }
+    if let Some(bound) = machine.memory_bound() {
+        if memory_max > bound {
+            problems.push(violation(
+                "dsmc.n_particles",
+                dsmc.n_particles,
+                format!(
+                    "a scene whose estimated peak memory fits in {} ({:.0}% of this machine's \
+                     {}): this one needs ~ {} at alpha = {memory_alpha} (one alpha at a time: \
+                     {} particles, {} replicas x {samples_max} samples{}); use fewer particles, \
+                     replicas or samples",
+                    format_bytes(bound),
+                    100.0 * MEMORY_FRACTION,
+                    format_bytes(machine.physical_memory.unwrap_or(0)),
+                    format_bytes(memory_max),
+                    dsmc.n_particles,
+                    dsmc.replicas,
+                    if layers > 0 {
+                        format!(", {layers} layers")
+                    } else {
+                        String::new()
+                    }
+                ),
+            ));
+        }
+    }
+    if problems.is_empty() {
+        Ok(ResourceReport {
+            samples: samples_max as u64,
+            samples_from_haff_law: false,
+            cells: None,
+            memory_bytes: memory_max,
+            concurrent_runs: 1,
+            machine,
+            kind_is_md: false,
+        })
+    } else {
+        Err(problems)
+    }
+}
+
+/// HDF5's in-memory copy of one chunk of a vector observable `columns` wide
+/// ([`OBSERVABLE_CHUNK`] rows of f64), held while a sample is written into it.
+fn hdf5_chunk_buffer(columns: usize) -> u64 {
+    OBSERVABLE_CHUNK as u64 * columns as u64 * size_of::<f64>() as u64
+}

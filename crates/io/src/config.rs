@@ -49,6 +49,24 @@ pub fn md_box_side(dim: Dim, n: usize, phi: f64) -> f64 {
     (n as f64 * dim.unit_ball_volume() * 0.5f64.powf(d) / phi).powf(1.0 / d)
 }
 
+/// The label of a restitution coefficient in output file names (`alpha_0.7000.h5`,
+/// `alpha_0.7000_traj_000.h5`): 4 decimals, as the runners format it; `-0` gets the label of
+/// `0` so that the two count as one value.
+pub fn alpha_file_label(alpha: f64) -> String {
+    format!("{:.4}", alpha + 0.0)
+}
+
+/// A number as messages show it: plain decimals for ordinary magnitudes (`0.05`, `-3`,
+/// `250000`), scientific notation for very small or large ones (`1e-300`, not 300 zeros).
+pub fn format_number(x: f64) -> String {
+    let magnitude = x.abs();
+    if x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&magnitude) {
+        x.to_string()
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// Largest number of particles (MD or DSMC) a scene may ask for: memory and run time beyond this
 /// are not what this machine class is for.
 pub const MAX_PARTICLES: usize = 100_000_000;
@@ -91,7 +109,7 @@ pub struct Violation {
     pub key: String,
     /// The value as written (or `(missing)`).
     pub value: String,
-    /// What is allowed, e.g. `0 < alpha <= 1`.
+    /// What is allowed, e.g. `0 <= alpha <= 1`.
     pub allowed: String,
 }
 
@@ -319,7 +337,9 @@ pub struct MdScene {
     pub n_particles: usize,
     /// Packing (solid) fraction `phi = n v_d (sigma/2)^d`, in `(0, max_packing_fraction(dim)]`.
     pub packing_fraction: f64,
-    /// Restitution coefficient(s), each in `(0, 1]`; the scene runs once per value.
+    /// Restitution coefficient(s), each in `[0, 1]` (0: the normal relative velocity is lost
+    /// completely; 1: elastic); the scene runs once per value. Values must differ in the 4
+    /// decimals of the output file names (`alpha_0.7000...`).
     pub alpha: AlphaList,
     /// Independent trajectories per alpha (default 1).
     #[serde(default = "one")]
@@ -482,7 +502,8 @@ pub struct DsmcScene {
     pub dim: Dim,
     /// `"msd"` or `"sine"`.
     pub method: DsmcMethod,
-    /// Restitution coefficient(s), each in `(0, 1]`; a list runs as one batch.
+    /// Restitution coefficient(s), each in `[0, 1]`; a list runs as one batch. Values must
+    /// differ in the 4 decimals of the output file names (`alpha_0.7000.h5`).
     pub alpha: AlphaList,
     /// Number of tagged particles (default 250 000, the paper's).
     #[serde(default = "default_dsmc_particles")]
@@ -641,15 +662,21 @@ pub fn parse_scene(path: &Path, text: &str) -> Result<Scene, ConfigError> {
     let deserializer = toml::Deserializer::new(text);
     let file: SceneFile = serde_path_to_error::deserialize(deserializer).map_err(|err| {
         let key = err.path().to_string();
+        let raw = err.into_inner().to_string();
+        let message = toml_message(&raw);
         let key = if key == "." || key.is_empty() {
-            "(top level)".to_string()
+            // Syntax errors (and integers beyond 64 bits) come from the TOML parser, before
+            // serde knows the key: name it from the line the parser points at.
+            error_line(&raw)
+                .and_then(|line| key_at_line(text, line))
+                .unwrap_or_else(|| "(top level)".to_string())
         } else {
             key
         };
         ConfigError::Parse {
             path: path.to_path_buf(),
             key,
-            message: toml_message(&err.into_inner().to_string()),
+            message,
         }
     })?;
     let mut v = Validator::default();
@@ -688,11 +715,59 @@ fn toml_message(message: &str) -> String {
             parts.push(line);
         }
     }
-    let text = parts.join(": ");
+    let mut text = parts.join(": ");
+    if text.is_empty() {
+        // toml says nothing beyond the location for some inputs (e.g. a file ending inside an
+        // inline table): never print an empty reason.
+        text.push_str("invalid TOML syntax");
+    }
+    if text.contains("number too large to fit in target type") {
+        text.push_str(&format!(
+            ": TOML integers are 64-bit signed, at most {}",
+            i64::MAX
+        ));
+    }
     match location {
         Some(at) => format!("{text} ({at})"),
         None => text,
     }
+}
+
+/// The 1-based line of a toml error message ("TOML parse error at line L, column C").
+fn error_line(message: &str) -> Option<usize> {
+    let rest = message.split("TOML parse error at line ").nth(1)?;
+    let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().ok()
+}
+
+/// The dotted key written on 1-based line `line` of `text` (`md.engine.cell_side` for
+/// `cell_side = 0` below `[md.engine]`), if that line is a plain `key = value` line; a best
+/// effort for messages only (quoted keys and inline tables are named as written).
+fn key_at_line(text: &str, line: usize) -> Option<String> {
+    let mut table = String::new();
+    for (index, raw) in text.lines().enumerate() {
+        let content = raw.trim();
+        if index + 1 == line {
+            let (key, _) = content.split_once('=')?;
+            let key = key.trim();
+            if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
+                return None;
+            }
+            return Some(if table.is_empty() {
+                key.to_string()
+            } else {
+                format!("{table}.{key}")
+            });
+        }
+        if let Some(header) = content.strip_prefix('[') {
+            if let Some(end) = header.find(']') {
+                table = header[..end]
+                    .trim_matches(|c| c == '[' || c == ' ')
+                    .to_string();
+            }
+        }
+    }
+    None
 }
 
 /// A line of toml's source excerpt: `  |`, `5 | dim = 4`, or the `^^^` marker.
@@ -721,7 +796,7 @@ impl Validator {
     fn positive_range(&mut self, key: &str, value: f64, high: Option<f64>, allowed: &str) {
         let ok = value.is_finite() && value > 0.0 && high.is_none_or(|h| value <= h);
         if !ok {
-            self.reject(key, value, allowed);
+            self.reject(key, format_number(value), allowed);
         }
     }
 
@@ -778,19 +853,42 @@ impl Validator {
             self.reject(
                 format!("{table}.alpha"),
                 "[]",
-                "at least one value, each 0 < alpha <= 1",
+                "at least one value, each 0 <= alpha <= 1",
             );
         }
+        // Output files are named by alpha to 4 decimals (`alpha_{:.4}`): two values with the
+        // same name would write to the same file. A map keeps this linear in the list length.
+        let mut by_file_name: std::collections::HashMap<String, usize> =
+            std::collections::HashMap::new();
         for (i, &a) in alpha.0.iter().enumerate() {
-            if !(a.is_finite() && a > 0.0 && a <= 1.0) {
-                self.reject(format!("{table}.alpha[{i}]"), a, "0 < alpha <= 1");
-            }
-            if alpha.0[..i].contains(&a) {
+            if !(a.is_finite() && (0.0..=1.0).contains(&a)) {
                 self.reject(
                     format!("{table}.alpha[{i}]"),
-                    a,
-                    "each value once (it is already in the list)",
+                    format_number(a),
+                    "0 <= alpha <= 1",
                 );
+                continue;
+            }
+            let name = alpha_file_label(a);
+            match by_file_name.get(&name) {
+                Some(&j) if alpha.0[j] == a => self.reject(
+                    format!("{table}.alpha[{i}]"),
+                    format_number(a),
+                    &format!("each value once (it is already in the list as {table}.alpha[{j}])"),
+                ),
+                Some(&j) => self.reject(
+                    format!("{table}.alpha[{i}]"),
+                    format_number(a),
+                    &format!(
+                        "a value that differs from {table}.alpha[{j}] = {} in the first 4 \
+                         decimals: output files are named by alpha to 4 decimals, and both \
+                         would be written as alpha_{name}",
+                        alpha.0[j]
+                    ),
+                ),
+                None => {
+                    by_file_name.insert(name, i);
+                }
             }
         }
     }
@@ -871,7 +969,7 @@ impl Validator {
             ),
             (Some(t), None) => self.reject(
                 format!("{table}.sampling.log_first_time"),
-                t,
+                format_number(t),
                 "only together with log_points",
             ),
             _ => {}
@@ -913,7 +1011,7 @@ impl Validator {
         if !(eq.is_finite() && eq >= 0.0) {
             self.reject(
                 "md.equilibration_collisions_per_particle",
-                eq,
+                format_number(eq),
                 "a finite number >= 0",
             );
         }
@@ -948,22 +1046,34 @@ impl Validator {
         let eng = &md.engine;
         if let Some(side) = eng.cell_side {
             if !(side.is_finite() && side >= 1.0) {
-                self.reject("md.engine.cell_side", side, "a finite number >= 1 (sigma)");
+                self.reject(
+                    "md.engine.cell_side",
+                    format_number(side),
+                    "a finite number >= 1 (sigma)",
+                );
             }
         }
         if !(eng.tc.is_finite() && eng.tc >= 0.0) {
-            self.reject("md.engine.tc", eng.tc, "a finite number >= 0 (0 = off)");
+            self.reject(
+                "md.engine.tc",
+                format_number(eng.tc),
+                "a finite number >= 0 (0 = off)",
+            );
         }
         if !(eng.elastic_threshold.is_finite() && eng.elastic_threshold >= 0.0) {
             self.reject(
                 "md.engine.elastic_threshold",
-                eng.elastic_threshold,
+                format_number(eng.elastic_threshold),
                 "a finite number >= 0 (0 = off)",
             );
         }
         if let Some(r) = eng.rescale_below {
             if !(r > 0.0 && r < 1.0) {
-                self.reject("md.engine.rescale_below", r, "0 < rescale_below < 1");
+                self.reject(
+                    "md.engine.rescale_below",
+                    format_number(r),
+                    "0 < rescale_below < 1",
+                );
             }
         }
     }
@@ -980,7 +1090,7 @@ impl Validator {
             ),
             (DsmcScheme::Exact, Some(dt)) => self.reject(
                 "dsmc.time_step",
-                dt,
+                format_number(dt),
                 "only with scheme = \"stepped\" (the exact scheme has no time step)",
             ),
             (_, None) => {}
@@ -994,14 +1104,19 @@ impl Validator {
         }
         self.check_run("dsmc", &dsmc.run);
         self.check_sampling("dsmc", &dsmc.sampling);
+        // A run given in time is converted to tau with the engine's units by `haff check`'s
+        // resource check (crates/cli/src/resources.rs), which also counts the fit window.
         let fit = dsmc.fit_from_tau;
         let run_tau = dsmc.run.collisions_per_particle.unwrap_or(f64::INFINITY);
         if !(fit.is_finite() && fit >= 0.0 && fit < run_tau) {
-            self.reject(
-                "dsmc.fit_from_tau",
-                fit,
-                &format!("0 <= fit_from_tau < the run length in tau ({run_tau})"),
-            );
+            let allowed = match dsmc.run.collisions_per_particle {
+                Some(c) => format!(
+                    "0 <= fit_from_tau < the run length in tau ({})",
+                    format_number(c)
+                ),
+                None => "a finite number >= 0, below the run length in tau".to_string(),
+            };
+            self.reject("dsmc.fit_from_tau", format_number(fit), &allowed);
         }
         match (&dsmc.sine, dsmc.method) {
             (Some(sine), DsmcMethod::Sine) => {
@@ -1166,6 +1281,68 @@ run = { collisions_per_particle = 5 }
         };
         assert!(key.starts_with("md"), "{key}");
         assert!(message.contains("unknown field `alpah`"), "{message}");
+    }
+
+    #[test]
+    fn syntax_errors_get_a_reason_and_the_key_of_their_line() {
+        // toml reports no reason for a file ending inside an inline table (found by the fuzz
+        // test): the message must still say what is wrong, and where.
+        let text = "format_version = 1\nkind = \"md\"\n[md]\nrun = { time =";
+        let Err(ConfigError::Parse { key, message, .. }) = parse(text) else {
+            panic!("expected a parse error")
+        };
+        assert_eq!(key, "md.run");
+        assert_eq!(message, "invalid TOML syntax (line 4, column 15)");
+        // An integer beyond 64 bits fails in the TOML parser, before serde knows the key.
+        let text = MD.replace("n_particles = 100", "n_particles = 18446744073709551616");
+        let Err(ConfigError::Parse { key, message, .. }) = parse(&text) else {
+            panic!("expected a parse error")
+        };
+        assert_eq!(key, "md.n_particles");
+        assert!(message.contains("at most 9223372036854775807"), "{message}");
+    }
+
+    #[test]
+    fn alpha_range_includes_zero_and_file_names_must_differ() {
+        let ok = MD.replace("alpha = 0.9", "alpha = [0, 1, 0.7, 0.7001]");
+        assert!(parse(&ok).is_ok());
+        let text = MD.replace("alpha = 0.9", "alpha = [0.7, 0.70001, -0.0, 0, 0.69996]");
+        let Err(ConfigError::Invalid { violations, .. }) = parse(&text) else {
+            panic!("expected invalid")
+        };
+        let found: Vec<(&str, &str)> = violations
+            .iter()
+            .map(|v| (v.key.as_str(), v.value.as_str()))
+            .collect();
+        // 0.70001 and 0.69996 both round to 0.7000; -0 and 0 are one value.
+        assert_eq!(
+            found,
+            vec![
+                ("md.alpha[1]", "0.70001"),
+                ("md.alpha[3]", "0"),
+                ("md.alpha[4]", "0.69996")
+            ]
+        );
+        assert!(violations[0].allowed.contains("md.alpha[0] = 0.7"));
+        assert!(violations[0].allowed.contains("alpha_0.7000"));
+        assert!(violations[1].allowed.contains("each value once"));
+        for bad in ["-0.1", "nan", "inf", "1.0000000000000002"] {
+            let text = MD.replace("alpha = 0.9", &format!("alpha = {bad}"));
+            let Err(ConfigError::Invalid { violations, .. }) = parse(&text) else {
+                panic!("{bad}: expected invalid")
+            };
+            assert_eq!(violations[0].allowed, "0 <= alpha <= 1", "{bad}");
+        }
+    }
+
+    #[test]
+    fn numbers_are_shown_readably() {
+        assert_eq!(format_number(1e-300), "1e-300");
+        assert_eq!(format_number(0.05), "0.05");
+        assert_eq!(format_number(-3.0), "-3");
+        assert_eq!(format_number(250000.0), "250000");
+        assert_eq!(format_number(1e300), "1e300");
+        assert_eq!(format_number(f64::NAN), "NaN");
     }
 
     #[test]
