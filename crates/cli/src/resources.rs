@@ -272,6 +272,14 @@ fn uniform_grid_samples(run: f64, step: f64) -> f64 {
     1.0 + (ratio * (1.0 - 1e-9)).ceil().max(0.0)
 }
 
+/// True if a sample count (an f64: it may be far beyond `u64`) is within
+/// [`MAX_SAMPLES_PER_RUN`]; NaN is not.
+fn within_sample_bound(count: f64) -> bool {
+    count
+        .partial_cmp(&(MAX_SAMPLES_PER_RUN as f64))
+        .is_some_and(|order| order.is_le())
+}
+
 /// Bytes of one `Vec<V>` element of the MD engine's vector type in `dim` dimensions.
 fn md_vector_bytes(dim: Dim) -> u64 {
     match dim {
@@ -434,13 +442,14 @@ fn check_md(
     let (mut samples, mut from_haff, mut worst_alpha) = (0.0_f64, false, f64::NAN);
     for &alpha in md.alpha.0.iter().take(MAX_ALPHA_VALUES) {
         let (count, converted) = md_samples(md, alpha);
-        if !(count <= samples) {
+        // A NaN count (which arithmetic should never give) counts as the worst.
+        if count.is_nan() || count > samples {
             samples = count;
             worst_alpha = alpha;
         }
         from_haff |= converted;
     }
-    if !(samples <= MAX_SAMPLES_PER_RUN as f64) {
+    if !within_sample_bound(samples) {
         let (key, value) = grid_key("md", &md.sampling);
         let run = match (md.run.collisions_per_particle, md.run.time) {
             (Some(c), _) => format!("{} collisions per particle", format_number(c)),
@@ -624,7 +633,7 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
             continue;
         }
         let bound = dsmc_samples_upper_bound(grid, t_end, tau_end);
-        if !(bound <= MAX_SAMPLES_PER_RUN as f64) {
+        if !within_sample_bound(bound) {
             if !grid_reported {
                 problems.push(violation(
                     grid_key.clone(),
@@ -767,4 +776,264 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
 /// ([`OBSERVABLE_CHUNK`] rows of f64), held while a sample is written into it.
 fn hdf5_chunk_buffer(columns: usize) -> u64 {
     OBSERVABLE_CHUNK as u64 * columns as u64 * size_of::<f64>() as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use haff_io::config::parse_scene;
+    use std::path::Path;
+
+    fn scene(text: &str) -> Scene {
+        parse_scene(Path::new("test.toml"), text).expect("a valid scene")
+    }
+
+    fn md(extra: &str) -> Scene {
+        scene(&format!(
+            "format_version = 1\nkind = \"md\"\n[md]\ndim = 2\nn_particles = 1000\n\
+             packing_fraction = 0.05\nalpha = [0.5, 0.9]\n{extra}\n"
+        ))
+    }
+
+    fn dsmc(extra: &str) -> Scene {
+        scene(&format!(
+            "format_version = 1\nkind = \"dsmc\"\n[dsmc]\ndim = 3\nmethod = \"msd\"\n\
+             n_particles = 1000\nreplicas = 4\nfit_from_tau = 1\n{extra}\n"
+        ))
+    }
+
+    const BIG_MACHINE: Machine = Machine {
+        threads: 2,
+        physical_memory: Some(1 << 40),
+    };
+
+    #[test]
+    fn mem_total_is_read_in_kib() {
+        let meminfo = "MemTotal:       24683540 kB\nMemFree:         1000 kB\n";
+        assert_eq!(parse_mem_total(meminfo), Some(24_683_540 * 1024));
+        assert_eq!(parse_mem_total("MemFree: 1 kB\n"), None);
+        assert_eq!(parse_mem_total("MemTotal: lots\n"), None);
+    }
+
+    /// The arithmetic bound is the length of the runner's own grid, or at most 1 above it (the
+    /// end pushed after the last grid point), for every grid and both run measures.
+    #[test]
+    fn dsmc_sample_bound_matches_the_runners_grid() {
+        let units = Units::new(Dim::Three);
+        for alpha in [0.0, 0.3, 0.8, 1.0] {
+            let haff = units.haff(alpha);
+            for (t_end, tau_end) in [
+                (haff.time(25.0), 25.0),
+                (3.0, haff.tau(3.0)),
+                (haff.time(0.35), 0.35),
+            ] {
+                for grid in [
+                    SamplingGrid::EveryTau(0.1),
+                    SamplingGrid::EveryTau(0.07),
+                    SamplingGrid::EveryTime(0.013),
+                    SamplingGrid::Log {
+                        points: 50,
+                        first_time: None,
+                    },
+                ] {
+                    let times = sample_times(grid, &haff, t_end, tau_end).expect("grid");
+                    let bound = dsmc_samples_upper_bound(grid, t_end, tau_end);
+                    let n = times.len() as f64;
+                    assert!(
+                        bound >= n && bound <= n + 2.0,
+                        "{grid:?} alpha {alpha} t_end {t_end}: bound {bound}, grid {n}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Regression: `every_tau = 1e-300` made the DSMC runner panic with "capacity overflow"
+    /// (and a huge `log_points` abort out of memory); the check refuses both from arithmetic,
+    /// without building the grid.
+    #[test]
+    fn tiny_intervals_and_huge_log_grids_are_refused_without_building_them() {
+        for sampling in [
+            "sampling = { every_tau = 1e-300 }",
+            "sampling = { every_time = 5e-324 }",
+            "sampling = { log_points = 4000000000 }",
+        ] {
+            let s = dsmc(&format!("alpha = 0.8\nrun = {{ time = 10 }}\n{sampling}"));
+            let problems = check_scene(&s, BIG_MACHINE).expect_err(sampling);
+            assert!(
+                problems[0].key.starts_with("dsmc.sampling."),
+                "{problems:?}"
+            );
+            assert!(problems[0]
+                .allowed
+                .contains("at most 1000000 samples per alpha"));
+            let m = md(&format!(
+                "run = {{ collisions_per_particle = 5 }}\n{sampling}"
+            ));
+            let problems = check_scene(&m, BIG_MACHINE).expect_err(sampling);
+            assert!(problems[0].key.starts_with("md.sampling."), "{problems:?}");
+        }
+        // At the bound itself the grid is accepted.
+        let s = dsmc(
+            "alpha = 0.8\nrun = { collisions_per_particle = 10 }\nsampling = { every_tau = 2e-5 }",
+        );
+        let report = check_scene(&s, BIG_MACHINE).expect("within the bound");
+        assert!(report.samples <= MAX_SAMPLES_PER_RUN, "{report:?}");
+    }
+
+    /// A run given in time converts to tau with the bath's Haff law (E 9, E 36) per alpha:
+    /// `tau(t) = ln(1 + zeta0 t / 2) / zeta*`, here checked against that closed form.
+    #[test]
+    fn fit_window_is_checked_against_a_run_given_in_time() {
+        let t = 3.0;
+        let s = dsmc(&format!("alpha = [1.0, 0.5]\nrun = {{ time = {t} }}"));
+        let s = match s.body {
+            SceneBody::Dsmc(ref d) => {
+                let mut d = d.clone();
+                d.fit_from_tau = 2.0;
+                Scene {
+                    body: SceneBody::Dsmc(d),
+                    ..s
+                }
+            }
+            _ => unreachable!(),
+        };
+        let units = Units::new(Dim::Three);
+        let elastic_tau = 0.5 * units.nu0_initial * t;
+        let h = units.haff(0.5);
+        let inelastic_tau = (0.5 * h.zeta0() * t).ln_1p() / h.zeta_star;
+        assert!(
+            inelastic_tau < 2.0 && elastic_tau > 2.0,
+            "{inelastic_tau} {elastic_tau}"
+        );
+        let problems = check_scene(&s, BIG_MACHINE).expect_err("fit beyond the run at 0.5");
+        assert_eq!(problems.len(), 1, "{problems:?}");
+        assert_eq!(problems[0].key, "dsmc.fit_from_tau");
+        assert!(
+            problems[0]
+                .allowed
+                .contains(&format!("({inelastic_tau:.6} at alpha = 0.5")),
+            "{problems:?}"
+        );
+    }
+
+    /// The check's grid is the engine's: the cells per axis of a built simulation.
+    #[test]
+    fn md_cells_are_the_engines() {
+        use rand::SeedableRng;
+        for (dim_text, cell_side) in [("2", None), ("3", None), ("2", Some(2.5)), ("3", Some(1.7))]
+        {
+            let engine =
+                cell_side.map_or(String::new(), |s| format!("engine = {{ cell_side = {s} }}"));
+            let s = scene(&format!(
+                "format_version = 1\nkind = \"md\"\n[md]\ndim = {dim_text}\nn_particles = 2000\n\
+                 packing_fraction = 0.02\nalpha = 0.9\nrun = {{ collisions_per_particle = 1 }}\n{engine}\n"
+            ));
+            let SceneBody::Md(m) = &s.body else {
+                unreachable!()
+            };
+            let cells = md_cells(m).expect("a grid");
+            let params = MdParams {
+                n_particles: m.n_particles,
+                packing_fraction: m.packing_fraction,
+                cell_side,
+                ..Default::default()
+            };
+            let mut rng = haff_md::Xoshiro256PlusPlus::seed_from_u64(1);
+            let per_axis = match m.dim {
+                Dim::Two => {
+                    let sim =
+                        haff_md::Simulation::<glam::DVec2>::new(&params, &mut rng).expect("sim");
+                    (sim.box_side() / sim.cell_side()).round() as usize
+                }
+                Dim::Three => {
+                    let sim =
+                        haff_md::Simulation::<glam::DVec3>::new(&params, &mut rng).expect("sim");
+                    (sim.box_side() / sim.cell_side()).round() as usize
+                }
+            };
+            assert_eq!(
+                cells,
+                per_axis.pow(m.dim.as_usize() as u32),
+                "{dim_text} {cell_side:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn too_many_cells_are_named_under_the_key_that_caused_them() {
+        let m = scene(
+            "format_version = 1\nkind = \"md\"\n[md]\ndim = 2\nn_particles = 1000000\n\
+             packing_fraction = 0.001\nalpha = 0.9\nrun = { collisions_per_particle = 1 }\n\
+             engine = { cell_side = 1 }\n",
+        );
+        let problems = check_scene(&m, BIG_MACHINE).expect_err("too many cells");
+        assert_eq!(problems[0].key, "md.engine.cell_side");
+        assert!(
+            problems[0].allowed.contains(&MAX_CELLS.to_string()),
+            "{problems:?}"
+        );
+    }
+
+    /// Memory: the trajectories that run at once (threads, at most the jobs) times the
+    /// per-trajectory estimate, against 80% of the physical memory.
+    #[test]
+    fn memory_is_bounded_by_the_machine_and_scales_with_concurrency() {
+        let m = md("trajectories = 2\nrun = { collisions_per_particle = 5 }\nobservables = { msd = \"all\", a2 = true }");
+        let memory = |threads: usize| {
+            check_scene(
+                &m,
+                Machine {
+                    threads,
+                    physical_memory: Some(1 << 40),
+                },
+            )
+            .expect("fits")
+            .memory_bytes
+        };
+        let (one, two, four, many) = (memory(1), memory(2), memory(4), memory(64));
+        // 2 alphas x 2 trajectories = 4 jobs: 64 threads run no more than 4 at a time.
+        assert_eq!(four, many);
+        assert_eq!(
+            two - one,
+            one - PROCESS_BASELINE_BYTES - 4 * BYTES_PER_MD_JOB
+        );
+        assert_eq!(four - two, 2 * (two - one));
+        // A machine with less memory than the estimate refuses it, naming the bound.
+        let small = Machine {
+            threads: 4,
+            physical_memory: Some(four),
+        };
+        let problems = check_scene(&m, small).expect_err("too big");
+        assert_eq!(problems[0].key, "md.n_particles");
+        assert!(
+            problems[0].allowed.contains("80% of this machine's"),
+            "{problems:?}"
+        );
+        // Unknown memory: no bound, and the report says so.
+        let unknown = Machine {
+            threads: 4,
+            physical_memory: None,
+        };
+        let report = check_scene(&m, unknown).expect("not checked");
+        assert_eq!(
+            report.memory_note(),
+            Some("memory not checked: cannot read /proc/meminfo")
+        );
+        assert!(report
+            .summary()
+            .contains("memory not checked: cannot read /proc/meminfo"));
+    }
+
+    #[test]
+    fn summary_states_estimates_and_bounds() {
+        let m = md("run = { time = 20 }\nsampling = { every_tau = 0.5 }");
+        let line = check_scene(&m, BIG_MACHINE).expect("fits").summary();
+        assert!(line.starts_with("resources: <= "), "{line}");
+        assert!(line.contains("estimated from Haff's law"), "{line}");
+        assert!(line.contains("(bound 1000000)"), "{line}");
+        assert!(line.contains("bound 819.2 GiB = 80% of 1.0 TiB"), "{line}");
+        assert_eq!(format_bytes(1536), "1.5 KiB");
+        assert_eq!(format_bytes(5 << 40), "5.0 TiB");
+    }
 }
