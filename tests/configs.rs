@@ -110,7 +110,9 @@ fn good_configs_validate() {
 #[test]
 fn bad_configs_fail_with_their_stated_message() {
     for file in toml_files("tests/configs/bad") {
-        let text = std::fs::read_to_string(&file).expect("read fixture");
+        // Lossy: one fixture is not UTF-8 on purpose (its first line is).
+        let bytes = std::fs::read(&file).expect("read fixture");
+        let text = String::from_utf8_lossy(&bytes).into_owned();
         let expected: Vec<&str> = text
             .lines()
             .filter_map(|l| l.strip_prefix("# expect: "))
@@ -168,7 +170,9 @@ fn bad_configs_are_refused_by_check_and_run_and_create_nothing() {
             .expect("name")
             .to_string_lossy()
             .into_owned();
-        let text = std::fs::read_to_string(&file).expect("read fixture");
+        // Lossy: one fixture is not UTF-8 on purpose (its first line is).
+        let bytes = std::fs::read(&file).expect("read fixture");
+        let text = String::from_utf8_lossy(&bytes).into_owned();
         let absolute_out = fixture_output_dir(&text).filter(|d| d.is_absolute());
         if let Some(out) = &absolute_out {
             assert!(
@@ -178,7 +182,7 @@ fn bad_configs_are_refused_by_check_and_run_and_create_nothing() {
             );
         }
         let work = tempfile::tempdir().expect("tempdir");
-        std::fs::write(work.path().join(&name), &text).expect("copy fixture");
+        std::fs::copy(&file, work.path().join(&name)).expect("copy fixture");
         std::fs::write(work.path().join("Cargo.toml"), b"not a directory").expect("write");
         let before = snapshot(work.path());
         for args in [
@@ -600,7 +604,7 @@ fn check_survives_mutated_configs() {
     let read = |dir: &str| -> Vec<String> {
         toml_files(dir)
             .iter()
-            .map(|p| std::fs::read_to_string(p).expect("read corpus"))
+            .map(|p| String::from_utf8_lossy(&std::fs::read(p).expect("read corpus")).into_owned())
             .collect()
     };
     let valid = read("tests/configs/good");

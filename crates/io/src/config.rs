@@ -75,12 +75,25 @@ pub const MAX_PARTICLES: usize = 100_000_000;
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("{path}: cannot read the config: {source}")]
+    // The OS error is part of the message and not a `source`, so that a chain-printing caller
+    // (`{:#}` of anyhow) does not print it twice.
+    #[error("{path}: cannot read the config: {error}")]
     Read {
         /// The config file.
         path: PathBuf,
         /// The operating-system error.
-        source: std::io::Error,
+        error: std::io::Error,
+    },
+    /// The file is larger than any scene config ([`MAX_CONFIG_BYTES`]): not read further.
+    #[error(
+        "{path}: allowed: a scene config of at most {limit} bytes (this file is larger; is it \
+         the right file?)"
+    )]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// [`MAX_CONFIG_BYTES`].
+        limit: u64,
     },
     /// The file is not valid TOML, or a key is unknown, missing or of the wrong type.
     #[error("{path}: {key}: {message}")]
@@ -647,11 +660,34 @@ fn yes() -> bool {
     true
 }
 
+/// Largest config file read, in bytes. A scene is a few kB even with a long alpha list; a
+/// larger "config" is another file (or a device such as `/dev/zero`, which would otherwise be
+/// read until memory runs out).
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
 /// Reads and validates a scene config file.
 pub fn load_scene(path: &Path) -> Result<Scene, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+    use std::io::Read;
+    let read_error = |error| ConfigError::Read {
         path: path.to_path_buf(),
-        source,
+        error,
+    };
+    let file = std::fs::File::open(path).map_err(read_error)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_CONFIG_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(read_error)?;
+    if bytes.len() as u64 > MAX_CONFIG_BYTES {
+        return Err(ConfigError::TooLarge {
+            path: path.to_path_buf(),
+            limit: MAX_CONFIG_BYTES,
+        });
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        read_error(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text ({e})"),
+        ))
     })?;
     parse_scene(path, &text)
 }
@@ -1343,6 +1379,24 @@ run = { collisions_per_particle = 5 }
         assert_eq!(format_number(250000.0), "250000");
         assert_eq!(format_number(1e300), "1e300");
         assert_eq!(format_number(f64::NAN), "NaN");
+    }
+
+    #[test]
+    fn load_scene_reads_at_most_the_config_bound() {
+        // Regression: `haff check /dev/zero` read until memory ran out.
+        if Path::new("/dev/zero").exists() {
+            let err = load_scene(Path::new("/dev/zero")).expect_err("not a config");
+            assert!(matches!(err, ConfigError::TooLarge { .. }), "{err}");
+            assert!(err.to_string().contains("at most 1048576 bytes"), "{err}");
+        }
+        let dir = tempfile::tempdir().expect("tempdir");
+        let binary = dir.path().join("binary.toml");
+        std::fs::write(&binary, [0xff, 0xfe, b'\n']).expect("write");
+        let err = load_scene(&binary).expect_err("not UTF-8");
+        assert!(err.to_string().contains("not UTF-8 text"), "{err}");
+        let good = dir.path().join("good.toml");
+        std::fs::write(&good, MD).expect("write");
+        assert!(load_scene(&good).is_ok());
     }
 
     #[test]

@@ -371,7 +371,7 @@ fn check_one(text: &str) -> Result<Verdict, TestCaseError> {
                     );
                     Verdict::Parse
                 }
-                ConfigError::Read { .. } => Verdict::Read,
+                ConfigError::Read { .. } | ConfigError::TooLarge { .. } => Verdict::Read,
             })
         }
     }
