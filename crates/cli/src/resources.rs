@@ -49,10 +49,11 @@ pub const MAX_ALPHA_VALUES: usize = 100;
 
 /// Widest vector observable of a DSMC file: `dsmc.replicas` (one column per replica) and
 /// `dsmc.sine.layers` (one column per profile layer). HDF5 chunks each observable by
-/// [`OBSERVABLE_CHUNK`] samples, a chunk must stay below 4 GiB (HDF5's limit: at most 524287
-/// columns of f64), and a chunk larger than the chunk cache is held in memory in full at every
-/// write (800 MB at this bound). The standard error needs tens of replicas, and a profile of
-/// more layers than particles per layer is noise.
+/// [`OBSERVABLE_CHUNK`] samples whatever its width: a chunk must stay below 4 GiB (HDF5's
+/// limit: at most 524287 columns of f64), and it is held in memory in full while written
+/// (measured: 20000 replicas give 164 MB chunks, a 278 MiB peak and a 164 MB file for 51
+/// samples; at this bound a chunk is 819 MB). The standard error needs tens of replicas, and a
+/// profile of more layers than particles per layer is noise.
 pub const MAX_OBSERVABLE_COLUMNS: usize = 100_000;
 
 /// Extra heap bytes per particle of `queue = "reference"` over the default queue, which

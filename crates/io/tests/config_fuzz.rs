@@ -8,9 +8,10 @@
 //! insertions, lines spliced in from other corpus files, numbers replaced by extreme values
 //! (0, -1, 1e308, 1e-320, nan, inf, 2^64, huge strings, ...), line deletions and truncation.
 //!
-//! Bounded and reproducible: a fixed seed and [`DEFAULT_CASES`] cases by default (about 10 s
-//! in release on one core); `HAFF_FUZZ_CASES=<n>` runs more, `HAFF_FUZZ_SEED=<u64>` another
-//! sequence. A failure is shrunk to a small input and printed.
+//! Bounded and reproducible: a fixed seed and [`DEFAULT_CASES`] cases by default (measured:
+//! 14 s of CPU, 19 s wall, in release on a shared 2-core machine); `HAFF_FUZZ_CASES=<n>` runs
+//! more, `HAFF_FUZZ_SEED=<u64>` another sequence. A failure is shrunk to a small input and
+//! printed with the seed.
 
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
