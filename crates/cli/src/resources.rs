@@ -71,6 +71,16 @@ pub const PROCESS_BASELINE_BYTES: u64 = 32 << 20;
 /// job, its result for the summary and its share of the summary JSON; rounded up.
 const BYTES_PER_MD_JOB: u64 = 1024;
 
+/// Numbers per sample each MD job keeps until the end of the run for the HCS check of its alpha
+/// (time, ln T, tau; four more with the homogeneity observable), 8 bytes each.
+const HCS_SERIES_NUMBERS: u64 = 3;
+const HCS_HOMOGENEITY_NUMBERS: u64 = 4;
+
+/// Most collisions one MD trajectory may be asked for (equilibration included): 1e15 take
+/// some 30 years at a million collisions per second, so a larger request is a mistake (e.g.
+/// `collisions_per_particle = 1e300`), not a run; it would also overflow the 64-bit count.
+pub const MAX_COLLISIONS_PER_TRAJECTORY: f64 = 1e15;
+
 /// What the machine offers: the threads a run uses and the physical memory.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Machine {
@@ -296,16 +306,7 @@ fn md_vector_bytes(dim: Dim) -> u64 {
 /// frequency `g_e nu0` (E 35) at the scene's number density, and "collisions per particle" =
 /// `tau` of (E 36) (exact in the dilute limit; the runner counts real collisions).
 fn md_samples(md: &MdScene, alpha: f64) -> (f64, bool) {
-    let dim = md.dim;
-    let haff = HaffCooling::new(
-        alpha,
-        dim,
-        dim.number_density(md.packing_fraction, 1.0),
-        1.0,
-        1.0,
-        1.0,
-        dim.contact_value(md.packing_fraction),
-    );
+    let haff = md_haff(md, alpha);
     let (collisions, time) = (md.run.collisions_per_particle, md.run.time);
     match md.sampling.grid() {
         // k = 0 and the marks k = 1..=points (the last one at the end of the run).
@@ -321,6 +322,21 @@ fn md_samples(md: &MdScene, alpha: f64) -> (f64, bool) {
             (None, None) => (1.0, false),
         },
     }
+}
+
+/// Haff's law (E 9) of an MD scene at `alpha`, with the Enskog collision frequency `g_e nu0`
+/// (E 35) at its number density: the MD runner's own bookkeeping.
+fn md_haff(md: &MdScene, alpha: f64) -> HaffCooling {
+    let dim = md.dim;
+    HaffCooling::new(
+        alpha,
+        dim,
+        dim.number_density(md.packing_fraction, 1.0),
+        1.0,
+        1.0,
+        1.0,
+        dim.contact_value(md.packing_fraction),
+    )
 }
 
 /// The MD cell grid as the engine builds it, or the engine's objection under the scene's key.
@@ -476,6 +492,46 @@ fn check_md(
         ));
     }
 
+    // Collisions: the run (converted from a time with Haff's law, as the samples are) and
+    // the elastic equilibration.
+    let n = md.n_particles as f64;
+    let mut collisions = 0.0_f64;
+    for &alpha in md.alpha.0.iter().take(MAX_ALPHA_VALUES) {
+        let run = match (md.run.collisions_per_particle, md.run.time) {
+            (Some(c), _) => c,
+            (None, Some(t)) => md_haff(md, alpha).tau(t),
+            (None, None) => 0.0,
+        };
+        let total = (run + md.equilibration_collisions_per_particle) * n;
+        if total.is_nan() || total > collisions {
+            collisions = total;
+        }
+    }
+    if !(collisions <= MAX_COLLISIONS_PER_TRAJECTORY) {
+        let key = if md.run.collisions_per_particle.is_some() {
+            "md.run.collisions_per_particle"
+        } else {
+            "md.run.time"
+        };
+        let value = md
+            .run
+            .collisions_per_particle
+            .or(md.run.time)
+            .map_or("(missing)".to_string(), format_number);
+        problems.push(violation(
+            key,
+            value,
+            format!(
+                "a run of at most {} collisions per trajectory, equilibration included (this \
+                 one asks for {} with {} particles; at a million collisions per second the \
+                 bound takes 30 years)",
+                format_count(MAX_COLLISIONS_PER_TRAJECTORY),
+                format_count(collisions),
+                md.n_particles
+            ),
+        ));
+    }
+
     let cells = match md_cells(md) {
         Ok(cells) => Some(cells),
         Err(v) => {
@@ -492,8 +548,16 @@ fn check_md(
         // scene too big anyway is told so at once.
         let parts = md_trajectory_memory(scene, md, cells.unwrap_or(0));
         let per_trajectory: u64 = parts.iter().map(|(_, b)| b).sum();
+        let series_numbers = HCS_SERIES_NUMBERS
+            + if md.observables.homogeneity {
+                HCS_HOMOGENEITY_NUMBERS
+            } else {
+                0
+            };
+        let series = jobs as f64 * (samples + 1.0) * (8 * series_numbers) as f64;
         let total = per_trajectory as f64 * concurrent as f64
             + (BYTES_PER_MD_JOB * jobs) as f64
+            + series
             + PROCESS_BASELINE_BYTES as f64;
         memory_bytes = total.min(u64::MAX as f64) as u64;
         if let Some(bound) = machine.memory_bound() {
