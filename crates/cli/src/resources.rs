@@ -19,7 +19,7 @@ use haff_io::config::{
     format_number, DsmcMethod, DsmcScene, MdScene, MsdParticles, QueueChoice, Sampling,
     SamplingGrid, Scene, SceneBody, Violation,
 };
-use haff_io::h5md::OBSERVABLE_CHUNK;
+use haff_io::h5md::observable_chunk_rows;
 use haff_md::params::MAX_CELLS;
 use haff_md::{MdError, MdParams};
 use haff_theory::{Dim, HaffCooling};
@@ -48,12 +48,10 @@ pub const MAX_FILES_PER_SCENE: u64 = 100_000;
 pub const MAX_ALPHA_VALUES: usize = 100;
 
 /// Widest vector observable of a DSMC file: `dsmc.replicas` (one column per replica) and
-/// `dsmc.sine.layers` (one column per profile layer). HDF5 chunks each observable by
-/// [`OBSERVABLE_CHUNK`] samples whatever its width: a chunk must stay below 4 GiB (HDF5's
-/// limit: at most 524287 columns of f64), and it is held in memory in full while written
-/// (measured: 20000 replicas give 164 MB chunks, a 278 MiB peak and a 164 MB file for 51
-/// samples; at this bound a chunk is 819 MB). The standard error needs tens of replicas, and a
-/// profile of more layers than particles per layer is noise.
+/// `dsmc.sine.layers` (one column per profile layer). The standard error needs tens of
+/// replicas, and a profile of more layers than particles per layer is noise; each sample of
+/// such an observable is a row of the file (chunks are limited to
+/// [`haff_io::h5md::OBSERVABLE_CHUNK_BYTES`], or one row when a row is wider).
 pub const MAX_OBSERVABLE_COLUMNS: usize = 100_000;
 
 /// Extra heap bytes per particle of `queue = "reference"` over the default queue, which
@@ -631,7 +629,7 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
             dsmc.replicas,
             format!(
                 "1 <= replicas <= {MAX_OBSERVABLE_COLUMNS} (each replica is a column of the \
-                 per-replica observables, stored in HDF5 chunks of {OBSERVABLE_CHUNK} samples)"
+                 per-replica observables, written at every sample)"
             ),
         ));
     }
@@ -646,7 +644,7 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
             layers,
             format!(
                 "2 <= layers <= {MAX_OBSERVABLE_COLUMNS} (each layer is a column of the density \
-                 profile written at every sample, in HDF5 chunks of {OBSERVABLE_CHUNK} samples)"
+                 profile written at every sample)"
             ),
         ));
     }
@@ -838,9 +836,9 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
 }
 
 /// HDF5's in-memory copy of one chunk of a vector observable `columns` wide
-/// ([`OBSERVABLE_CHUNK`] rows of f64), held while a sample is written into it.
+/// ([`observable_chunk_rows`] rows of f64), held while a sample is written into it.
 fn hdf5_chunk_buffer(columns: usize) -> u64 {
-    OBSERVABLE_CHUNK as u64 * columns as u64 * size_of::<f64>() as u64
+    observable_chunk_rows(columns) as u64 * columns as u64 * size_of::<f64>() as u64
 }
 
 #[cfg(test)]
@@ -1059,9 +1057,20 @@ mod tests {
         let (one, two, four, many) = (memory(1), memory(2), memory(4), memory(64));
         // 2 alphas x 2 trajectories = 4 jobs: 64 threads run no more than 4 at a time.
         assert_eq!(four, many);
+        // Every job keeps its HCS series (time, ln T, tau per sample) whatever the threads.
+        let samples = check_scene(
+            &m,
+            Machine {
+                threads: 1,
+                physical_memory: Some(1 << 40),
+            },
+        )
+        .expect("fits")
+        .samples;
+        let series = 4 * (samples + 1) * 8 * HCS_SERIES_NUMBERS;
         assert_eq!(
             two - one,
-            one - PROCESS_BASELINE_BYTES - 4 * BYTES_PER_MD_JOB
+            one - PROCESS_BASELINE_BYTES - 4 * BYTES_PER_MD_JOB - series
         );
         assert_eq!(four - two, 2 * (two - one));
         // A machine with less memory than the estimate refuses it, naming the bound.

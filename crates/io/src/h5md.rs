@@ -69,8 +69,19 @@ pub const H5MD_VERSION: [i32; 2] = [1, 1];
 /// The creator name written to `/h5md/creator@name`.
 pub const CREATOR_NAME: &str = "haff";
 /// Chunk length (samples) of observable datasets and of the `step`/`time` datasets of particle
-/// data.
+/// data; a wide observable gets fewer samples per chunk ([`observable_chunk_rows`]).
 pub const OBSERVABLE_CHUNK: usize = 1024;
+
+/// Largest chunk of an observable's values, bytes: HDF5 holds a whole chunk in memory while a
+/// sample is written into it and writes whole chunks, so a chunk of 1024 samples of a
+/// 20000-wide vector (164 MB) made a 51-sample file of 164 MB.
+pub const OBSERVABLE_CHUNK_BYTES: usize = 1 << 20;
+
+/// Samples per chunk of an observable `width` numbers wide: [`OBSERVABLE_CHUNK`], or fewer so
+/// that a chunk stays within [`OBSERVABLE_CHUNK_BYTES`] (at least one sample).
+pub fn observable_chunk_rows(width: usize) -> usize {
+    (OBSERVABLE_CHUNK_BYTES / (8 * width.max(1))).clamp(1, OBSERVABLE_CHUNK)
+}
 /// Boundary condition written for every box axis.
 pub const BOUNDARY_PERIODIC: &str = "periodic";
 
@@ -566,7 +577,8 @@ impl H5mdWriter {
             return Err(self.ctx.input(object, "already exists"));
         }
         let row: Vec<usize> = width.into_iter().collect();
-        let series = self.new_series::<f64>(&parent, leaf, &path, &row, OBSERVABLE_CHUNK)?;
+        let rows = observable_chunk_rows(row.iter().product());
+        let series = self.new_series::<f64>(&parent, leaf, &path, &row, rows)?;
         if let Some(unit) = unit {
             series.set_unit(&self.ctx, unit)?;
         }
