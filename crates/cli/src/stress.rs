@@ -582,8 +582,11 @@ fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
             }
         }
     }
-    // The state at a stop is checked too: a stop must not leave a broken state behind.
-    checker.check(&sim, case.alpha);
+    // The state at a stop is checked too: a stop must not leave a broken state behind (a
+    // case that ran to its end was checked after its last chunk).
+    if outcome != Outcome::Completed {
+        checker.check(&sim, case.alpha);
+    }
     let ln_t = sim.ln_temperature();
     match case.require {
         Require::AnyOutcome => {}
@@ -746,8 +749,8 @@ fn print_legend() {
     println!(
         "(overlap: deepest sigma - |r_ij| seen, bound {MAX_OVERLAP:e}; nan: non-finite values; \
          momentum: largest |P|/sum|v|, bound {MAX_MOMENTUM_RATIO:e}; E rise: largest relative \
-         rise of the kinetic energy between checks with alpha < 1, bound {MAX_ENERGY_INCREASE:e}; \
-         E drift: largest |E/E(0) - 1| at alpha = 1, bound {MAX_ENERGY_DRIFT:e}; negative \
+         rise of the kinetic energy between checks with alpha < 1, bound {MAX_ENERGY_INCREASE:e} \
+         (negative: it fell between every two checks); E drift: largest |E/E(0) - 1| at alpha = 1, bound {MAX_ENERGY_DRIFT:e}; negative \
          overlap = no pair touching at any check)"
     );
 }
