@@ -3,7 +3,11 @@
 //! - the same seed gives byte-identical HDF5 files on 1 and 2 threads (MSD and sine methods);
 //! - the files hold the documented observables and parameters, and `summary.json` the fitted
 //!   D* with its error, the three theory forms, the clipped mass and the run times;
-//! - the clipped mass is reported at alpha = 0.9.
+//! - the clipped mass is reported at alpha = 0.9;
+//! - a run to a bath temperature below 1e-330 keeps every output finite (exact `ln T`);
+//! - runs beyond the engine's lowest temperature or the sample bound are refused before any
+//!   file is written, naming the key;
+//! - one replica gives no standard error ("n/a", a note in the files), never NaN.
 
 mod common;
 
@@ -131,4 +135,164 @@ fn files_and_summary_hold_the_documented_numbers() {
     }
     assert!(first["wall_seconds"].as_f64().is_some());
     assert_eq!(results[1]["clipped_mass"].as_f64(), Some(0.0));
+}
+
+/// A run whose bath cools below 1e-330 (alpha = 0.01, tau = 1100: T = e^-760): the files hold
+/// the exact logarithms `ln_temperature_bath = -2 zeta* tau` (E 36) and `ln_temperature` beside
+/// the plain temperatures, which underflow to 0 there (documented); the tagged temperature
+/// follows the bath's (their log difference stays within 0.1, i.e. the ratio within ~10%,
+/// however far the bath has cooled; the precise check is in crates/dsmc/tests); summary.json
+/// and the printed summary hold no NaN. Regression: squared speeds underflowed, the particles
+/// stopped colliding and D* came out ~100 times too large, with no ln T in the files.
+#[test]
+fn a_run_below_1e_330_keeps_every_output_finite() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path();
+    let config = r#"
+format_version = 1
+kind = "dsmc"
+seed = 21
+[dsmc]
+dim = 3
+method = "msd"
+alpha = 0.01
+n_particles = 3000
+replicas = 4
+run = { collisions_per_particle = 1100 }
+sampling = { every_tau = 20 }
+fit_from_tau = 600
+"#;
+    std::fs::write(dir.join("long.toml"), config).expect("write config");
+    let stdout = run_ok(dir, &["run", "long.toml", "--out", "out"]);
+    assert!(
+        !stdout.contains("NaN") && !stdout.contains("inf"),
+        "{stdout}"
+    );
+    let files = h5_files(&dir.join("out"));
+    let r = H5mdReader::open(&files[0]).expect("open");
+    let tau = r.observable("tau").expect("tau").value;
+    let ln_bath = r
+        .observable("ln_temperature_bath")
+        .expect("ln T bath")
+        .value;
+    let ln_tagged = r.observable("ln_temperature").expect("ln T").value;
+    let bath = r.observable("temperature_bath").expect("T bath").value;
+    let zeta = haff_theory::zeta_star(0.01, haff_theory::Dim::Three);
+    for i in 0..tau.len() {
+        let exact = -2.0 * zeta * tau[i];
+        assert!(
+            (ln_bath[i] - exact).abs() <= 1e-12 * exact.abs().max(1.0),
+            "{} vs {exact}",
+            ln_bath[i]
+        );
+        assert!(ln_tagged[i].is_finite() && (ln_tagged[i] - ln_bath[i]).abs() < 0.1);
+    }
+    assert!(*ln_bath.last().expect("samples") < -330.0 * std::f64::consts::LN_10);
+    assert_eq!(*bath.last().expect("samples"), 0.0);
+    let text = std::fs::read_to_string(dir.join("out/summary.json")).expect("summary");
+    let summary: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let result = &summary["results"][0];
+    let d = result["d_star"].as_f64().expect("d_star");
+    assert!(d > 2.0 && d < 6.0, "D* = {d}: the particles kept colliding");
+    assert!(result["final_temperature_ratio"].as_f64().is_some());
+    assert!(result["final_ln_temperature_bath"].as_f64().expect("ln T") < -759.0);
+}
+
+/// A run that would cool the bath below the engine's lowest temperature, and a sampling grid
+/// beyond the sample bound, are refused before anything is written, with errors naming the key;
+/// nothing panics. A scene whose second alpha cannot run writes nothing for the first either.
+/// Regression: `every_tau = 1e-300` panicked with "capacity overflow"; a too-long run ran and
+/// produced nonsense.
+#[test]
+fn impossible_runs_are_refused_before_any_output() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path();
+    let base = |alpha: &str, run: &str, sampling: &str| {
+        format!(
+            "format_version = 1\nkind = \"dsmc\"\n[dsmc]\ndim = 3\nmethod = \"msd\"\n\
+             alpha = {alpha}\nn_particles = 100\nreplicas = 2\nrun = {run}\n\
+             sampling = {sampling}\nfit_from_tau = 1\n"
+        )
+    };
+    for (name, text, expected) in [
+        (
+            "cold",
+            base(
+                "[0.5, 0.01]",
+                "{ collisions_per_particle = 2000 }",
+                "{ every_tau = 100 }",
+            ),
+            "dsmc.run.collisions_per_particle = 2000",
+        ),
+        (
+            "fine",
+            base(
+                "0.5",
+                "{ collisions_per_particle = 5 }",
+                "{ every_tau = 1e-300 }",
+            ),
+            "dsmc.sampling.every_tau = 1e-300",
+        ),
+    ] {
+        let cfg = format!("{name}.toml");
+        std::fs::write(dir.join(&cfg), text).expect("write config");
+        let out = common::haff(dir, &["run", &cfg, "--out", name]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{name}: must fail");
+        assert!(stderr.contains(expected), "{name}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{name}: {stderr}");
+        let out_dir = dir.join(name);
+        if out_dir.exists() {
+            assert!(h5_files(&out_dir).is_empty(), "{name}: files were written");
+            assert!(!out_dir.join("summary.json").exists());
+        }
+    }
+}
+
+/// One replica: D* has no standard error. The printed summary says "n/a", summary.json leaves
+/// the error out with a `*_unavailable` note, the file has no `d_star_std_error` attribute but
+/// a `d_star_std_error_unavailable` note; no NaN anywhere. Regression: it printed `+- NaN` and
+/// wrote a NaN attribute.
+#[test]
+fn one_replica_reports_no_standard_error_instead_of_nan() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path();
+    let config = r#"
+format_version = 1
+kind = "dsmc"
+seed = 3
+[dsmc]
+dim = 2
+method = "msd"
+alpha = 0.5
+n_particles = 500
+replicas = 1
+run = { collisions_per_particle = 4 }
+sampling = { every_tau = 0.5 }
+fit_from_tau = 1
+"#;
+    std::fs::write(dir.join("one.toml"), config).expect("write config");
+    let stdout = run_ok(dir, &["run", "one.toml", "--out", "out"]);
+    assert!(!stdout.contains("NaN"), "{stdout}");
+    assert!(stdout.contains("n/a"), "{stdout}");
+    let text = std::fs::read_to_string(dir.join("out/summary.json")).expect("summary");
+    assert!(!text.contains("NaN"), "{text}");
+    let summary: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let result = &summary["results"][0];
+    // Every number of the result exists; what does not is left out with a note.
+    let result_text = result.to_string();
+    assert!(!result_text.contains("null"), "{result_text}");
+    assert!(result["d_star"].as_f64().is_some());
+    assert!(result.get("d_star_std_error").is_none());
+    assert!(result["d_star_std_error_unavailable"]
+        .as_str()
+        .is_some_and(|s| s.contains("one replica")));
+    assert!(result["deviation_from_first_sonine_std_errors_unavailable"].is_string());
+    let r = H5mdReader::open(&h5_files(&dir.join("out"))[0]).expect("open");
+    assert!(r.parameter_f64("d_star").expect("d_star").is_finite());
+    assert!(r.parameter_f64("d_star_std_error").is_err());
+    assert!(r
+        .parameter_str("d_star_std_error_unavailable")
+        .expect("note")
+        .contains("one replica"));
 }

@@ -3,14 +3,24 @@
 //!
 //! The engine runs the scheme the scene names: the exact event-driven thinning of `haff_dsmc`
 //! (default, no time step) or the stepped variant with the configured `time_step`.
+//!
+//! Before any work, the run length is checked against the lowest temperature the engine
+//! represents ([`haff_dsmc::check_run_tau`], the error names `dsmc.run.collisions_per_particle`
+//! or `dsmc.run.time`) and the sample count against [`MAX_SAMPLES_PER_RUN`] (computed by
+//! arithmetic, before any vector is built; the error names the sampling key). The files hold
+//! `ln_temperature` and `ln_temperature_bath` (exact natural logarithms of `T/T(0)`) beside
+//! `temperature` and `temperature_bath`, which underflow to 0 below `T ~ 2e-308`. No file or
+//! summary holds a NaN or an infinity: a value that does not exist (the standard error of one
+//! replica) is left out with a `*_unavailable` note saying why.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use haff_dsmc::fit::NO_STD_ERROR;
 use haff_dsmc::{
-    BathKind, Method, Observables, Outcome, Params, Scheme, Simulation, SineGeometry, Units,
-    BLOCK_SIZE,
+    check_run_tau, BathKind, Method, Observables, Outcome, Params, Scheme, Simulation,
+    SineGeometry, Units, BLOCK_SIZE,
 };
 use haff_io::config::{BathDistribution, DsmcMethod, DsmcScene, SamplingGrid, Scene};
 use haff_io::h5md::{H5mdWriter, ObservableWriter, RunInfo};
@@ -22,21 +32,30 @@ use serde_json::{json, Value};
 
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
+use crate::resources::MAX_SAMPLES_PER_RUN;
 
 /// Runs a DSMC scene and writes its output into `out_dir` (which exists and holds no earlier
-/// run files).
+/// run files). Every alpha's run is planned and checked ([`Simulation::check`]) before the first
+/// one starts, so a scene that cannot run writes nothing.
 pub fn run(scene: &Scene, dsmc: &DsmcScene, out_dir: &Path) -> Result<()> {
     let config = scene.source_path.display().to_string();
+    let mut plans = Vec::new();
+    for (index, &alpha) in dsmc.alpha.0.iter().enumerate() {
+        let plan = plan_alpha(scene, dsmc, index, alpha)
+            .with_context(|| format!("{config}: dsmc.alpha[{index}] = {alpha}"))?;
+        plans.push(plan);
+    }
     let mut results = Vec::new();
     let batch_start = Instant::now();
     let batch_cpu = cpu_seconds();
-    for (index, &alpha) in dsmc.alpha.0.iter().enumerate() {
-        let result = run_alpha(scene, dsmc, out_dir, index, alpha)
+    for (index, plan) in plans.into_iter().enumerate() {
+        let alpha = plan.params.alpha;
+        let result = run_alpha(scene, dsmc, out_dir, index, plan)
             .with_context(|| format!("{config}: dsmc.alpha[{index}] = {alpha}"))?;
         print_summary(&result);
         results.push(result);
     }
-    let summary = json!({
+    let mut summary = json!({
         "config": config,
         "title": scene.title,
         "seed": scene.seed,
@@ -52,9 +71,16 @@ pub fn run(scene: &Scene, dsmc: &DsmcScene, out_dir: &Path) -> Result<()> {
         "fit_from_tau": dsmc.fit_from_tau,
         "threads": rayon::current_num_threads(),
         "wall_seconds": batch_start.elapsed().as_secs_f64(),
-        "cpu_seconds": cpu_seconds().zip(batch_cpu).map(|(b, a)| b - a),
         "results": results.iter().map(AlphaResult::to_json).collect::<Vec<_>>(),
     });
+    let (key, value) = match cpu_seconds().zip(batch_cpu) {
+        Some((b, a)) => ("cpu_seconds", json!(b - a)),
+        None => (
+            "cpu_seconds_unavailable",
+            json!("/proc/self/stat is not readable on this system"),
+        ),
+    };
+    summary[key] = value;
     let path = out_dir.join(SUMMARY_FILE);
     let text = serde_json::to_string_pretty(&summary).context("cannot format the summary")?;
     std::fs::write(&path, text + "\n")
@@ -79,6 +105,18 @@ struct AlphaResult {
     n_particles: usize,
     wall_seconds: f64,
     cpu_seconds: Option<f64>,
+    last: LastSample,
+}
+
+/// The invariants of the last sample (module docs of `haff_dsmc::sim`).
+#[derive(Clone, Copy, Debug)]
+struct LastSample {
+    ln_temperature_bath: f64,
+    temperature_ratio: f64,
+    temperature_ratio_std_error: Option<f64>,
+    tagged_collisions_per_particle: f64,
+    tagged_collisions_std_error: Option<f64>,
+    expected_collisions_per_particle: f64,
 }
 
 impl AlphaResult {
@@ -86,12 +124,15 @@ impl AlphaResult {
         DStarForm::ALL.map(|f| (f, d_star(f, self.alpha, self.dim)))
     }
 
-    fn deviation(&self) -> (f64, f64) {
+    /// Deviation from (E 31) in percent and, with a standard error, in standard errors.
+    fn deviation(&self) -> (f64, Option<f64>) {
         let theory = d_star(DStarForm::FirstSonine, self.alpha, self.dim);
         let e = &self.outcome.d_star;
         (
             100.0 * (e.value / theory - 1.0),
-            (e.value - theory) / e.std_error,
+            e.std_error
+                .map(|se| (e.value - theory) / se)
+                .filter(|x| x.is_finite()),
         )
     }
 
@@ -103,45 +144,98 @@ impl AlphaResult {
             .iter()
             .map(|(f, v)| (f.name().to_string(), json!(v)))
             .collect();
-        json!({
-            "alpha": self.alpha,
-            "file": self.file.file_name().map(|n| n.to_string_lossy().into_owned()),
-            "d_star": e.value,
-            "d_star_std_error": finite(e.std_error),
-            "d_star_replicas": e.replicas,
-            "theory": theory,
-            "deviation_from_first_sonine_percent": percent,
-            "deviation_from_first_sonine_std_errors": finite(sigmas),
-            "fit_from_tau": self.fit_from_tau,
-            "fit_to_tau": self.tau_end,
-            "fit_points": self.outcome.fit_points,
-            "clipped_mass": self.clipped_mass,
-            "collisions": self.outcome.collisions,
-            "tagged_collisions_per_particle": self.outcome.collisions as f64 / self.n_particles as f64,
-            "wall_seconds": self.wall_seconds,
-            "cpu_seconds": self.cpu_seconds,
-            "collisions_per_second": self.outcome.collisions as f64 / self.wall_seconds,
-        })
+        let mut out = serde_json::Map::new();
+        let mut put = |key: &str, value: Value| {
+            out.insert(key.to_string(), value);
+        };
+        put("alpha", json!(self.alpha));
+        put(
+            "file",
+            json!(self
+                .file
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())),
+        );
+        put("d_star", json!(e.value));
+        put("d_star_replicas", json!(e.replicas));
+        put("theory", Value::Object(theory));
+        put("deviation_from_first_sonine_percent", json!(percent));
+        put("fit_from_tau", json!(self.fit_from_tau));
+        put("fit_to_tau", json!(self.tau_end));
+        put("fit_points", json!(self.outcome.fit_points));
+        put("clipped_mass", json!(self.clipped_mass));
+        put("collisions", json!(self.outcome.collisions));
+        put(
+            "tagged_collisions_per_particle",
+            json!(self.outcome.collisions as f64 / self.n_particles as f64),
+        );
+        let last = &self.last;
+        put(
+            "expected_tagged_collisions_per_particle",
+            json!(last.expected_collisions_per_particle),
+        );
+        put("final_ln_temperature_bath", json!(last.ln_temperature_bath));
+        put("final_temperature_ratio", json!(last.temperature_ratio));
+        put("wall_seconds", json!(self.wall_seconds));
+        // Values that may not exist: the value, or a note saying why it is missing.
+        let one_particle = "one tagged particle: no spread to estimate an error from";
+        let optional = [
+            ("d_star_std_error", e.std_error, NO_STD_ERROR),
+            (
+                "deviation_from_first_sonine_std_errors",
+                sigmas,
+                "no standard error of D* (one replica)",
+            ),
+            (
+                "final_temperature_ratio_std_error",
+                last.temperature_ratio_std_error,
+                one_particle,
+            ),
+            (
+                "final_tagged_collisions_std_error",
+                last.tagged_collisions_std_error,
+                one_particle,
+            ),
+            (
+                "cpu_seconds",
+                self.cpu_seconds,
+                "/proc/self/stat is not readable on this system",
+            ),
+            (
+                "collisions_per_second",
+                Some(self.outcome.collisions as f64 / self.wall_seconds).filter(|x| x.is_finite()),
+                "the wall time is below the clock resolution",
+            ),
+        ];
+        for (key, value, why) in optional {
+            match value.filter(|x| x.is_finite()) {
+                Some(x) => out.insert(key.to_string(), json!(x)),
+                None => out.insert(format!("{key}_unavailable"), json!(why)),
+            };
+        }
+        Value::Object(out)
     }
 }
 
-/// JSON has no NaN: `null` instead.
-fn finite(x: f64) -> Value {
-    if x.is_finite() {
-        json!(x)
-    } else {
-        Value::Null
+/// `x` with `digits` decimals, or `n/a` if it does not exist.
+fn or_na(x: Option<f64>, digits: usize) -> String {
+    match x {
+        Some(x) if x.is_finite() => format!("{x:.digits$}"),
+        _ => "n/a".to_string(),
     }
 }
 
 fn print_summary(r: &AlphaResult) {
     let e = &r.outcome.d_star;
     let (percent, sigmas) = r.deviation();
+    let error = match e.std_error {
+        Some(se) => format!("+- {se:.5}"),
+        None => "(standard error n/a: one replica)".to_string(),
+    };
     println!(
-        "alpha {:.4}: D* = {:.5} +- {:.5} ({} replicas; fit over tau in [{}, {:.4}], {} samples)",
+        "alpha {:.4}: D* = {:.5} {error} ({} replicas; fit over tau in [{}, {:.4}], {} samples)",
         r.alpha,
         e.value,
-        e.std_error,
         e.replicas.len(),
         r.fit_from_tau,
         r.tau_end,
@@ -153,7 +247,23 @@ fn print_summary(r: &AlphaResult) {
         .map(|(f, v)| format!("{} {v:.5}", f.name()))
         .collect();
     println!("  theory: {}", theory.join(", "));
-    println!("  deviation from first Sonine: {percent:+.2}% = {sigmas:+.1} standard errors");
+    match sigmas {
+        Some(sigmas) => {
+            println!("  deviation from first Sonine: {percent:+.2}% = {sigmas:+.1} standard errors")
+        }
+        None => println!("  deviation from first Sonine: {percent:+.2}% (standard errors n/a)"),
+    }
+    let last = &r.last;
+    println!(
+        "  end of run: ln(T_bath/T(0)) = {:.4}; T/T_bath = {:.5} +- {}; collisions per tagged \
+         particle {:.4} +- {} (2 tau R = {:.4})",
+        last.ln_temperature_bath,
+        last.temperature_ratio,
+        or_na(last.temperature_ratio_std_error, 5),
+        last.tagged_collisions_per_particle,
+        or_na(last.tagged_collisions_std_error, 4),
+        last.expected_collisions_per_particle
+    );
     if r.dim == haff_theory::Dim::Three && r.alpha == 1.0 {
         println!(
             "  elastic spheres: converged Chapman-Enskog D* = {CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVERGED_SPHERES} \
@@ -189,34 +299,80 @@ fn bath_kind(bath: BathDistribution) -> BathKind {
     }
 }
 
-/// End of the run in time and in `tau`.
+/// End of the run in time and in `tau`. Refused (a [`haff_dsmc::DsmcError`] with the key as
+/// context) if the bath would cool below the lowest temperature the engine represents
+/// ([`check_run_tau`]), or if the end is not a finite time.
 pub(crate) fn run_end(dsmc: &DsmcScene, haff: &HaffCooling) -> Result<(f64, f64)> {
-    match (dsmc.run.collisions_per_particle, dsmc.run.time) {
-        (Some(tau), _) => Ok((haff.time(tau), tau)),
-        (None, Some(t)) => Ok((t, haff.tau(t))),
+    let (key, value, t_end, tau_end) = match (dsmc.run.collisions_per_particle, dsmc.run.time) {
+        (Some(tau), _) => ("dsmc.run.collisions_per_particle", tau, haff.time(tau), tau),
+        (None, Some(t)) => ("dsmc.run.time", t, t, haff.tau(t)),
         (None, None) => anyhow::bail!("dsmc.run: neither collisions_per_particle nor time"),
+    };
+    check_run_tau(haff, tau_end).with_context(|| format!("{key} = {value:?}"))?;
+    if !(t_end.is_finite() && t_end > 0.0 && tau_end.is_finite()) {
+        anyhow::bail!(
+            "{key} = {value:?}: the run ends at t = {t_end}, tau = {tau_end}; allowed: a finite \
+             run length > 0"
+        );
     }
+    Ok((t_end, tau_end))
+}
+
+/// Number of samples of `grid` up to the end of the run, computed by arithmetic (no vector is
+/// built): the points of the grid plus possibly the end. Errors name the sampling key when the
+/// count is not finite or above [`MAX_SAMPLES_PER_RUN`].
+fn sample_count(grid: SamplingGrid, t_end: f64, tau_end: f64) -> Result<u64> {
+    let (key, value, valid, points) = match grid {
+        SamplingGrid::EveryTau(dtau) => (
+            "dsmc.sampling.every_tau",
+            format!("{dtau:?}"),
+            dtau.is_finite() && dtau > 0.0,
+            (tau_end / dtau + 1e-9).floor() + 1.0,
+        ),
+        SamplingGrid::EveryTime(dt) => (
+            "dsmc.sampling.every_time",
+            format!("{dt:?}"),
+            dt.is_finite() && dt > 0.0,
+            (t_end / dt + 1e-9).floor() + 1.0,
+        ),
+        // t = 0 and the log-spaced points.
+        SamplingGrid::Log { points, .. } => (
+            "dsmc.sampling.log_points",
+            points.to_string(),
+            true,
+            f64::from(points) + 1.0,
+        ),
+    };
+    // One more for the end of the run, if it is not a grid point.
+    let count = points + 1.0;
+    if !(valid && count.is_finite() && count <= MAX_SAMPLES_PER_RUN as f64) {
+        anyhow::bail!(
+            "{key} = {value}: gives {count:.3e} samples to the end of the run (tau = {tau_end}, \
+             t = {t_end:.6e}); allowed: at most {MAX_SAMPLES_PER_RUN} samples per run (a coarser \
+             grid)"
+        );
+    }
+    Ok(count as u64)
 }
 
 /// The sampling times (time units), from `t = 0` to the end of the run. Every grid starts with
-/// a sample at `t = 0`; the end of the run is always sampled.
+/// a sample at `t = 0`; the end of the run is always sampled. The count is computed first
+/// ([`sample_count`]): a grid of more than [`MAX_SAMPLES_PER_RUN`] samples is an error naming
+/// its key, and no vector larger than that is ever built.
 pub(crate) fn sample_times(
     grid: SamplingGrid,
     haff: &HaffCooling,
     t_end: f64,
     tau_end: f64,
 ) -> Result<Vec<f64>> {
+    let count = sample_count(grid, t_end, tau_end)?;
+    // count <= MAX_SAMPLES_PER_RUN, so the grid index m = count - 2 fits any integer type.
+    let m = count.saturating_sub(2);
     let mut times = match grid {
-        SamplingGrid::EveryTau(dtau) => {
-            let m = (tau_end / dtau + 1e-9).floor() as usize;
-            (0..=m)
-                .map(|k| haff.time(k as f64 * dtau))
-                .collect::<Vec<_>>()
-        }
-        SamplingGrid::EveryTime(dt) => {
-            let m = (t_end / dt + 1e-9).floor() as usize;
-            (0..=m).map(|k| k as f64 * dt).collect()
-        }
+        SamplingGrid::EveryTau(dtau) => (0..=m)
+            .map(|k| haff.time(k as f64 * dtau))
+            .collect::<Vec<_>>(),
+        SamplingGrid::EveryTime(dt) => (0..=m).map(|k| k as f64 * dt).collect(),
         SamplingGrid::Log { points, first_time } => {
             let first = first_time.unwrap_or(0.01 * t_end);
             if first >= t_end {
@@ -249,19 +405,22 @@ struct Writers {
     tau: ObservableWriter,
     temperature_bath: ObservableWriter,
     temperature: ObservableWriter,
+    ln_temperature_bath: ObservableWriter,
+    ln_temperature: ObservableWriter,
     collisions: ObservableWriter,
     series: Vec<ObservableWriter>,
 }
 
-fn run_alpha(
-    scene: &Scene,
-    dsmc: &DsmcScene,
-    out_dir: &Path,
-    index: usize,
-    alpha: f64,
-) -> Result<AlphaResult> {
-    let start = Instant::now();
-    let cpu_start = cpu_seconds();
+/// One alpha's run, checked but not started.
+struct Plan {
+    params: Params,
+    t_end: f64,
+    tau_end: f64,
+}
+
+/// The run of `dsmc.alpha[index]`: its length, sampling times and engine parameters, checked
+/// by [`Simulation::check`] (nothing allocated beyond the sampling times).
+fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, index: usize, alpha: f64) -> Result<Plan> {
     let units = Units::new(dsmc.dim);
     let haff = units.haff(alpha);
     let (t_end, tau_end) = run_end(dsmc, &haff)?;
@@ -277,7 +436,6 @@ fn run_alpha(
             })
         }
     };
-    let n_samples = times.len();
     let params = Params {
         dim: dsmc.dim,
         alpha,
@@ -295,6 +453,29 @@ fn run_alpha(
         stream: index as u64,
         number_density: None,
     };
+    Simulation::check(&params)?;
+    Ok(Plan {
+        params,
+        t_end,
+        tau_end,
+    })
+}
+
+fn run_alpha(
+    scene: &Scene,
+    dsmc: &DsmcScene,
+    out_dir: &Path,
+    index: usize,
+    plan: Plan,
+) -> Result<AlphaResult> {
+    let start = Instant::now();
+    let cpu_start = cpu_seconds();
+    let Plan {
+        params,
+        t_end,
+        tau_end,
+    } = plan;
+    let (alpha, method, n_samples) = (params.alpha, params.method, params.sample_times.len());
     let sim = Simulation::new(params)?;
     let clipped_mass = sim.bath().clipped_mass();
 
@@ -331,6 +512,12 @@ fn run_alpha(
         tau: writer.add_scalar_observable("tau", Some("collisions per particle (E 36)"))?,
         temperature_bath: writer.add_scalar_observable("temperature_bath", Some("T(0)"))?,
         temperature: writer.add_scalar_observable("temperature", Some("T(0)"))?,
+        ln_temperature_bath: writer
+            .add_scalar_observable("ln_temperature_bath", Some("ln(T_bath/T(0)), exact (E 9)"))?,
+        ln_temperature: writer.add_scalar_observable(
+            "ln_temperature",
+            Some("ln(T/T(0)) of the tagged particles, exact"),
+        )?,
         collisions: writer.add_scalar_observable(
             "tagged_collisions_per_particle",
             Some("collisions suffered per tagged particle"),
@@ -339,12 +526,24 @@ fn run_alpha(
     };
 
     let progress = Progress::new(&format!("dsmc alpha {alpha:.4}"), n_samples as u64);
+    let collision_rate_factor = sim.bath().collision_rate_factor();
+    let mut last = None;
     let outcome = sim.run(|s| -> Result<()> {
+        last = Some(LastSample {
+            ln_temperature_bath: s.ln_temperature_bath,
+            temperature_ratio: s.temperature_ratio,
+            temperature_ratio_std_error: s.temperature_ratio_std_error,
+            tagged_collisions_per_particle: s.tagged_collisions_per_particle,
+            tagged_collisions_std_error: s.tagged_collisions_std_error,
+            expected_collisions_per_particle: 2.0 * s.tau * collision_rate_factor,
+        });
         let mut sample = writer.sample(s.index as i64, s.time);
         sample
             .scalar(&mut w.tau, s.tau)?
             .scalar(&mut w.temperature_bath, s.temperature_bath)?
             .scalar(&mut w.temperature, s.temperature)?
+            .scalar(&mut w.ln_temperature_bath, s.ln_temperature_bath)?
+            .scalar(&mut w.ln_temperature, s.ln_temperature)?
             .scalar(&mut w.collisions, s.tagged_collisions_per_particle)?;
         match s.observables {
             Observables::Msd { all, replicas } => {
@@ -378,7 +577,10 @@ fn run_alpha(
     progress.finish();
     let e = &outcome.d_star;
     writer.set_parameter_f64("d_star", e.value)?;
-    writer.set_parameter_f64("d_star_std_error", e.std_error)?;
+    match e.std_error {
+        Some(se) => writer.set_parameter_f64("d_star_std_error", se)?,
+        None => writer.set_parameter_str("d_star_std_error_unavailable", NO_STD_ERROR)?,
+    }
     writer.set_parameter_i64("fit_points", outcome.fit_points as i64)?;
     writer.set_parameter_i64(
         "collisions",
@@ -397,6 +599,7 @@ fn run_alpha(
         n_particles: dsmc.n_particles,
         wall_seconds: start.elapsed().as_secs_f64(),
         cpu_seconds: cpu_seconds().zip(cpu_start).map(|(b, a)| b - a),
+        last: last.context("the run recorded no sample")?,
     })
 }
 
@@ -473,4 +676,106 @@ fn cpu_seconds() -> Option<f64> {
     let utime: f64 = fields.get(11)?.parse().ok()?;
     let stime: f64 = fields.get(12)?.parse().ok()?;
     Some((utime + stime) / 100.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use haff_io::config::{parse_scene, SceneBody};
+    use haff_theory::Dim;
+
+    fn scene(run: &str, sampling: &str) -> DsmcScene {
+        let text = format!(
+            "format_version = 1\nkind = \"dsmc\"\n[dsmc]\ndim = 3\nmethod = \"msd\"\n\
+             alpha = 0.01\nn_particles = 100\nreplicas = 2\nrun = {run}\n\
+             sampling = {sampling}\nfit_from_tau = 0\n"
+        );
+        match parse_scene(Path::new("test.toml"), &text)
+            .expect("valid scene")
+            .body
+        {
+            SceneBody::Dsmc(d) => d,
+            SceneBody::Md(_) => unreachable!("a dsmc scene"),
+        }
+    }
+
+    /// A sampling grid finer than MAX_SAMPLES_PER_RUN is an error naming its key and the bound,
+    /// found by arithmetic before any vector is built. Regression: `every_tau = 1e-300` panicked
+    /// with "capacity overflow" and a huge `log_points` aborted out of memory.
+    #[test]
+    fn sample_counts_beyond_the_bound_are_errors_naming_the_key() {
+        let haff = Units::new(Dim::Three).haff(0.5);
+        let (tau_end, t_end) = (10.0, haff.time(10.0));
+        for (grid, key) in [
+            (
+                SamplingGrid::EveryTau(1e-300),
+                "dsmc.sampling.every_tau = 1e-300",
+            ),
+            (
+                SamplingGrid::EveryTau(1e-5),
+                "dsmc.sampling.every_tau = 1e-5",
+            ),
+            (
+                SamplingGrid::EveryTime(1e-300),
+                "dsmc.sampling.every_time = 1e-300",
+            ),
+            (
+                SamplingGrid::Log {
+                    points: u32::MAX,
+                    first_time: None,
+                },
+                "dsmc.sampling.log_points = 4294967295",
+            ),
+        ] {
+            let err = sample_times(grid, &haff, t_end, tau_end)
+                .expect_err("too many samples")
+                .to_string();
+            assert!(err.contains(key), "{err}");
+            assert!(err.contains("at most 1000000 samples"), "{err}");
+        }
+        // At the bound itself: every_tau = tau_end / (MAX - 2) gives MAX - 1 grid points plus
+        // the end... the count is exact, and a grid just inside the bound is built.
+        let dtau = tau_end / 999_998.0;
+        let times = sample_times(SamplingGrid::EveryTau(dtau), &haff, t_end, tau_end)
+            .expect("within the bound");
+        assert!(times.len() as u64 <= MAX_SAMPLES_PER_RUN);
+        assert_eq!(times.len(), 999_999);
+        assert_eq!(*times.last().expect("samples"), t_end);
+        // The usual grids are unchanged: every_tau 0.25 to tau 6 gives 25 samples.
+        let t6 = haff.time(6.0);
+        let times = sample_times(SamplingGrid::EveryTau(0.25), &haff, t6, 6.0).expect("grid");
+        assert_eq!(times.len(), 25);
+    }
+
+    /// A run whose bath would cool below the engine's lowest temperature is refused with a
+    /// typed error naming the key, the temperature it would reach and the limit. Regression: it
+    /// used to run and produce a D* a hundred times too large.
+    #[test]
+    fn run_lengths_beyond_the_lowest_temperature_are_refused() {
+        let haff = Units::new(Dim::Three).haff(0.01);
+        for (run, key) in [
+            (
+                "{ collisions_per_particle = 2000 }",
+                "dsmc.run.collisions_per_particle = 2000",
+            ),
+            ("{ time = 1e300 }", "dsmc.run.time = 1e300"),
+        ] {
+            let err = run_end(&scene(run, "{ every_tau = 100 }"), &haff).expect_err("too cold");
+            assert!(
+                err.downcast_ref::<haff_dsmc::DsmcError>().is_some(),
+                "typed: {err:?}"
+            );
+            let text = format!("{err:#}");
+            assert!(text.contains(key), "{text}");
+            assert!(
+                text.contains("ln T = -1300") && text.contains("tau <="),
+                "{text}"
+            );
+        }
+        // T(tau = 1000) = e^-691 ~ 1e-300 is inside the range.
+        let (t, tau) = run_end(&scene("{ collisions_per_particle = 1000 }", "{}"), &haff)
+            .expect("representable");
+        assert_eq!(tau, 1000.0);
+        assert!(t.is_finite() && t > 1e149, "{t}");
+    }
 }

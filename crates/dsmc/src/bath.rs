@@ -10,7 +10,10 @@
 //! - first Sonine (E 11): `P(x) = 1 + (c*/4)(x^2 - (d+2) x + d(d+2)/4)` = [`sonine_factor`],
 //!   clipped at zero where it is negative (only for `c* < 0`, i.e. `1/sqrt 2 < alpha < 1`, at
 //!   large `x`), and renormalised. The clipped mass `integral f_M max(0, -P) dv` (relative to
-//!   the unclipped total, which is 1) is reported.
+//!   the unclipped total, which is 1) is reported. For `0 <= alpha <= 1/sqrt 2`, `c* >= 0` and
+//!   `P >= 1 - c* (d+2)/8 > 0` everywhere (its minimum, at `x = (d+2)/2`), so nothing is
+//!   clipped; the largest `c*` is at `alpha = 0`, `c* = 32/(9 + 24 d)` (0.395 for spheres, 0.561
+//!   for disks; minimum of `P` 0.753 and 0.719).
 //!
 //! # Exact sampling by composition and rejection
 //! Under `f_M`, `x` is Gamma(d/2) distributed and the direction is uniform. Write
@@ -197,11 +200,30 @@ impl Bath {
         d * self.mean_fourth_speed / ((d + 2.0) * self.mean_square_speed.powi(2)) - 1.0
     }
 
+    /// Mean relative speed of two independent bath particles over that of two Maxwellians at
+    /// the same temperature, `R = <|c - c1|>_f / <|c - c1|>_M`: the factor by which the collision
+    /// frequency of the bath differs from `nu0` (E 35). A tagged particle distributed like the bath
+    /// therefore suffers on average `2 tau R` collisions by reduced time `tau` (E 36).
+    ///
+    /// First Sonine (E 11), `a2 = c*/2`: `R = 1 - a2/16 - 15 a2^2/1024`, exact for the unclipped
+    /// polynomial in any dimension (Gaussian moments over the centre-of-mass and relative
+    /// velocities `G = (c + c1)/2`, `g = c - c1`, which are independent under `f_M f_M`; the linear
+    /// term is the known first-Sonine correction of the collision frequency, van Noije & Ernst,
+    /// Granular Matter 1, 57 (1998); the same computation with `|g|^3` gives the cooling-rate
+    /// factor `1 + 3 a2/16 + 9 a2^2/1024` of Brilliantov & Pöschel, Kinetic Theory of Granular
+    /// Gases (OUP 2004)). For `c* < 0` (`alpha > 1/sqrt 2`) the clipping removes the mass
+    /// [`Bath::clipped_mass`] (below 1e-4) at high speeds, which changes `R` by a few times that
+    /// mass, i.e. below 1e-3 of `R` (not included). Maxwellian bath: 1. Dimensionless.
+    pub fn collision_rate_factor(&self) -> f64 {
+        let a2 = 0.5 * self.c_star;
+        1.0 - a2 / 16.0 - 15.0 * a2 * a2 / 1024.0
+    }
+
     /// Largest positive root of `P`, if any (where the clipping starts).
     fn positive_root(&self) -> Option<f64> {
         let [c0, c1, c2] = self.p;
         if c2 >= 0.0 {
-            // c* >= 0: P stays positive (its minimum is 1 - c*(d+2)/8 > 0 for alpha in (0,1]).
+            // c* >= 0: P stays positive (its minimum is 1 - c*(d+2)/8 > 0 for alpha in [0,1]).
             return None;
         }
         let disc = c1 * c1 - 4.0 * c2 * c0;

@@ -33,10 +33,27 @@
 //! from the speed-biased bath at `T(t)`, and are accepted with probability
 //! `|v - v1| / (|v| + r |v1|)`, `r = sqrt(T(k h)/T(t)) >= 1`. Also exact for any `h` (the majorant
 //! holds for any partner velocity); `h` only sets the cost and the refresh granularity. Its cost
-//! grows with the number of steps, so it is meant for tests.
+//! grows with the number of steps, so it is meant for tests. The step index is an integer that
+//! must stay exact in `f64` (`t / h <= 2^53`, checked by `Simulation::new`).
+//!
+//! # Exact scaling: runs to `T ~ 1e-500`
+//! Velocities are kept in real units (`sigma sqrt(T(0)/m)`): speeds scale as `sqrt(T(t))`, so a
+//! run to `T = 1e-300` has speeds near `1e-150` and squared speeds near `1e-300`, at the bottom of
+//! the `f64` range (`2.2e-308` is the smallest normal number; below it precision is lost, below
+//! `5e-324` everything is zero). Speeds, rates and times stay far inside the range (a speed of
+//! `1e-290` and a time of `1e290` are ordinary numbers); only squares and sums of squares do not.
+//! So every square is taken of a velocity multiplied by `k = 2^-e`, the inverse of the power of
+//! two just below the bath's thermal speed `sqrt(T(t)/m)` at that instant
+//! ([`crate::kernel::inverse_power_of_two`]): the candidate test compares `(k |g|)^2` with
+//! `(k bound)^2`, the new speed is `sqrt(|k v'|^2) / k`, and the recorded sums are of `(k_s |v|)^2`,
+//! `^4` and `^6` with `k_s` the factor of the sampling time. Multiplying by a power of two
+//! is exact, so these are the same numbers, bit for bit, as the unscaled ones wherever those did
+//! not underflow (the trajectories are unchanged), and the temperature is reported as its exact
+//! logarithm `ln(m <(k_s v)^2> / d) - 2 ln k_s`. The lowest temperature the engine accepts is
+//! [`crate::sim::MIN_LN_TEMPERATURE`] (checked before a run).
 
 use crate::bath::Bath;
-use crate::kernel::impact;
+use crate::kernel::{impact, inverse_power_of_two};
 use crate::rng::{open01, BlockRng, Variates};
 use haff_theory::HaffCooling;
 
@@ -101,13 +118,16 @@ pub(crate) struct Shared<'a> {
     pub n_particles: usize,
     /// All sampling times (time units), increasing.
     pub times: &'a [f64],
+    /// `k_s`: [`inverse_power_of_two`] of the thermal speed at each sampling time (units
+    /// `1/speed`): the recorded speeds are `k_s |v|` (module docs, "Exact scaling").
+    pub sample_inv_scales: &'a [f64],
 }
 
 impl Shared<'_> {
     /// Thermal speed `sqrt(T(t)/m)` of the bath at time `t` (Haff's law (E 9)), as
     /// `sqrt(T(0)/m) nu0(t)/nu0(0)` since `nu0 ~ sqrt(T)` (E 35): one division, no root.
     #[inline]
-    fn thermal_speed(&self, t: f64) -> f64 {
+    pub fn thermal_speed(&self, t: f64) -> f64 {
         self.thermal_speed0 * self.haff.collision_frequency(t) * self.inv_nu0_initial
     }
 
@@ -164,97 +184,174 @@ fn dot<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
     s
 }
 
-/// Per-pass sums of one block, `K` samples at most.
+/// Per-pass sums, `K <= PASS_SAMPLES` samples. In a block, the replica index `j` counts from
+/// the block's first replica and runs over the block's replicas only (at most
+/// `min(R, BLOCK_SIZE * R / N + 2)` of them), so a block's sums cost `O(K)` memory however
+/// many replicas the run has; the run's combined sums use the global replica index.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Accumulators {
-    /// `sum |l|^2` (MSD) or `sum sin(q x)` (sine), index `k * R + r`.
+    /// `sum |l|^2` (MSD) or `sum sin(q x)` (sine), index `k * replicas + j`.
     pub primary: Vec<f64>,
-    /// `sum cos(q x)` (sine), index `k * R + r`.
+    /// `sum cos(q x)` (sine; empty for the MSD method), index `k * replicas + j`.
     pub secondary: Vec<f64>,
-    /// `sum |v|^2`, index `k`.
+    /// `sum (k_s |v|)^2` (scaled speeds, module docs), index `k`.
     pub v2: Vec<f64>,
+    /// `sum (k_s |v|)^4`, index `k`.
+    pub v4: Vec<f64>,
+    /// `sum (k_s |v|)^6`, index `k`.
+    pub v6: Vec<f64>,
     /// `sum collisions`, index `k`.
     pub collisions: Vec<f64>,
+    /// `sum collisions^2`, index `k`.
+    pub collisions_sq: Vec<f64>,
     /// Layer counts, index `k * layers + layer`.
     pub profile: Vec<f64>,
 }
 
 impl Accumulators {
-    fn reset(&mut self, samples: usize, replicas: usize, layers: usize) {
+    /// Zeroes the sums for `samples` samples of `replicas` replicas and `layers` layers.
+    pub fn reset(&mut self, samples: usize, replicas: usize, layers: usize) {
         let fill = |v: &mut Vec<f64>, n: usize| {
             v.clear();
             v.resize(n, 0.0);
         };
         fill(&mut self.primary, samples * replicas);
-        fill(&mut self.secondary, samples * replicas);
+        // Only the sine method (the one with layers) has a second per-replica sum.
+        fill(
+            &mut self.secondary,
+            if layers > 0 { samples * replicas } else { 0 },
+        );
         fill(&mut self.v2, samples);
+        fill(&mut self.v4, samples);
+        fill(&mut self.v6, samples);
         fill(&mut self.collisions, samples);
+        fill(&mut self.collisions_sq, samples);
         fill(&mut self.profile, samples * layers);
     }
+
+    /// Adds the sums of a block whose `span` replicas start at global replica `replica_lo` into
+    /// these run-wide sums of `replicas` replicas (element by element, so the result depends
+    /// only on the order of the calls: block order).
+    fn add_block(&mut self, block: &Accumulators, replica_lo: usize, span: usize, replicas: usize) {
+        for (out, part) in [
+            (&mut self.primary, &block.primary),
+            (&mut self.secondary, &block.secondary),
+        ] {
+            for (k, chunk) in part.chunks_exact(span).enumerate() {
+                let row = &mut out[k * replicas + replica_lo..][..span];
+                for (o, v) in row.iter_mut().zip(chunk) {
+                    *o += v;
+                }
+            }
+        }
+        for (o, v) in [
+            (&mut self.v2, &block.v2),
+            (&mut self.v4, &block.v4),
+            (&mut self.v6, &block.v6),
+            (&mut self.collisions, &block.collisions),
+            (&mut self.collisions_sq, &block.collisions_sq),
+            (&mut self.profile, &block.profile),
+        ] {
+            for (x, y) in o.iter_mut().zip(v.iter()) {
+                *x += y;
+            }
+        }
+    }
+}
+
+/// Bytes of the per-pass sums of `samples` samples over `replicas` replicas, with `layers`
+/// profile layers (0: the MSD method, one per-replica sum; else the sine method, two), for
+/// [`crate::sim::estimated_peak_bytes`].
+pub(crate) fn accumulator_bytes(samples: u64, replicas: u64, layers: u64) -> u64 {
+    let f64_bytes = std::mem::size_of::<f64>() as u64;
+    let per_replica = if layers > 0 { 2 } else { 1 };
+    samples
+        .saturating_mul(
+            replicas
+                .saturating_mul(per_replica)
+                .saturating_add(5)
+                .saturating_add(layers),
+        )
+        .saturating_mul(f64_bytes)
 }
 
 /// A fixed block of particles with its own random stream.
 pub(crate) struct Block<const D: usize> {
     /// Global index of the first particle.
     start: usize,
+    /// Replica of the first particle.
+    replica_lo: usize,
+    /// Number of replicas the block's particles belong to.
+    replica_span: usize,
     particles: Vec<Particle<D>>,
     rng: BlockRng,
     /// Sums of the last pass.
-    pub acc: Accumulators,
+    acc: Accumulators,
 }
 
 impl<const D: usize> Block<D> {
     /// Creates `count` particles starting at global index `start`: velocities from the bath at
     /// `T(0)`; positions at the origin (MSD) or with the density `1 + eps sin(q x)` on `[0, L)`
     /// (sine, by rejection against the uniform density with bound `1 + eps`).
+    /// Fails only if the particles' memory cannot be allocated.
     pub fn new(
         sh: &Shared,
         start: usize,
         count: usize,
         mut rng: BlockRng,
         sine_amplitude: f64,
-    ) -> Self {
+    ) -> Result<Self, std::collections::TryReserveError> {
         let thermal0 = sh.thermal_speed(0.0);
-        let particles = (0..count)
-            .map(|_| {
-                let v: [f64; D] = sh
-                    .bath
-                    .sample::<_, D>(&mut rng, sh.variates)
-                    .map(|c| c * thermal0);
-                let mut x = [0.0; D];
-                if let RecordKind::Sine { q, length, .. } = sh.record {
-                    x[0] = loop {
-                        let x0 = length * open01(&mut rng);
-                        if open01(&mut rng) * (1.0 + sine_amplitude)
-                            < 1.0 + sine_amplitude * (q * x0).sin()
-                        {
-                            break x0;
-                        }
-                    };
-                }
-                let speed = dot(&v, &v).sqrt();
-                let mut p = Particle {
-                    x,
-                    v,
-                    speed,
-                    t: 0.0,
-                    ta: 0.0,
-                    tb: 0.0,
-                    collisions: 0,
+        let mut particles = Vec::new();
+        particles.try_reserve_exact(count)?;
+        particles.extend((0..count).map(|_| {
+            let v: [f64; D] = sh
+                .bath
+                .sample::<_, D>(&mut rng, sh.variates)
+                .map(|c| c * thermal0);
+            let mut x = [0.0; D];
+            if let RecordKind::Sine { q, length, .. } = sh.record {
+                x[0] = loop {
+                    let x0 = length * open01(&mut rng);
+                    if open01(&mut rng) * (1.0 + sine_amplitude)
+                        < 1.0 + sine_amplitude * (q * x0).sin()
+                    {
+                        break x0;
+                    }
                 };
-                if sh.scheme == SchemeKind::Exact {
-                    p.ta = sh.variates.exp.sample(&mut rng) / (sh.rate_per_speed * speed);
-                    p.tb = sh.next_b(0.0, &mut rng);
-                }
-                p
-            })
-            .collect();
-        Block {
+            }
+            let speed = dot(&v, &v).sqrt();
+            let mut p = Particle {
+                x,
+                v,
+                speed,
+                t: 0.0,
+                ta: 0.0,
+                tb: 0.0,
+                collisions: 0,
+            };
+            if sh.scheme == SchemeKind::Exact {
+                p.ta = sh.variates.exp.sample(&mut rng) / (sh.rate_per_speed * speed);
+                p.tb = sh.next_b(0.0, &mut rng);
+            }
+            p
+        }));
+        let replica_lo = sh.replica_of(start);
+        let replica_span = sh.replica_of(start + count.max(1) - 1) + 1 - replica_lo;
+        Ok(Block {
             start,
+            replica_lo,
+            replica_span,
             particles,
             rng,
             acc: Accumulators::default(),
-        }
+        })
+    }
+
+    /// Adds this block's sums of the last pass into the run-wide sums `out` (of `replicas`
+    /// replicas, already reset to the pass).
+    pub fn add_sums_to(&self, out: &mut Accumulators, replicas: usize) {
+        out.add_block(&self.acc, self.replica_lo, self.replica_span, replicas);
     }
 
     /// Total collisions of the block's particles.
@@ -268,44 +365,69 @@ impl<const D: usize> Block<D> {
             RecordKind::Sine { layers, .. } => layers,
             RecordKind::Msd { .. } => 0,
         };
-        self.acc.reset(s1 - s0, sh.replicas, layers);
+        self.acc.reset(s1 - s0, self.replica_span, layers);
         let Block {
             start,
+            replica_lo,
+            replica_span,
             particles,
             rng,
             acc,
         } = self;
         for (i, p) in particles.iter_mut().enumerate() {
-            let r = sh.replica_of(*start + i);
+            let slot = Slot {
+                span: *replica_span,
+                replica: sh.replica_of(*start + i) - *replica_lo,
+            };
             match sh.scheme {
-                SchemeKind::Exact => advance_exact(p, sh, rng, acc, r, s0, s1),
-                SchemeKind::Stepped { step } => advance_stepped(p, sh, rng, acc, r, s0, s1, step),
+                SchemeKind::Exact => advance_exact(p, sh, rng, acc, slot, s0, s1),
+                SchemeKind::Stepped { step } => {
+                    advance_stepped(p, sh, rng, acc, slot, s0, s1, step)
+                }
             }
         }
     }
 }
 
-/// Records particle `p` (replica `r`) at sampling time `ts`, slot `k` of the pass.
+/// Where a particle's sums go in its block's [`Accumulators`]: replica `replica` of the block's
+/// `span` replicas.
+#[derive(Clone, Copy, Debug)]
+struct Slot {
+    span: usize,
+    replica: usize,
+}
+
+/// Records particle `p` at sampling time `sh.times[s]`, sample `s - s0` of the pass.
 #[inline]
 fn record<const D: usize>(
     acc: &mut Accumulators,
     sh: &Shared,
     p: &Particle<D>,
-    ts: f64,
-    k: usize,
-    r: usize,
+    s: usize,
+    s0: usize,
+    slot: Slot,
 ) {
+    let ts = sh.times[s];
+    let k = s - s0;
     let dt = ts - p.t;
     let mut pos = p.x;
     for (x, v) in pos.iter_mut().zip(&p.v) {
         *x += v * dt;
     }
-    acc.v2[k] += p.speed * p.speed;
-    acc.collisions[k] += p.collisions as f64;
-    let slot = k * sh.replicas + r;
+    // Scaled speed (module docs, "Exact scaling"): its square stays near d.
+    let u = p.speed * sh.sample_inv_scales[s];
+    let u2 = u * u;
+    acc.v2[k] += u2;
+    let u4 = u2 * u2;
+    acc.v4[k] += u4;
+    acc.v6[k] += u4 * u2;
+    let n = p.collisions as f64;
+    acc.collisions[k] += n;
+    acc.collisions_sq[k] += n * n;
+    let index = k * slot.span + slot.replica;
     match sh.record {
         RecordKind::Msd { length_factor_sq } => {
-            acc.primary[slot] += length_factor_sq * dot(&pos, &pos);
+            acc.primary[index] += length_factor_sq * dot(&pos, &pos);
         }
         RecordKind::Sine {
             q,
@@ -314,8 +436,8 @@ fn record<const D: usize>(
             inv_width,
         } => {
             let (s, c) = (q * pos[0]).sin_cos();
-            acc.primary[slot] += s;
-            acc.secondary[slot] += c;
+            acc.primary[index] += s;
+            acc.secondary[index] += c;
             let layer = ((pos[0].rem_euclid(length) * inv_width) as usize).min(layers - 1);
             acc.profile[k * layers + layer] += 1.0;
         }
@@ -335,13 +457,16 @@ fn stream_to<const D: usize>(p: &mut Particle<D>, t: f64) {
 /// A candidate collision with partner `v1` (of speed `v1_norm`): accepted with probability
 /// `|v - v1| / (|v| + bound_factor |v1|)` (compared squared, so a rejection needs no root); on
 /// acceptance the restitution rule `v' = v - (1+alpha)/2 (s.g) s` (physics.md) is applied to the
-/// tagged particle.
+/// tagged particle. Every square is of a velocity times `inv_scale`, a power of two near
+/// `1/sqrt(T/m)` (module docs, "Exact scaling"): the same test and the same new speed, bit for
+/// bit, as unscaled arithmetic, without underflow at any temperature the engine accepts.
 #[inline]
 fn attempt<const D: usize>(
     p: &mut Particle<D>,
     v1: &[f64; D],
     v1_norm: f64,
     bound_factor: f64,
+    inv_scale: f64,
     sh: &Shared,
     rng: &mut BlockRng,
 ) -> bool {
@@ -349,17 +474,19 @@ fn attempt<const D: usize>(
     for j in 0..D {
         g[j] -= v1[j];
     }
-    let g2 = dot(&g, &g);
-    let bound = open01(rng) * (p.speed + bound_factor * v1_norm);
-    if bound * bound >= g2 {
+    let gs = g.map(|x| x * inv_scale);
+    let g2s = dot(&gs, &gs);
+    let bound = open01(rng) * (p.speed + bound_factor * v1_norm) * inv_scale;
+    if bound * bound >= g2s {
         return false;
     }
-    let g_norm = g2.sqrt();
+    let g_norm = g2s.sqrt() / inv_scale;
     let w = impact(&g, g_norm, rng);
     for (v, wj) in p.v.iter_mut().zip(&w) {
         *v -= sh.half_one_plus_alpha * wj;
     }
-    p.speed = dot(&p.v, &p.v).sqrt();
+    let vs = p.v.map(|x| x * inv_scale);
+    p.speed = dot(&vs, &vs).sqrt() / inv_scale;
     p.collisions += 1;
     true
 }
@@ -371,7 +498,7 @@ fn advance_exact<const D: usize>(
     sh: &Shared,
     rng: &mut BlockRng,
     acc: &mut Accumulators,
-    r: usize,
+    slot: Slot,
     s0: usize,
     s1: usize,
 ) {
@@ -379,7 +506,7 @@ fn advance_exact<const D: usize>(
     loop {
         let tn = p.ta.min(p.tb);
         while s < s1 && sh.times[s] <= tn {
-            record(acc, sh, p, sh.times[s], s - s0, r);
+            record(acc, sh, p, s, s0, slot);
             s += 1;
         }
         if s == s1 {
@@ -388,14 +515,31 @@ fn advance_exact<const D: usize>(
         }
         stream_to(p, tn);
         let scale = sh.thermal_speed(tn);
+        let inv_scale = inverse_power_of_two(scale);
         if p.ta <= p.tb {
             let (c1, c1n): ([f64; D], f64) = sh.bath.sample_with_speed(rng, sh.variates);
-            attempt(p, &c1.map(|c| c * scale), c1n * scale, 1.0, sh, rng);
+            attempt(
+                p,
+                &c1.map(|c| c * scale),
+                c1n * scale,
+                1.0,
+                inv_scale,
+                sh,
+                rng,
+            );
             p.ta = tn + sh.variates.exp.sample(rng) / (sh.rate_per_speed * p.speed);
         } else {
             let (c1, c1n): ([f64; D], f64) =
                 sh.bath.sample_speed_biased_with_speed(rng, sh.variates);
-            if attempt(p, &c1.map(|c| c * scale), c1n * scale, 1.0, sh, rng) {
+            if attempt(
+                p,
+                &c1.map(|c| c * scale),
+                c1n * scale,
+                1.0,
+                inv_scale,
+                sh,
+                rng,
+            ) {
                 p.ta = tn + sh.variates.exp.sample(rng) / (sh.rate_per_speed * p.speed);
             }
             p.tb = sh.next_b(tn, rng);
@@ -411,7 +555,7 @@ fn advance_stepped<const D: usize>(
     sh: &Shared,
     rng: &mut BlockRng,
     acc: &mut Accumulators,
-    r: usize,
+    slot: Slot,
     s0: usize,
     s1: usize,
     h: f64,
@@ -428,7 +572,7 @@ fn advance_stepped<const D: usize>(
         let tc = p.t + sh.variates.exp.sample(rng) / (sh.rate_per_speed * (p.speed + bath_rate));
         let tn = tc.min(step_end);
         while s < s1 && sh.times[s] <= tn {
-            record(acc, sh, p, sh.times[s], s - s0, r);
+            record(acc, sh, p, s, s0, slot);
             s += 1;
         }
         if s == s1 {
@@ -452,6 +596,14 @@ fn advance_stepped<const D: usize>(
             sh.bath.sample_speed_biased_with_speed(rng, sh.variates)
         };
         let bound = bath_rate / (sh.bath_mean_speed * scale);
-        attempt(p, &c1.map(|c| c * scale), c1n * scale, bound, sh, rng);
+        attempt(
+            p,
+            &c1.map(|c| c * scale),
+            c1n * scale,
+            bound,
+            inverse_power_of_two(scale),
+            sh,
+            rng,
+        );
     }
 }

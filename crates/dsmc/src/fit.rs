@@ -13,8 +13,8 @@ pub struct Estimate {
     /// From the series of all particles.
     pub value: f64,
     /// Standard error `std(replicas) / sqrt(R)` (sample standard deviation, `R - 1` in the
-    /// denominator); `NaN` with fewer than two replicas.
-    pub std_error: f64,
+    /// denominator); `None` with a single replica ([`NO_STD_ERROR`] says why).
+    pub std_error: Option<f64>,
     /// The value of each replica (independent particle blocks).
     pub replicas: Vec<f64>,
 }
@@ -82,7 +82,18 @@ pub fn d_star_from_sine(
     Ok(-least_squares_slope(&x, &y) / sine_decay_rate(1.0, k, dim))
 }
 
-/// Mean and standard error `std / sqrt(R)` of replica values (`NaN` error for `R < 2`).
+/// Why a single-replica estimate has no standard error (for reports).
+pub const NO_STD_ERROR: &str =
+    "one replica: no spread between independent replicas to estimate an error from (use replicas >= 2)";
+
+/// Standard error `std / sqrt(R)` of the mean of replica values (sample standard deviation,
+/// `R - 1` in the denominator); `None` for fewer than two values.
+pub fn std_error(values: &[f64]) -> Option<f64> {
+    (values.len() >= 2).then(|| mean_and_std_error(values).1)
+}
+
+/// Mean and standard error `std / sqrt(R)` of replica values (`NaN` error for `R < 2`; see
+/// [`std_error`] for the form without `NaN`).
 pub fn mean_and_std_error(values: &[f64]) -> (f64, f64) {
     let r = values.len() as f64;
     let mean = values.iter().sum::<f64>() / r;
@@ -136,5 +147,7 @@ mod tests {
         assert_eq!(m, 2.5);
         assert!((e - (5.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-15);
         assert!(mean_and_std_error(&[1.0]).1.is_nan());
+        assert_eq!(std_error(&[1.0]), None);
+        assert_eq!(std_error(&[1.0, 2.0, 3.0, 4.0]), Some(e));
     }
 }

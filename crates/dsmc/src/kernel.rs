@@ -104,6 +104,23 @@ impl Units {
     }
 }
 
+/// `2^-e` with `e = floor(log2 x)`: the inverse of the largest power of two not above `x`, for
+/// a positive normal `x` (`x * inverse_power_of_two(x)` is in `[1, 2)`). Multiplying by a power
+/// of two is exact in binary floating point (no rounding, while no result leaves the normal
+/// range), so velocities scaled by it keep every bit: the engine squares `v 2^-e` instead of `v`
+/// (module `engine`, "Exact scaling"), which keeps squared speeds near 1 however far the Haff
+/// temperature has fallen. Read from the exponent bits (IEEE 754 binary64: 11 exponent bits,
+/// bias 1023). Dimensionless factor in the units of `1/x`.
+#[inline]
+pub fn inverse_power_of_two(x: f64) -> f64 {
+    debug_assert!(x.is_normal() && x > 0.0, "{x}");
+    let biased_exponent = (x.to_bits() >> 52) & 0x7ff;
+    // 2^-e has the biased exponent 1023 - e = 2046 - biased_exponent(x), in [1, 2045] for every
+    // normal x except the largest binade (x >= 2^1023), whose inverse is subnormal: never a
+    // thermal speed.
+    f64::from_bits((2046 - biased_exponent.min(2045)) << 52)
+}
+
 /// The change of the tagged velocity in one collision with relative velocity `g = v - v1`:
 /// returns `w = (s.g) s` with `s` drawn from the density `Theta(s.g)(s.g)` (the sign of `s`
 /// does not matter, `w` is even in `s`); then `v' = v - (1+alpha)/2 w`.
@@ -149,6 +166,28 @@ mod tests {
             assert!((mean_free_path(n, 1.0, dim) - lambda).abs() < 1e-14);
             let u = Units::new(dim);
             assert!((u.mean_free_path - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn inverse_power_of_two_is_exact() {
+        for x in [
+            1.0,
+            1.5,
+            3.0,
+            0.75,
+            1e-150,
+            3.7e-290,
+            2.2250738585072014e-308,
+            1e300,
+        ] {
+            let k = inverse_power_of_two(x);
+            let scaled = x * k;
+            assert!((1.0..2.0).contains(&scaled), "{x}: {scaled}");
+            // A power of two: the mantissa bits are zero.
+            assert_eq!(k.to_bits() & ((1u64 << 52) - 1), 0, "{x}");
+            // Exact: scaling back returns x bit for bit.
+            assert_eq!(scaled / k, x);
         }
     }
 

@@ -11,7 +11,9 @@
 //!   scheme), documented there;
 //! - [`sim`]: a run for one `alpha`, its samples and the fitted `D*` (MSD (E 38) or sine decay
 //!   (E 41)-(E 42));
-//! - [`fit`]: least-squares estimators; [`mod@bench`]: throughput measurement.
+//! - [`fit`]: least-squares estimators; [`mod@bench`]: throughput measurement;
+//! - [`tracer`]: the tagged particles' stationary temperature and collision rate in closed form
+//!   (for checking runs).
 //!
 //! # Scheme (detailed in the `engine` module)
 //! Exact event-driven thinning, no time step: a tagged particle of velocity `v` collides at the
@@ -23,6 +25,13 @@
 //! `|v - v1| / (|v| + |v1|)`, partner drawn at the candidate's time. This is the
 //! Boltzmann–Lorentz dynamics exactly for any collision count between samples. A stepped
 //! variant ([`Scheme::Stepped`]: majorant refreshed every time step) exists for checks.
+//!
+//! # Range and invariants
+//! `0 <= alpha <= 1`, any `N >= 1`, runs down to a bath temperature `e^-1300 T(0)` (squares are
+//! taken of exactly rescaled velocities, so nothing underflows; the files carry `ln T`), any
+//! step of the stepped scheme; everything else is refused with a typed [`DsmcError`] before any
+//! work. What a caller (e.g. a stress harness) can assert about a run, with its statistical
+//! tolerance, is listed in the [`sim`] module documentation.
 //!
 //! # Units
 //! `sigma = m = T(0) = 1`, `k_B = 1`; the bath number density is chosen so that the mean free
@@ -39,12 +48,14 @@ pub mod fit;
 pub mod kernel;
 pub mod rng;
 pub mod sim;
+pub mod tracer;
 
 pub use bath::{Bath, BathKind};
 pub use error::DsmcError;
 pub use fit::Estimate;
-pub use kernel::{impact, impact_factor, mean_free_path, Units};
+pub use kernel::{impact, impact_factor, inverse_power_of_two, mean_free_path, Units};
 pub use sim::{
-    estimated_peak_bytes, Method, Observables, Outcome, Params, Sample, Scheme, Simulation,
-    SineGeometry, BLOCK_SIZE, PASS_SAMPLES,
+    check_run_tau, estimated_peak_bytes, ln_bath_temperature, Method, Observables, Outcome, Params,
+    Sample, Scheme, Simulation, SineGeometry, BLOCK_SIZE, COLLISION_RATE_BIAS_BOUND, MAX_STEPS,
+    MIN_LN_TEMPERATURE, PASS_SAMPLES, TEMPERATURE_RATIO_BIAS_BOUND,
 };

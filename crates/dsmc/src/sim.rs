@@ -6,15 +6,64 @@
 //! in parallel with rayon and their sums are combined in block order, so every number is
 //! bit-identical for any thread count. Replicas (for the standard error) are `R` contiguous,
 //! near-equal ranges of particles, independent of the blocks.
+//!
+//! # Range of a run
+//! - `0 <= alpha <= 1` (`alpha = 0`: the bath has its largest Sonine coefficient,
+//!   `c* = 32/(9 + 24 d)`, and nothing is clipped; see [`crate::bath`]).
+//! - Any `N >= 1` (memory: [`estimated_peak_bytes`], about 90 bytes per particle in 3D); with
+//!   one replica `D*` has no standard error (`None`, [`crate::fit::NO_STD_ERROR`]).
+//! - Any length down to a bath temperature `T = exp(MIN_LN_TEMPERATURE) T(0)` (about
+//!   `1e-564`): squares are taken of exactly rescaled velocities (the `engine` module, "Exact
+//!   scaling"), so nothing underflows on the way; a longer run is refused by
+//!   [`Simulation::new`] ([`DsmcError::TemperatureBelowRange`]) before any work. Below
+//!   `T ~ 2e-308` the plain temperatures of a [`Sample`] underflow (to subnormal numbers, then 0);
+//!   their exact logarithms [`Sample::ln_temperature`], [`Sample::ln_temperature_bath`] and the
+//!   ratio [`Sample::temperature_ratio`] do not.
+//! - The stepped scheme accepts any step `h > 0` (it stays exact: no collision probability per
+//!   step is ever formed, so nothing can exceed 1 or be capped), as long as the run has at most
+//!   [`MAX_STEPS`] steps (the step index must be exact in `f64`).
+//! - The memory a run needs is checked before it is allocated, and the large vectors are
+//!   allocated fallibly: a run too large for the machine is a [`DsmcError::OutOfMemory`], not an
+//!   abort.
+//!
+//! # Invariants a caller can assert (with their statistical tolerances)
+//! The tagged particles are independent, so every per-sample quantity below is a mean of `N`
+//! i.i.d. values and its standard error is measured from the same sample (`None` for `N = 1`).
+//! With `z` standard errors (`z = 4`: a false alarm every ~1.6e4 checks; take `z = 5` when
+//! checking every sample of long runs):
+//!
+//! 1. Finite values: every `f64` of [`Sample`] and [`Outcome`] is finite, except the two plain
+//!    temperatures, which underflow to 0 below `T ~ 2e-308` (documented on the fields), and the
+//!    standard errors, which are `Option`s.
+//! 2. Temperature: the tagged particles are mechanically identical to the bath particles and
+//!    start from the bath distribution, so `T_tagged / T_bath` ([`Sample::temperature_ratio`])
+//!    stays near 1, shifted only by the first-Sonine truncation of the bath:
+//!    `|ratio - 1| <= b_T + z se`, se = [`Sample::temperature_ratio_std_error`],
+//!    `b_T` = [`TEMPERATURE_RATIO_BIAS_BOUND`] (0.04; the measured shift is +1.8% for spheres
+//!    and +3.3% for disks at `alpha = 0`, +0.2% at `alpha = 0.5`, after a relaxation over a few
+//!    units of `tau`). Sharper: the shift follows from the tagged shape
+//!    ([`Sample::tagged_a2`], [`Sample::tagged_a3`]) by the energy balance,
+//!    [`crate::tracer::stationary_temperature_ratio`], within
+//!    [`crate::tracer::truncation_allowance`] plus the statistical errors.
+//! 3. Collisions: the tagged particles suffer on average `2 tau R` collisions by reduced time
+//!    `tau`, `R` = [`Bath::collision_rate_factor`] (`1 - a2/16 - 15 a2^2/1024`) up to their
+//!    shape: `|n / (2 tau R) - 1| <= b_n + z se / (2 tau R)`,
+//!    se = [`Sample::tagged_collisions_std_error`], `b_n` = [`COLLISION_RATE_BIAS_BOUND`]
+//!    (0.015; measured +0.6% for spheres, +1.2% for disks at `alpha = 0`). Sharper: the rate
+//!    per unit `tau` is `2` [`crate::tracer::collision_rate`] of the measured temperature ratio
+//!    and shape.
+//! 4. `D*`: the MSD slope over any late window does not depend on the window (the HCS is
+//!    stationary in `tau`): two windows, or a long and a short run, agree within their combined
+//!    standard errors ([`Outcome::d_star`]).
 
 use haff_theory::{reduced_wave_number, Dim, HaffCooling};
 use rayon::prelude::*;
 
 use crate::bath::{Bath, BathKind};
-use crate::engine::{Accumulators, Block, RecordKind, SchemeKind, Shared};
+use crate::engine::{accumulator_bytes, Accumulators, Block, RecordKind, SchemeKind, Shared};
 use crate::error::DsmcError;
-use crate::fit::{d_star_from_msd, d_star_from_sine, fit_window, mean_and_std_error, Estimate};
-use crate::kernel::Units;
+use crate::fit::{d_star_from_msd, d_star_from_sine, fit_window, std_error, Estimate};
+use crate::kernel::{inverse_power_of_two, Units};
 use crate::rng::{block_rng, Variates};
 
 /// Particles per block: the unit of parallel work and of random streams. Fixed, so that results
@@ -25,12 +74,81 @@ pub const BLOCK_SIZE: usize = 1024;
 /// pass; the samples of a pass are handed out together at its end).
 pub const PASS_SAMPLES: usize = 16;
 
+/// Lowest bath temperature a run may reach, as `ln(T/T(0))`: `T >= e^-1300 T(0) = 2.6e-565 T(0)`.
+///
+/// Why: speeds scale as `sqrt(T)`; at this bound the thermal speed is `e^-650 = 5e-283`
+/// `sqrt(T(0)/m)`, so a velocity component `2^-53` times smaller (the smallest that still
+/// matters in double precision) is `5e-299`, a normal number (>= 2.2e-308) with full precision;
+/// times reach `~e^650 = 2e282` and positions `v t` stay of order one, far inside the range; the
+/// rescaling factor `2^-e` (`e >= -940`) is a normal number; Haff's `t(tau)` (E 9) needs
+/// `exp(zeta* tau) = T^(-1/2)`, `e^650`, finite. Squares never meet the bound: they are taken
+/// of rescaled velocities (module docs). The margin to the first failure (subnormal velocity
+/// components at `T ~ e^-1340`) is kept on purpose.
+pub const MIN_LN_TEMPERATURE: f64 = -1300.0;
+
+/// Most steps of the stepped scheme to the last sampling time: `2^53`, above which the step
+/// index `k` is no longer exact in `f64` and `k h` could not mark the step boundaries.
+pub const MAX_STEPS: f64 = 9_007_199_254_740_992.0;
+
+/// Bound on `|T_tagged / T_bath - 1|` in the stationary state, for every `alpha` in `[0, 1]`
+/// and `d` in {2, 3} (invariant 2 of the module docs).
+///
+/// The bath is the first-Sonine approximation (E 11), not an exact fixed point of the
+/// collisions, so the tagged particles relax to a slightly different shape and temperature
+/// ([`crate::tracer`]): measured `T_t/T_b = 1.018` for spheres and `1.033` for disks at
+/// `alpha = 0` (1e6 particles, errors 2e-4), falling to `1.002` and `1.003` at `alpha = 0.5`
+/// and below 1e-3 for `alpha >= 0.7`. The energy balance with the measured tagged Sonine
+/// coefficients reproduces these shifts to 1e-3 and 3e-3 ([`crate::tracer`], tested in
+/// `tests/physics_extreme.rs`). The bound, 0.04, covers the largest shift (disks at
+/// `alpha = 0`) with a margin of a fifth.
+pub const TEMPERATURE_RATIO_BIAS_BOUND: f64 = 0.04;
+
+/// Bound on `|n / (2 tau R) - 1|` in the stationary state, `R` = [`Bath::collision_rate_factor`]
+/// (invariant 3 of the module docs): a tagged population hotter than the bath and of a different
+/// shape collides more often, by `1.0061` (spheres) and `1.0115` (disks) at `alpha = 0`
+/// (measured; [`crate::tracer::collision_rate`] with the measured temperature and Sonine
+/// coefficients gives 1.0067 and 1.0125). Bound 0.015.
+pub const COLLISION_RATE_BIAS_BOUND: f64 = 0.015;
+
+/// `ln(T(t)/T(0))` of the bath under Haff's law (E 9), `-2 ln(1 + zeta(0) t/2)`: finite for
+/// every finite `t >= 0`, where `T(t)` itself underflows below `~2e-308`. Dimensionless; `t` in
+/// `sigma sqrt(m/T(0))`.
+#[inline]
+pub fn ln_bath_temperature(haff: &HaffCooling, t: f64) -> f64 {
+    -2.0 * (0.5 * haff.zeta0() * t).ln_1p()
+}
+
+/// Checks that a run to reduced time `tau_end` (E 36) keeps the bath at or above
+/// `exp(MIN_LN_TEMPERATURE) T(0)`: `ln(T/T(0)) = -2 zeta* tau` (Haff's law in `tau`, (E 9) and
+/// (E 36)). Else [`DsmcError::TemperatureBelowRange`] with the temperature the run would reach
+/// and the longest run allowed. [`Simulation::new`] applies it to the last sampling time; a
+/// runner applies it to its run length before building the sampling times.
+pub fn check_run_tau(haff: &HaffCooling, tau_end: f64) -> Result<(), DsmcError> {
+    let ln_temperature = -2.0 * haff.zeta_star * tau_end;
+    if ln_temperature.is_nan() || ln_temperature < MIN_LN_TEMPERATURE {
+        let max_tau = -MIN_LN_TEMPERATURE / (2.0 * haff.zeta_star);
+        return Err(DsmcError::TemperatureBelowRange {
+            time: haff.time(tau_end),
+            tau: tau_end,
+            ln_temperature,
+            ln_limit: MIN_LN_TEMPERATURE,
+            max_tau,
+            max_time: haff.time(max_tau),
+        });
+    }
+    Ok(())
+}
+
 /// An upper estimate of the peak heap memory (bytes) of one run ([`Simulation::new`] then
 /// [`Simulation::run`]) of `n_particles` tagged particles in dimension `dim` with `replicas`
 /// replicas, `samples` sampling times and `layers` profile layers (0 for the MSD method): the
-/// particles, every block's per-pass sums ([`PASS_SAMPLES`] samples of `2 R + 2 + layers`
-/// numbers), the per-replica and overall series kept for the fit, and the sampling times.
-/// For resource checks before a run.
+/// particles and the blocks, every block's per-pass sums ([`PASS_SAMPLES`] samples of its own
+/// replicas only), the run-wide per-pass sums, the per-replica and overall series kept for the
+/// fit, the sampling times and their scale factors, plus [`FIXED_OVERHEAD_BYTES`] for the
+/// thread pool and the allocator. Saturates at `u64::MAX` instead of overflowing. For resource
+/// checks before a run (the caller's copy of the sampling times is counted too). An upper bound
+/// of the growth of the resident set (tested in `tests/memory.rs`; measured 89 bytes per
+/// particle in 3D with 10 replicas, 380 with one replica per particle).
 pub fn estimated_peak_bytes(
     dim: Dim,
     n_particles: usize,
@@ -39,20 +157,47 @@ pub fn estimated_peak_bytes(
     layers: usize,
 ) -> u64 {
     let particle = match dim {
-        Dim::Two => std::mem::size_of::<crate::engine::Particle<2>>(),
-        Dim::Three => std::mem::size_of::<crate::engine::Particle<3>>(),
+        Dim::Two => std::mem::size_of::<Particle2>(),
+        Dim::Three => std::mem::size_of::<Particle3>(),
     } as u64;
+    let block = std::mem::size_of::<Block<3>>() as u64;
     let f64_bytes = std::mem::size_of::<f64>() as u64;
     let (n, r, s, l) = (
         n_particles as u64,
-        replicas as u64,
+        replicas.max(1) as u64,
         samples as u64,
         layers as u64,
     );
     let blocks = n.div_ceil(BLOCK_SIZE as u64);
-    let per_pass = PASS_SAMPLES as u64 * (2 * r + 2 + l) * f64_bytes;
-    n * particle + blocks * (per_pass + 64) + (r + 3) * s * f64_bytes + 2 * per_pass
+    let pass = PASS_SAMPLES as u64;
+    // The particles of one block belong to at most BLOCK_SIZE R / N + 2 replicas.
+    let block_replicas = r.min((BLOCK_SIZE as u64).saturating_mul(r) / n.max(1) + 2);
+    let per_block = accumulator_bytes(pass, block_replicas, l).saturating_add(block);
+    FIXED_OVERHEAD_BYTES
+        .saturating_add(n.saturating_mul(particle))
+        .saturating_add(blocks.saturating_mul(per_block))
+        .saturating_add(accumulator_bytes(pass, r, l))
+        // Per-replica series, tau, series, times (caller's and the engine's), scale factors,
+        // and the fit's window and its x and y.
+        .saturating_add(
+            r.saturating_add(8)
+                .saturating_mul(s)
+                .saturating_mul(f64_bytes),
+        )
+        .saturating_add(
+            r.saturating_mul(4)
+                .saturating_add(l)
+                .saturating_mul(f64_bytes),
+        )
 }
+
+/// Memory a run needs whatever its size: the rayon thread pool (stacks), the allocator's
+/// per-thread arenas and the sampler tables. Measured 0.4 to 1.0 MB of resident growth for 1 to
+/// 32 threads; 4 MiB leaves room for larger machines.
+pub const FIXED_OVERHEAD_BYTES: u64 = 4 << 20;
+
+type Particle2 = crate::engine::Particle<2>;
+type Particle3 = crate::engine::Particle<3>;
 
 /// The sine-perturbation geometry (E 43).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -112,7 +257,7 @@ impl Scheme {
 pub struct Params {
     /// Dimension.
     pub dim: Dim,
-    /// Restitution coefficient in (0, 1].
+    /// Restitution coefficient in `[0, 1]`.
     pub alpha: f64,
     /// Bath shape.
     pub bath: BathKind,
@@ -120,12 +265,13 @@ pub struct Params {
     pub method: Method,
     /// Advance scheme.
     pub scheme: Scheme,
-    /// Number of tagged particles.
+    /// Number of tagged particles, `>= 1`.
     pub n_particles: usize,
     /// Independent replicas for the standard error, `1 <= R <= N`.
     pub replicas: usize,
     /// Sampling times in time units `sigma sqrt(m/T(0))`, strictly increasing, `>= 0`; the run
-    /// ends at the last one.
+    /// ends at the last one, where the bath temperature must be at least
+    /// `exp(MIN_LN_TEMPERATURE)`.
     pub sample_times: Vec<f64>,
     /// Start of the fit window in `tau`.
     pub fit_from_tau: f64,
@@ -163,7 +309,9 @@ pub enum Observables<'a> {
     },
 }
 
-/// One recorded sample.
+/// One recorded sample. Every `f64` is finite except where a field says otherwise; the
+/// standard errors are means over the `N` independent tagged particles of the sample itself
+/// (`None` for `N = 1`). Invariants to assert: the module docs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample<'a> {
     /// Sample index (0-based).
@@ -172,21 +320,45 @@ pub struct Sample<'a> {
     pub time: f64,
     /// Reduced time `tau` (E 36) under Haff's law.
     pub tau: f64,
-    /// Haff temperature of the bath (E 9), units `T(0)`.
+    /// Haff temperature of the bath (E 9), units `T(0)`. Underflows (to subnormal numbers, then
+    /// to 0) below `~2e-308`: use [`Sample::ln_temperature_bath`] there.
     pub temperature_bath: f64,
-    /// Kinetic temperature of the tagged particles `m <v^2> / d`, units `T(0)`.
+    /// `ln(T_bath/T(0))` (E 9), exact ([`ln_bath_temperature`]).
+    pub ln_temperature_bath: f64,
+    /// Kinetic temperature of the tagged particles `m <v^2> / d`, units `T(0)`. Underflows like
+    /// [`Sample::temperature_bath`].
     pub temperature: f64,
-    /// Collisions suffered per tagged particle so far: on average `2 tau` (each binary
-    /// collision of the gas involves two particles; `tau` counts collisions / N of the gas).
+    /// `ln(T/T(0))` of the tagged particles, from the exactly rescaled speeds (`engine` module,
+    /// "Exact scaling"). `-inf` only if every tagged particle is at rest (a null event).
+    pub ln_temperature: f64,
+    /// `T / T_bath = exp(ln_temperature - ln_temperature_bath)`: 1 up to the bath's first-Sonine
+    /// truncation (invariant 2).
+    pub temperature_ratio: f64,
+    /// Standard error of [`Sample::temperature_ratio`] from the spread of the `N` tagged `v^2`
+    /// (`None` for `N = 1`).
+    pub temperature_ratio_std_error: Option<f64>,
+    /// Kurtosis of the tagged velocities, `a2 = d <v^4> / ((d+2) <v^2>^2) - 1` (van Noije &
+    /// Ernst 1998; the bath's is [`Bath::a2`], `c*/2` for the first Sonine bath).
+    pub tagged_a2: f64,
+    /// Third Sonine coefficient of the tagged velocities, `a3 = 1 + 3 a2 - d^2 <v^6> / ((d+2)
+    /// (d+4) <v^2>^3)` (from `<x^3> = <x^3>_M (1 + 3 a2 - a3)`, `x = m v^2/(2T)`, for the
+    /// expansion in Laguerre polynomials `L_k^(d/2-1)(x)`; 0 for the first-Sonine bath).
+    pub tagged_a3: f64,
+    /// Collisions suffered per tagged particle so far: on average `2 tau R`, `R` =
+    /// [`Bath::collision_rate_factor`] (each binary collision of the gas involves two particles;
+    /// `tau` counts collisions / N of a Maxwellian gas).
     pub tagged_collisions_per_particle: f64,
+    /// Standard error of [`Sample::tagged_collisions_per_particle`] from the spread of the `N`
+    /// particles' counts (`None` for `N = 1`).
+    pub tagged_collisions_std_error: Option<f64>,
     /// Method-specific observables.
     pub observables: Observables<'a>,
 }
 
-/// What a finished run returns.
+/// What a finished run returns. All floats are finite.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Outcome {
-    /// The fitted `D*`.
+    /// The fitted `D*` (its standard error is `None` with one replica).
     pub d_star: Estimate,
     /// Total collisions suffered by the tagged particles.
     pub collisions: u64,
@@ -214,7 +386,31 @@ pub struct Simulation {
     record: RecordKind,
     scheme: SchemeKind,
     replica_sizes: Vec<usize>,
+    /// `k_s` of every sampling time (`engine` module, "Exact scaling").
+    sample_inv_scales: Vec<f64>,
+    /// The series kept for the fit, allocated (fallibly) by [`Simulation::new`] so that a run
+    /// too large for the machine is refused before any work.
+    series: Series,
     blocks: Blocks,
+}
+
+/// The per-sample series of a run, filled by [`Simulation::run`].
+struct Series {
+    /// `tau` of every sample.
+    tau: Vec<f64>,
+    /// The fitted series of all particles.
+    all: Vec<f64>,
+    /// The same per replica, one contiguous block: replica `j`, sample `s` at `j * samples + s`
+    /// (a single allocation, so that an impossible size is refused at once).
+    replicas: Vec<f64>,
+}
+
+/// What [`Simulation::checked`] derives from valid parameters.
+struct Checked {
+    units: Units,
+    haff: HaffCooling,
+    scheme: SchemeKind,
+    record: RecordKind,
 }
 
 fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> DsmcError {
@@ -225,12 +421,30 @@ fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> 
     }
 }
 
+/// A vector of `len` elements allocated fallibly ([`DsmcError::OutOfMemory`] instead of an
+/// abort).
+fn try_vec<T>(len: usize, what: &str) -> Result<Vec<T>, DsmcError> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len)
+        .map_err(|e| DsmcError::OutOfMemory {
+            what: what.to_string(),
+            bytes: (len as u64).saturating_mul(std::mem::size_of::<T>() as u64),
+            why: e.to_string(),
+        })?;
+    Ok(v)
+}
+
 impl Simulation {
-    /// Validates `params`, builds the bath and places the particles at `t = 0`.
-    pub fn new(params: Params) -> Result<Simulation, DsmcError> {
-        let p = &params;
-        if !(p.alpha > 0.0 && p.alpha <= 1.0) {
-            return Err(invalid("alpha", p.alpha, "0 < alpha <= 1"));
+    /// Every check of [`Simulation::new`] that needs no allocation: parameter ranges, the
+    /// lowest temperature, the stepped scheme's step count and the addressable memory. For
+    /// validating a batch of runs before any of them starts.
+    pub fn check(params: &Params) -> Result<(), DsmcError> {
+        Self::checked(params).map(|_| ())
+    }
+
+    fn checked(p: &Params) -> Result<Checked, DsmcError> {
+        if !(p.alpha >= 0.0 && p.alpha <= 1.0) {
+            return Err(invalid("alpha", p.alpha, "0 <= alpha <= 1"));
         }
         if p.n_particles == 0 {
             return Err(invalid("n_particles", p.n_particles, "an integer >= 1"));
@@ -242,9 +456,9 @@ impl Simulation {
                 &format!("1 <= replicas <= n_particles ({})", p.n_particles),
             ));
         }
-        if p.sample_times.is_empty() {
+        let Some(&t_end) = p.sample_times.last() else {
             return Err(invalid("sample_times", "[]", "at least one sampling time"));
-        }
+        };
         if let Some(bad) = p
             .sample_times
             .iter()
@@ -272,6 +486,7 @@ impl Simulation {
             Some(n) => return Err(invalid("number_density", n, "a finite number > 0")),
         };
         let haff = units.haff(p.alpha);
+        check_run_tau(&haff, haff.tau(t_end))?;
         let scheme = match p.scheme {
             Scheme::Exact => SchemeKind::Exact,
             Scheme::Stepped { time_step } => {
@@ -282,10 +497,25 @@ impl Simulation {
                         "a finite number > 0 (initial mean free times)",
                     ));
                 }
-                SchemeKind::Stepped {
-                    step: time_step * units.mean_free_time,
+                let step = time_step * units.mean_free_time;
+                if t_end / step > MAX_STEPS {
+                    return Err(invalid(
+                        "time_step",
+                        time_step,
+                        &format!(
+                            "at most 2^53 steps to the last sampling time t = {t_end:.6e}: a step \
+                             >= {:.6e} initial mean free times (this one needs {:.3e} steps)",
+                            t_end / MAX_STEPS / units.mean_free_time,
+                            t_end / step
+                        ),
+                    ));
                 }
+                SchemeKind::Stepped { step }
             }
+        };
+        let layers = match p.method {
+            Method::Sine(g) => g.layers,
+            Method::Msd => 0,
         };
         let record = match p.method {
             Method::Msd => RecordKind::Msd {
@@ -314,21 +544,84 @@ impl Simulation {
                 }
             }
         };
+        let bytes = estimated_peak_bytes(
+            p.dim,
+            p.n_particles,
+            p.replicas,
+            p.sample_times.len(),
+            layers,
+        );
+        if bytes > isize::MAX as u64 {
+            return Err(DsmcError::OutOfMemory {
+                what: format!(
+                    "{} particles, {} replicas, {} sampling times, {layers} layers",
+                    p.n_particles,
+                    p.replicas,
+                    p.sample_times.len()
+                ),
+                bytes,
+                why: format!(
+                    "more than the {} bytes one allocation can address",
+                    isize::MAX
+                ),
+            });
+        }
+        Ok(Checked {
+            units,
+            haff,
+            scheme,
+            record,
+        })
+    }
+
+    /// Validates `params`, builds the bath and places the particles at `t = 0`.
+    ///
+    /// Refused before any work: parameters out of range ([`DsmcError::InvalidParameter`]), a
+    /// last sampling time where the bath would be colder than `exp(MIN_LN_TEMPERATURE)`
+    /// ([`DsmcError::TemperatureBelowRange`]), a stepped run of more than [`MAX_STEPS`] steps,
+    /// and a run whose memory ([`estimated_peak_bytes`]) cannot be addressed or allocated
+    /// ([`DsmcError::OutOfMemory`]).
+    pub fn new(params: Params) -> Result<Simulation, DsmcError> {
+        let Checked {
+            units,
+            haff,
+            scheme,
+            record,
+        } = Self::checked(&params)?;
+        let p = &params;
         let bath = Bath::new(p.bath, p.alpha, p.dim);
         let variates = Variates::new();
-        let mut replica_sizes = vec![0usize; p.replicas];
-        for (r, size) in replica_sizes.iter_mut().enumerate() {
-            // Particles i with floor(i R / N) = r: i in [ceil(r N / R), ceil((r+1) N / R)).
-            let lo = (r * p.n_particles).div_ceil(p.replicas);
-            let hi = ((r + 1) * p.n_particles).div_ceil(p.replicas);
-            *size = hi - lo;
-        }
+        let mut replica_sizes = try_vec(p.replicas, "replica sizes")?;
+        let (n, r_total) = (p.n_particles as u128, p.replicas as u128);
+        // Particles i with floor(i R / N) = r: i in [ceil(r N / R), ceil((r+1) N / R)).
+        replica_sizes.extend((0..r_total).map(|r| {
+            let lo = (r * n).div_ceil(r_total);
+            let hi = ((r + 1) * n).div_ceil(r_total);
+            (hi - lo) as usize
+        }));
+        let thermal_speed0 = (units.temperature0 / units.mass).sqrt();
+        let mut sample_inv_scales = try_vec(p.sample_times.len(), "sampling-time scale factors")?;
+        sample_inv_scales.extend(p.sample_times.iter().map(|&t| {
+            // The thermal speed as the engine computes it (Shared::thermal_speed).
+            inverse_power_of_two(
+                thermal_speed0 * haff.collision_frequency(t) * (1.0 / haff.nu0_initial),
+            )
+        }));
+        let samples = p.sample_times.len();
+        let mut replica_series =
+            try_vec(p.replicas.saturating_mul(samples), "the per-replica series")?;
+        replica_series.resize(p.replicas * samples, 0.0);
+        let series = Series {
+            tau: try_vec(samples, "the tau series")?,
+            all: try_vec(samples, "the fitted series")?,
+            replicas: replica_series,
+        };
         let amplitude = match p.method {
             Method::Sine(g) => g.amplitude,
             Method::Msd => 0.0,
         };
         let mut sim = Simulation {
-            params: params.clone(),
+            params,
             units,
             haff,
             bath,
@@ -336,6 +629,8 @@ impl Simulation {
             record,
             scheme,
             replica_sizes,
+            sample_inv_scales,
+            series,
             blocks: Blocks::Two(Vec::new()),
         };
         let n_blocks = sim.params.n_particles.div_ceil(BLOCK_SIZE);
@@ -347,24 +642,29 @@ impl Simulation {
                 let rng = block_rng(sim.params.seed, sim.params.stream, b as u64);
                 (start, count, rng)
             };
+            let failed = |e: std::collections::TryReserveError| DsmcError::OutOfMemory {
+                what: format!("{} particles", sh.n_particles),
+                bytes: estimated_peak_bytes(sim.params.dim, sh.n_particles, 1, 0, 0),
+                why: e.to_string(),
+            };
             match sim.params.dim {
                 Dim::Two => Blocks::Two(
                     (0..n_blocks)
                         .into_par_iter()
                         .map(|b| {
                             let (start, count, rng) = make(b);
-                            Block::new(&sh, start, count, rng, amplitude)
+                            Block::new(&sh, start, count, rng, amplitude).map_err(failed)
                         })
-                        .collect(),
+                        .collect::<Result<_, _>>()?,
                 ),
                 Dim::Three => Blocks::Three(
                     (0..n_blocks)
                         .into_par_iter()
                         .map(|b| {
                             let (start, count, rng) = make(b);
-                            Block::new(&sh, start, count, rng, amplitude)
+                            Block::new(&sh, start, count, rng, amplitude).map_err(failed)
                         })
-                        .collect(),
+                        .collect::<Result<_, _>>()?,
                 ),
             }
         };
@@ -387,6 +687,7 @@ impl Simulation {
             replicas: self.params.replicas,
             n_particles: self.params.n_particles,
             times: &self.params.sample_times,
+            sample_inv_scales: &self.sample_inv_scales,
         }
     }
 
@@ -413,6 +714,13 @@ impl Simulation {
     /// Particles per replica.
     pub fn replica_sizes(&self) -> &[usize] {
         &self.replica_sizes
+    }
+
+    /// Collisions per tagged particle expected by reduced time `tau` if the tagged particles
+    /// are distributed like the bath: `2 tau R`, `R` = [`Bath::collision_rate_factor`]
+    /// (invariant 3 of the module docs).
+    pub fn expected_tagged_collisions_per_particle(&self, tau: f64) -> f64 {
+        2.0 * tau * self.bath.collision_rate_factor()
     }
 
     /// Sine method: the box length `L` (sigma), the wave number `q = 2 pi/L` and the reduced
@@ -449,27 +757,39 @@ impl Simulation {
             RecordKind::Msd { .. } => 0,
         };
         let n_total = self.params.n_particles as f64;
+        let mass = self.units.mass;
         let mut blocks = std::mem::replace(&mut self.blocks, Blocks::Two(Vec::new()));
-        let mut tau = Vec::with_capacity(n);
-        let mut series_all = Vec::with_capacity(n);
-        let mut series_rep: Vec<Vec<f64>> = vec![Vec::with_capacity(n); r];
+        let Series {
+            mut tau,
+            all: mut series_all,
+            replicas: mut series_rep,
+        } = std::mem::replace(
+            &mut self.series,
+            Series {
+                tau: Vec::new(),
+                all: Vec::new(),
+                replicas: Vec::new(),
+            },
+        );
         let mut combined = Accumulators::default();
         let (mut rep_a, mut rep_b, mut profile) = (vec![0.0; r], vec![0.0; r], vec![0.0; layers]);
         let mut s0 = 0;
         while s0 < n {
             let s1 = (s0 + PASS_SAMPLES).min(n);
+            combined.reset(s1 - s0, r, layers);
             {
                 let sh = self.shared();
                 match &mut blocks {
-                    Blocks::Two(b) => b.par_iter_mut().for_each(|blk| blk.advance(&sh, s0, s1)),
-                    Blocks::Three(b) => b.par_iter_mut().for_each(|blk| blk.advance(&sh, s0, s1)),
+                    Blocks::Two(b) => {
+                        b.par_iter_mut().for_each(|blk| blk.advance(&sh, s0, s1));
+                        b.iter().for_each(|blk| blk.add_sums_to(&mut combined, r));
+                    }
+                    Blocks::Three(b) => {
+                        b.par_iter_mut().for_each(|blk| blk.advance(&sh, s0, s1));
+                        b.iter().for_each(|blk| blk.add_sums_to(&mut combined, r));
+                    }
                 }
             }
-            let accs: Vec<&Accumulators> = match &blocks {
-                Blocks::Two(b) => b.iter().map(|blk| &blk.acc).collect(),
-                Blocks::Three(b) => b.iter().map(|blk| &blk.acc).collect(),
-            };
-            sum_in_order(&mut combined, &accs);
             for s in s0..s1 {
                 let k = s - s0;
                 let time = self.params.sample_times[s];
@@ -508,17 +828,35 @@ impl Simulation {
                         }
                     }
                 };
-                for j in 0..r {
-                    series_rep[j].push(rep_a[j]);
+                for (j, v) in rep_a.iter().enumerate() {
+                    series_rep[j * n + s] = *v;
                 }
                 tau.push(tau_s);
+                // Scaled speeds u = k_s |v| (engine docs): T = m <u^2> / (d k_s^2), exactly.
+                let inv_scale = self.sample_inv_scales[s];
+                let (u2, u4, u6) = (combined.v2[k], combined.v4[k], combined.v6[k]);
+                let scaled_temperature = mass * u2 / (d * n_total);
+                let ln_temperature = scaled_temperature.ln() - 2.0 * inv_scale.ln();
+                let ln_temperature_bath = ln_bath_temperature(&self.haff, time);
+                let temperature_ratio = (ln_temperature - ln_temperature_bath).exp();
+                let (collisions, collisions_sq) =
+                    (combined.collisions[k], combined.collisions_sq[k]);
                 let sample = Sample {
                     index: s,
                     time,
                     tau: tau_s,
                     temperature_bath: self.haff.temperature(time),
-                    temperature: self.units.mass * combined.v2[k] / (d * n_total),
-                    tagged_collisions_per_particle: combined.collisions[k] / n_total,
+                    ln_temperature_bath,
+                    temperature: scaled_temperature / inv_scale / inv_scale,
+                    ln_temperature,
+                    temperature_ratio,
+                    temperature_ratio_std_error: mean_std_error(u2, u4, n_total)
+                        .map(|se| temperature_ratio * se * n_total / u2),
+                    tagged_a2: d * u4 * n_total / ((d + 2.0) * u2 * u2) - 1.0,
+                    tagged_a3: 1.0 + 3.0 * (d * u4 * n_total / ((d + 2.0) * u2 * u2) - 1.0)
+                        - d * d * u6 * n_total * n_total / ((d + 2.0) * (d + 4.0) * u2 * u2 * u2),
+                    tagged_collisions_per_particle: collisions / n_total,
+                    tagged_collisions_std_error: mean_std_error(collisions, collisions_sq, n_total),
                     observables,
                 };
                 on_sample(&sample)?;
@@ -538,15 +876,14 @@ impl Simulation {
         };
         let value = fit(&series_all, "all particles")?;
         let replicas = series_rep
-            .iter()
+            .chunks_exact(n)
             .enumerate()
             .map(|(j, s)| fit(s, &format!("replica {j}")))
             .collect::<Result<Vec<f64>, DsmcError>>()?;
-        let (_, std_error) = mean_and_std_error(&replicas);
         Ok(Outcome {
             d_star: Estimate {
                 value,
-                std_error,
+                std_error: std_error(&replicas),
                 replicas,
             },
             collisions,
@@ -557,23 +894,12 @@ impl Simulation {
     }
 }
 
-/// `out = sum of accs`, element by element, in the order given (fixed: block order).
-fn sum_in_order(out: &mut Accumulators, accs: &[&Accumulators]) {
-    let Some(first) = accs.first() else {
-        return;
-    };
-    out.clone_from(first);
-    for a in &accs[1..] {
-        for (o, v) in [
-            (&mut out.primary, &a.primary),
-            (&mut out.secondary, &a.secondary),
-            (&mut out.v2, &a.v2),
-            (&mut out.collisions, &a.collisions),
-            (&mut out.profile, &a.profile),
-        ] {
-            for (x, y) in o.iter_mut().zip(v.iter()) {
-                *x += y;
-            }
-        }
-    }
+/// Standard error of the mean of `n` i.i.d. values from their sum and sum of squares:
+/// `sqrt(s^2 / n)`, `s^2 = (sum_sq - sum^2/n) / (n - 1)` (clamped at 0 against rounding);
+/// `None` for `n < 2`.
+fn mean_std_error(sum: f64, sum_sq: f64, n: f64) -> Option<f64> {
+    (n >= 2.0).then(|| {
+        let variance = ((sum_sq - sum * sum / n) / (n - 1.0)).max(0.0);
+        (variance / n).sqrt()
+    })
 }

@@ -21,7 +21,14 @@ fn fingerprint(setup: &Setup, threads: usize) -> Vec<u64> {
                 push(s.time);
                 push(s.tau);
                 push(s.temperature);
+                push(s.ln_temperature);
+                push(s.ln_temperature_bath);
+                push(s.temperature_ratio);
+                push(s.temperature_ratio_std_error.expect("N > 1"));
+                push(s.tagged_a2);
+                push(s.tagged_a3);
                 push(s.tagged_collisions_per_particle);
+                push(s.tagged_collisions_std_error.expect("N > 1"));
                 match s.observables {
                     Observables::Msd { all, replicas } => {
                         push(all);
@@ -45,7 +52,7 @@ fn fingerprint(setup: &Setup, threads: usize) -> Vec<u64> {
             })
             .expect("run");
         bits.push(outcome.d_star.value.to_bits());
-        bits.push(outcome.d_star.std_error.to_bits());
+        bits.push(outcome.d_star.std_error.expect("10 replicas").to_bits());
         bits.push(outcome.collisions);
         bits
     })
@@ -120,7 +127,7 @@ fn invalid_parameters_are_named() {
     p.alpha = 1.5;
     let err = Simulation::new(p).err().expect("rejected").to_string();
     assert!(
-        err.contains("alpha = 1.5") && err.contains("0 < alpha <= 1"),
+        err.contains("alpha = 1.5") && err.contains("0 <= alpha <= 1"),
         "{err}"
     );
     let mut p = Setup::msd(0.7, 100, 6.0).params();

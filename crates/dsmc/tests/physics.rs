@@ -23,17 +23,17 @@ fn elastic_maxwellian_bath_gives_the_exact_boltzmann_coefficient() {
     println!(
         "alpha = 1, Maxwellian bath: D* = {:.5} +- {:.5} ({:.2}%), exact {exact}: deviation {:+.2}%",
         e.value,
-        e.std_error,
-        100.0 * e.std_error / e.value,
+        e.std_error.expect("10 replicas"),
+        100.0 * e.std_error.expect("10 replicas") / e.value,
         100.0 * (e.value / exact - 1.0)
     );
     assert!(
-        e.std_error / e.value < 0.0035,
+        e.std_error.expect("10 replicas") / e.value < 0.0035,
         "error must be well below 1%"
     );
     assert!((e.value / exact - 1.0).abs() < 0.01);
     // And clearly not the first Sonine value 1 (> 4 standard errors away).
-    assert!(e.value - 1.0 > 4.0 * e.std_error);
+    assert!(e.value - 1.0 > 4.0 * e.std_error.expect("10 replicas"));
     // Elastic Maxwellian: the tagged particles stay at T(0) and collide at nu0 (E 35), i.e.
     // 2 tau times each (1.25e7 collisions: Poisson error ~0.03%).
     assert!((run.final_temperature_ratio - 1.0).abs() < 0.005);
@@ -50,17 +50,17 @@ fn d_star_follows_first_sonine_with_the_papers_trend() {
         let e = &run.outcome.d_star;
         let theory = d_star_first_sonine(alpha, Dim::Three);
         let dev = e.value / theory - 1.0;
-        let sigmas = (e.value - theory) / e.std_error;
+        let sigmas = (e.value - theory) / e.std_error.expect("10 replicas");
         println!(
             "alpha {alpha}: D* = {:.5} +- {:.5}, first Sonine {theory:.5}: {:+.2}% ({sigmas:+.1} s.e.); \
              T/T_H = {:.4}, collisions/(2 tau) = {:.4}",
             e.value,
-            e.std_error,
+            e.std_error.expect("10 replicas"),
             100.0 * dev,
             run.final_temperature_ratio,
             run.final_tagged_collisions / (2.0 * run.final_tau)
         );
-        assert!(e.std_error / e.value < 0.005);
+        assert!(e.std_error.expect("10 replicas") / e.value < 0.005);
         assert!(
             dev.abs() < 0.06,
             "alpha {alpha}: {:.2}% off theory",
@@ -110,16 +110,18 @@ fn msd_and_sine_methods_agree() {
     sine_setup.seed = 77;
     let sine = sine_setup.run();
     let (a, b) = (&msd.outcome.d_star, &sine.outcome.d_star);
-    let combined = (a.std_error.powi(2) + b.std_error.powi(2)).sqrt();
+    let combined = (a.std_error.expect("10 replicas").powi(2)
+        + b.std_error.expect("10 replicas").powi(2))
+    .sqrt();
     println!(
         "alpha 0.8: MSD D* = {:.5} +- {:.5}, sine D* = {:.5} +- {:.5}: difference {:+.2} combined s.e.",
         a.value,
-        a.std_error,
+        a.std_error.expect("10 replicas"),
         b.value,
-        b.std_error,
+        b.std_error.expect("10 replicas"),
         (b.value - a.value) / combined
     );
-    assert!(b.std_error / b.value < 0.025);
+    assert!(b.std_error.expect("10 replicas") / b.value < 0.025);
     assert!((a.value - b.value).abs() < 3.0 * combined);
 }
 
@@ -150,22 +152,26 @@ fn halving_the_time_step_does_not_change_d_star() {
         &coarse.outcome.d_star,
         &fine.outcome.d_star,
     );
-    let sigma_cf = (c.std_error.powi(2) + f.std_error.powi(2)).sqrt();
+    let sigma_cf = (c.std_error.expect("10 replicas").powi(2)
+        + f.std_error.expect("10 replicas").powi(2))
+    .sqrt();
     println!(
         "alpha 0.9: exact {:.5} +- {:.5}; step 0.05: {:.5} +- {:.5}; step 0.025: {:.5} +- {:.5}; \
          halving changes D* by {:+.5} = {:+.2} s.e. of the difference",
         e.value,
-        e.std_error,
+        e.std_error.expect("10 replicas"),
         c.value,
-        c.std_error,
+        c.std_error.expect("10 replicas"),
         f.value,
-        f.std_error,
+        f.std_error.expect("10 replicas"),
         f.value - c.value,
         (f.value - c.value) / sigma_cf
     );
     assert!((f.value - c.value).abs() < 3.0 * sigma_cf);
     for s in [c, f] {
-        let sigma = (s.std_error.powi(2) + e.std_error.powi(2)).sqrt();
+        let sigma = (s.std_error.expect("10 replicas").powi(2)
+            + e.std_error.expect("10 replicas").powi(2))
+        .sqrt();
         assert!((s.value - e.value).abs() < 3.0 * sigma);
     }
     // The collision counts agree too (same rate, exact for any step).
@@ -183,7 +189,11 @@ fn disks_elastic_is_slightly_above_first_sonine() {
     setup.bath = BathKind::Maxwellian;
     let run = setup.run();
     let e = &run.outcome.d_star;
-    println!("disks alpha = 1: D* = {:.5} +- {:.5}", e.value, e.std_error);
-    assert!(e.value > 1.0 + 3.0 * e.std_error && e.value < 1.06);
+    println!(
+        "disks alpha = 1: D* = {:.5} +- {:.5}",
+        e.value,
+        e.std_error.expect("10 replicas")
+    );
+    assert!(e.value > 1.0 + 3.0 * e.std_error.expect("10 replicas") && e.value < 1.06);
     assert!((run.final_tagged_collisions / (2.0 * run.final_tau) - 1.0).abs() < 0.005);
 }

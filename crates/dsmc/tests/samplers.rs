@@ -268,3 +268,69 @@ fn clipped_mass_at_alpha_0_9() {
         assert!((bath.clipped_mass() / mass - 1.0).abs() < 1e-5);
     }
 }
+
+/// The closed forms of `haff_dsmc::tracer` against Monte Carlo with this crate's samplers:
+/// tagged velocities from the first-Sonine bath scaled to temperature `gamma` (so `a_t = a2`,
+/// `a3 = 0`), partners from the bath at unit temperature, impact directions from the kernel.
+/// `R = <|g|> / <|g|>_M` and `Z = -<|g| dv^2> / (d gamma <|g|>_M)`, with `<|g|>_M = 2
+/// Gamma((d+1)/2) / Gamma(d/2)` for two unit Maxwellians (`nu0 / (n sigma^(d-1) Omega_d)`,
+/// (E 35)). 2e6 pairs: standard errors ~5e-4 relative; checked at 4 of them.
+#[test]
+fn tracer_closed_forms_match_monte_carlo() {
+    check_tracer::<2>(Dim::Two);
+    check_tracer::<3>(Dim::Three);
+}
+
+fn check_tracer<const D: usize>(dim: Dim) {
+    use haff_dsmc::tracer::{collision_rate, cooling_rate};
+    let (alpha, gamma): (f64, f64) = (0.2, 1.3);
+    let bath = Bath::new(BathKind::FirstSonine, alpha, dim);
+    let a = bath.a2();
+    let variates = Variates::new();
+    let mut rng = block_rng(7, 3, D as u64);
+    let d = D as f64;
+    let mean_g_maxwell = match dim {
+        Dim::Two => std::f64::consts::PI.sqrt(),
+        Dim::Three => 4.0 / std::f64::consts::PI.sqrt(),
+    };
+    let (batches, per_batch) = (20, 100_000);
+    let (mut rates, mut coolings) = (Vec::new(), Vec::new());
+    for _ in 0..batches {
+        let (mut sum_g, mut sum_gdv) = (0.0, 0.0);
+        for _ in 0..per_batch {
+            let v: [f64; D] = bath
+                .sample::<_, D>(&mut rng, &variates)
+                .map(|c| c * gamma.sqrt());
+            let v1: [f64; D] = bath.sample(&mut rng, &variates);
+            let mut g = [0.0; D];
+            for k in 0..D {
+                g[k] = v[k] - v1[k];
+            }
+            let g_norm = g.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let w = impact(&g, g_norm, &mut rng);
+            let (mut v2, mut v2_after) = (0.0, 0.0);
+            for k in 0..D {
+                let after = v[k] - 0.5 * (1.0 + alpha) * w[k];
+                v2 += v[k] * v[k];
+                v2_after += after * after;
+            }
+            sum_g += g_norm;
+            sum_gdv += g_norm * (v2_after - v2);
+        }
+        let n = per_batch as f64;
+        rates.push(sum_g / n / mean_g_maxwell);
+        coolings.push(-sum_gdv / n / (d * gamma * mean_g_maxwell));
+    }
+    let (r, er) = batch_stats(&rates);
+    let (z, ez) = batch_stats(&coolings);
+    let (r_theory, z_theory) = (
+        collision_rate(gamma, a, 0.0, a),
+        cooling_rate(gamma, a, 0.0, a, alpha, dim),
+    );
+    println!(
+        "d={D}: R = {r:.5} +- {er:.5} (closed form {r_theory:.5}); Z = {z:.5} +- {ez:.5} \
+         (closed form {z_theory:.5})"
+    );
+    assert!((r - r_theory).abs() < 4.0 * er, "R");
+    assert!((z - z_theory).abs() < 4.0 * ez, "Z");
+}
