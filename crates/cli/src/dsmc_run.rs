@@ -358,12 +358,15 @@ fn sample_count(grid: SamplingGrid, t_end: f64, tau_end: f64) -> Result<u64> {
 /// The sampling times (time units), from `t = 0` to the end of the run. Every grid starts with
 /// a sample at `t = 0`; the end of the run is always sampled. The count is computed first
 /// ([`sample_count`]): a grid of more than [`MAX_SAMPLES_PER_RUN`] samples is an error naming
-/// its key, and no vector larger than that is ever built.
+/// its key, and no vector larger than that is ever built. The log grid is spaced in the run's
+/// own measure, as in MD: in `tau` (`log_first_time` in tau) when `run_in_tau` (a run given as
+/// `collisions_per_particle`), else in time.
 pub(crate) fn sample_times(
     grid: SamplingGrid,
     haff: &HaffCooling,
     t_end: f64,
     tau_end: f64,
+    run_in_tau: bool,
 ) -> Result<Vec<f64>> {
     let count = sample_count(grid, t_end, tau_end)?;
     // count <= MAX_SAMPLES_PER_RUN, so the grid index m = count - 2 fits any integer type.
@@ -374,17 +377,28 @@ pub(crate) fn sample_times(
             .collect::<Vec<_>>(),
         SamplingGrid::EveryTime(dt) => (0..=m).map(|k| k as f64 * dt).collect(),
         SamplingGrid::Log { points, first_time } => {
-            let first = first_time.unwrap_or(0.01 * t_end);
-            if first >= t_end {
+            let (end, measure) = if run_in_tau {
+                (tau_end, "tau")
+            } else {
+                (t_end, "time")
+            };
+            let first = first_time.unwrap_or(0.01 * end);
+            if first >= end {
                 anyhow::bail!(
-                    "dsmc.sampling.log_first_time = {first}: allowed: below the run length in time ({t_end})"
+                    "dsmc.sampling.log_first_time = {first}: allowed: below the run length in \
+                     {measure} ({end})"
                 );
             }
-            let ratio = t_end / first;
+            let ratio = end / first;
             let mut v = vec![0.0];
-            v.extend(
-                (0..points).map(|j| first * ratio.powf(j as f64 / (points - 1).max(1) as f64)),
-            );
+            v.extend((0..points).map(|j| {
+                let x = first * ratio.powf(j as f64 / (points - 1).max(1) as f64);
+                if run_in_tau {
+                    haff.time(x)
+                } else {
+                    x
+                }
+            }));
             v
         }
     };
@@ -412,7 +426,7 @@ struct Writers {
 }
 
 /// One alpha's run, checked but not started.
-struct Plan {
+pub(crate) struct Plan {
     params: Params,
     t_end: f64,
     tau_end: f64,
@@ -420,11 +434,17 @@ struct Plan {
 
 /// The run of `dsmc.alpha[index]`: its length, sampling times and engine parameters, checked
 /// by [`Simulation::check`] (nothing allocated beyond the sampling times).
-fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, index: usize, alpha: f64) -> Result<Plan> {
+pub(crate) fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, index: usize, alpha: f64) -> Result<Plan> {
     let units = Units::new(dsmc.dim);
     let haff = units.haff(alpha);
     let (t_end, tau_end) = run_end(dsmc, &haff)?;
-    let times = sample_times(dsmc.sampling.grid(), &haff, t_end, tau_end)?;
+    let times = sample_times(
+        dsmc.sampling.grid(),
+        &haff,
+        t_end,
+        tau_end,
+        dsmc.run.collisions_per_particle.is_some(),
+    )?;
     let method = match dsmc.method {
         DsmcMethod::Msd => Method::Msd,
         DsmcMethod::Sine => {
@@ -727,7 +747,7 @@ mod tests {
                 "dsmc.sampling.log_points = 4294967295",
             ),
         ] {
-            let err = sample_times(grid, &haff, t_end, tau_end)
+            let err = sample_times(grid, &haff, t_end, tau_end, true)
                 .expect_err("too many samples")
                 .to_string();
             assert!(err.contains(key), "{err}");
@@ -736,14 +756,14 @@ mod tests {
         // At the bound itself: every_tau = tau_end / (MAX - 2) gives MAX - 1 grid points plus
         // the end... the count is exact, and a grid just inside the bound is built.
         let dtau = tau_end / 999_998.0;
-        let times = sample_times(SamplingGrid::EveryTau(dtau), &haff, t_end, tau_end)
+        let times = sample_times(SamplingGrid::EveryTau(dtau), &haff, t_end, tau_end, true)
             .expect("within the bound");
         assert!(times.len() as u64 <= MAX_SAMPLES_PER_RUN);
         assert_eq!(times.len(), 999_999);
         assert_eq!(*times.last().expect("samples"), t_end);
         // The usual grids are unchanged: every_tau 0.25 to tau 6 gives 25 samples.
         let t6 = haff.time(6.0);
-        let times = sample_times(SamplingGrid::EveryTau(0.25), &haff, t6, 6.0).expect("grid");
+        let times = sample_times(SamplingGrid::EveryTau(0.25), &haff, t6, 6.0, true).expect("grid");
         assert_eq!(times.len(), 25);
     }
 
@@ -777,5 +797,28 @@ mod tests {
             .expect("representable");
         assert_eq!(tau, 1000.0);
         assert!(t.is_finite() && t > 1e149, "{t}");
+    }
+
+    /// The log grid is spaced in the run's own measure (as in MD and the config docs): a run
+    /// given in collisions per particle gets its samples log-spaced in tau, from
+    /// `log_first_time` in tau; a run given in time, in time.
+    #[test]
+    fn log_grid_is_spaced_in_the_runs_measure() {
+        let haff = Units::new(Dim::Three).haff(0.5);
+        let grid = SamplingGrid::Log {
+            points: 5,
+            first_time: Some(0.1),
+        };
+        let tau_end = 1000.0;
+        let t_end = haff.time(tau_end);
+        let times = sample_times(grid, &haff, t_end, tau_end, true).expect("grid");
+        let taus: Vec<f64> = times.iter().map(|&t| haff.tau(t)).collect();
+        for (got, want) in taus.iter().zip([0.0, 0.1, 1.0, 10.0, 100.0, 1000.0]) {
+            assert!((got - want).abs() <= 1e-9 * want.max(1.0), "{taus:?}");
+        }
+        let times = sample_times(grid, &haff, 1000.0, haff.tau(1000.0), false).expect("grid");
+        for (got, want) in times.iter().zip([0.0, 0.1, 1.0, 10.0, 100.0, 1000.0]) {
+            assert!((got - want).abs() <= 1e-9 * want.max(1.0), "{times:?}");
+        }
     }
 }

@@ -243,7 +243,22 @@ fn format_bytes_f64(bytes: f64) -> String {
 pub fn check_scene(scene: &Scene, machine: Machine) -> Result<ResourceReport, Vec<Violation>> {
     match &scene.body {
         SceneBody::Md(md) => check_md(scene, md, machine),
-        SceneBody::Dsmc(dsmc) => check_dsmc(dsmc, machine),
+        SceneBody::Dsmc(dsmc) => {
+            let report = check_dsmc(dsmc, machine)?;
+            // Last, the runner's own plan of every alpha (the engine's checks, e.g. the
+            // temperature range and the step count), so that `haff run` refuses before it
+            // touches the output (`--force` removes the earlier files first).
+            for (index, &alpha) in dsmc.alpha.0.iter().enumerate() {
+                if let Err(e) = crate::dsmc_run::plan_alpha(scene, dsmc, index, alpha) {
+                    return Err(vec![violation(
+                        format!("dsmc.alpha[{index}]"),
+                        format_number(alpha),
+                        format!("a run the DSMC engine accepts: {e:#}"),
+                    )]);
+                }
+            }
+            Ok(report)
+        }
     }
 }
 
@@ -667,7 +682,11 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
         let (t_end, tau_end) = match run_end(dsmc, &haff) {
             Ok(ends) => ends,
             Err(e) => {
-                problems.push(violation("dsmc.run", "(invalid)", e.to_string()));
+                // run_end names the key and value as the error's context: "key = value: why".
+                let text = format!("{e:#}");
+                let (key, rest) = text.split_once(" = ").unwrap_or(("dsmc.run", &text));
+                let (value, why) = rest.split_once(": ").unwrap_or(("(invalid)", rest));
+                problems.push(violation(key, value, format!("{why} (at alpha = {alpha})")));
                 break;
             }
         };
@@ -714,7 +733,13 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
             continue;
         }
         // Within the bound: the runner's own grid can be built.
-        let times = match sample_times(grid, &haff, t_end, tau_end) {
+        let times = match sample_times(
+            grid,
+            &haff,
+            t_end,
+            tau_end,
+            dsmc.run.collisions_per_particle.is_some(),
+        ) {
             Ok(times) => times,
             Err(e) => {
                 if !grid_reported {
@@ -899,13 +924,21 @@ mod tests {
                         first_time: None,
                     },
                 ] {
-                    let times = sample_times(grid, &haff, t_end, tau_end).expect("grid");
-                    let bound = dsmc_samples_upper_bound(grid, t_end, tau_end);
-                    let n = times.len() as f64;
-                    assert!(
-                        bound >= n && bound <= n + 2.0,
-                        "{grid:?} alpha {alpha} t_end {t_end}: bound {bound}, grid {n}"
-                    );
+                    for run_in_tau in [true, false] {
+                        let bound = dsmc_samples_upper_bound(grid, t_end, tau_end);
+                        let result = sample_times(grid, &haff, t_end, tau_end, run_in_tau);
+                        if !within_sample_bound(bound) {
+                            // The runner refuses such a grid itself (it never builds it).
+                            assert!(result.is_err(), "{grid:?}: {bound} samples accepted");
+                            continue;
+                        }
+                        let times = result.expect("grid");
+                        let n = times.len() as f64;
+                        assert!(
+                            bound >= n && bound <= n + 2.0,
+                            "{grid:?} alpha {alpha} t_end {t_end}: bound {bound}, grid {n}"
+                        );
+                    }
                 }
             }
         }

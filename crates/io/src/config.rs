@@ -929,9 +929,11 @@ impl Validator {
         }
     }
 
-    fn check_particles(&mut self, key: &str, n: usize) {
-        if !(2..=MAX_PARTICLES).contains(&n) {
-            self.reject(key, n, &format!("2 <= N <= {MAX_PARTICLES}"));
+    /// `min <= n <= MAX_PARTICLES`: MD needs two particles to collide, DSMC's tagged particles
+    /// are independent, so one is a run.
+    fn check_particles(&mut self, key: &str, n: usize, min: usize) {
+        if !(min..=MAX_PARTICLES).contains(&n) {
+            self.reject(key, n, &format!("{min} <= N <= {MAX_PARTICLES}"));
         }
     }
 
@@ -1013,7 +1015,7 @@ impl Validator {
     }
 
     fn check_md(&mut self, md: &MdScene) {
-        self.check_particles("md.n_particles", md.n_particles);
+        self.check_particles("md.n_particles", md.n_particles, 2);
         let phi_max = max_packing_fraction(md.dim);
         self.positive_range(
             "md.packing_fraction",
@@ -1115,7 +1117,7 @@ impl Validator {
     }
 
     fn check_dsmc(&mut self, dsmc: &DsmcScene) {
-        self.check_particles("dsmc.n_particles", dsmc.n_particles);
+        self.check_particles("dsmc.n_particles", dsmc.n_particles, 1);
         self.check_alpha("dsmc", &dsmc.alpha);
         match (dsmc.scheme, dsmc.time_step) {
             (DsmcScheme::Stepped, Some(dt)) => self.positive_range(
