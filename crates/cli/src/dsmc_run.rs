@@ -434,7 +434,12 @@ pub(crate) struct Plan {
 
 /// The run of `dsmc.alpha[index]`: its length, sampling times and engine parameters, checked
 /// by [`Simulation::check`] (nothing allocated beyond the sampling times).
-pub(crate) fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, index: usize, alpha: f64) -> Result<Plan> {
+pub(crate) fn plan_alpha(
+    scene: &Scene,
+    dsmc: &DsmcScene,
+    index: usize,
+    alpha: f64,
+) -> Result<Plan> {
     let units = Units::new(dsmc.dim);
     let haff = units.haff(alpha);
     let (t_end, tau_end) = run_end(dsmc, &haff)?;

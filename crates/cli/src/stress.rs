@@ -23,6 +23,16 @@
 //!   with compensated summation, never rises by more than 1e-12 relative between two checks;
 //! - energy drift (alpha = 1): `|E(t)/E(0) - 1| <= 1e-10`.
 //!
+//! # Invariants (DSMC), checked at every sample (`haff_dsmc::sim` module docs)
+//! - finite: every number of every sample (the plain temperatures may underflow to 0 below
+//!   `T ~ 2e-308`; their logarithms may not);
+//! - temperature: `|T_tagged/T_bath - 1| <= 0.04 + 5 se` (the bath's first-Sonine truncation
+//!   shifts it by up to 3.3 %; `se` from the spread of the particles);
+//! - collisions: `|n / (2 tau R) - 1| <= 0.015 + 5 se / (2 tau R)` for the collisions per
+//!   tagged particle `n` (`R` the bath's collision-rate factor);
+//! - `D*` agrees with a reference run (a short run, or the exact scheme) within 4 combined
+//!   standard errors, where a case names one.
+//!
 //! Beyond the invariants, a case may require its outcome (e.g. every case with a collapse
 //! protection must complete) or a final state (the long cooling runs must end below
 //! `T = 1e-300`). `haff stress` exits non-zero when any invariant or requirement fails.
@@ -33,6 +43,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use glam::{DVec2, DVec3};
+use haff_dsmc::{
+    BathKind, DsmcError, Method, Params as DsmcParams, Sample as DsmcSample, Scheme,
+    Simulation as DsmcSimulation, Units, COLLISION_RATE_BIAS_BOUND, TEMPERATURE_RATIO_BIAS_BOUND,
+};
+use haff_io::config::SamplingGrid;
 use haff_md::{MdError, MdParams, NoObserver, Simulation, Stop, StopReason, Vector};
 use haff_theory::Dim;
 use rand::SeedableRng;
@@ -49,6 +64,11 @@ pub const MAX_ENERGY_INCREASE: f64 = 1e-12;
 pub const MAX_ENERGY_DRIFT: f64 = 1e-10;
 /// Check points per case (each costs O(N): the overlap scan and the energy sum).
 const CHECKS_PER_CASE: u64 = 20;
+/// Standard errors allowed on top of the bias bounds of the DSMC invariants (checked at every
+/// sample: a false alarm every ~1.7e6 checks).
+const DSMC_SIGMAS: f64 = 5.0;
+/// Combined standard errors by which `D*` may differ from its reference run.
+const D_STAR_SIGMAS: f64 = 4.0;
 /// `ln 1e-300`: the long cooling runs must end below it.
 const LN_1E_MINUS_300: f64 = -690.775_527_898_213_7;
 
@@ -145,6 +165,12 @@ pub struct Worst {
     pub energy_increase: Option<f64>,
     /// Largest `|E/E(0) - 1|` (alpha = 1).
     pub energy_drift: Option<f64>,
+    /// DSMC: largest `|T_tagged/T_bath - 1|`.
+    pub temperature_ratio: Option<f64>,
+    /// DSMC: largest `|n / (2 tau R) - 1|` of the collisions per tagged particle.
+    pub collision_rate: Option<f64>,
+    /// DSMC: `|D* - D*_reference|` over their combined standard error.
+    pub d_star_deviation: Option<f64>,
 }
 
 /// One line of the report.
@@ -193,15 +219,27 @@ pub fn run(args: &StressArgs) -> Result<()> {
         })
         .collect();
     println!(
-        "haff stress{}: {} case(s); machine: {}",
+        "haff stress{}: machine: {}",
         if args.quick { " --quick" } else { "" },
-        cases.len(),
         crate::bench_cmd::machine_description()
     );
     print_header();
+    let dsmc: Vec<DsmcCase> = dsmc_cases(args.quick)
+        .into_iter()
+        .filter(|c| {
+            args.filter
+                .as_ref()
+                .is_none_or(|f| c.name.contains(f.as_str()))
+        })
+        .collect();
     let mut reports = Vec::new();
     for case in &cases {
         let report = run_md_case(case);
+        print_row(&report);
+        reports.push(report);
+    }
+    for case in &dsmc {
+        let report = run_dsmc_case(case);
         print_row(&report);
         reports.push(report);
     }
@@ -706,7 +744,8 @@ fn contact_and_grazing<V: Vector>(params: &MdParams) -> Result<(Vec<V>, Vec<V>),
 
 fn print_header() {
     println!(
-        "{:<58} {:<19} {:>12} {:>10} {:>9} {:>8} {:>9} {:>4} {:>9} {:>9} {:>9}",
+        "{:<4} {:<58} {:<19} {:>12} {:>10} {:>9} {:>8} {:>9} {:>4} {:>9} {:>9} {:>9} {:>8} {:>8} {:>6}",
+        "",
         "case",
         "outcome",
         "collisions",
@@ -717,26 +756,33 @@ fn print_header() {
         "nan",
         "momentum",
         "E rise",
-        "E drift"
+        "E drift",
+        "T/Tb-1",
+        "n/2tR-1",
+        "D* dev"
     );
 }
 
 fn print_row(r: &CaseReport) {
     let num = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.1e}"));
+    let small = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.4}"));
     println!(
-        "{:<58} {:<19} {:>12} {:>10.2} {:>9} {:>8.2} {:>9} {:>4} {:>9} {:>9} {:>9}{}",
+        "{:<4} {:<58} {:<19} {:>12} {:>10.2} {:>9} {:>8.2} {:>9} {:>4} {:>9} {:>9} {:>9} {:>8} {:>8} {:>6}{}",
+        r.engine,
         r.case,
         r.outcome.name(),
         r.collisions,
         r.collisions_per_particle,
-        r.ln_temperature
-            .map_or("-".to_string(), |v| format!("{v:.1}")),
+        r.ln_temperature.map_or("-".to_string(), |v| format!("{v:.1}")),
         r.wall_seconds,
         num(r.worst.overlap),
         r.worst.non_finite,
         num(r.worst.momentum),
         num(r.worst.energy_increase),
         num(r.worst.energy_drift),
+        small(r.worst.temperature_ratio),
+        small(r.worst.collision_rate),
+        r.worst.d_star_deviation.map_or("-".to_string(), |v| format!("{v:.1}")),
         if r.failures.is_empty() {
             String::new()
         } else {
@@ -747,10 +793,342 @@ fn print_row(r: &CaseReport) {
 
 fn print_legend() {
     println!(
-        "(overlap: deepest sigma - |r_ij| seen, bound {MAX_OVERLAP:e}; nan: non-finite values; \
-         momentum: largest |P|/sum|v|, bound {MAX_MOMENTUM_RATIO:e}; E rise: largest relative \
-         rise of the kinetic energy between checks with alpha < 1, bound {MAX_ENERGY_INCREASE:e} \
-         (negative: it fell between every two checks); E drift: largest |E/E(0) - 1| at alpha = 1, bound {MAX_ENERGY_DRIFT:e}; negative \
-         overlap = no pair touching at any check)"
+        "(overlap: deepest sigma - |r_ij| seen, bound {MAX_OVERLAP:e}, negative = no pair \
+         touching at any check; nan: non-finite values; momentum: largest |P|/sum|v|, bound \
+         {MAX_MOMENTUM_RATIO:e}; E rise: largest relative rise of the kinetic energy between \
+         checks with alpha < 1, bound {MAX_ENERGY_INCREASE:e} (negative: it fell between every \
+         two checks); E drift: largest |E/E(0) - 1| at alpha = 1, bound {MAX_ENERGY_DRIFT:e}; \
+         DSMC: T/Tb-1 = largest |T_tagged/T_bath - 1|, bound {TEMPERATURE_RATIO_BIAS_BOUND} + \
+         {DSMC_SIGMAS} se; n/2tR-1 = largest |n/(2 tau R) - 1| of the collisions per tagged \
+         particle, bound {COLLISION_RATE_BIAS_BOUND} + {DSMC_SIGMAS} se; D* dev = |D* - D*_ref| \
+         in combined standard errors against the case's reference run, bound {D_STAR_SIGMAS})"
     );
+}
+
+// ----------------------------------------------------------------------------------- DSMC
+
+/// A reference run a DSMC case's `D*` is compared with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Reference {
+    /// None.
+    None,
+    /// The same scene run for `tau` only (fit from tau 5): a late window of a long cooling must
+    /// give the `D*` of the early one (the HCS is stationary in tau).
+    ShortRun { tau: f64 },
+    /// The same scene with the exact scheme.
+    ExactScheme,
+}
+
+/// One DSMC case.
+#[derive(Clone, Debug)]
+struct DsmcCase {
+    name: String,
+    dim: Dim,
+    alpha: f64,
+    n: usize,
+    replicas: usize,
+    scheme: Scheme,
+    /// Run length in tau (E 36).
+    tau: f64,
+    /// Sampling interval in tau.
+    every_tau: f64,
+    /// Start of the D* fit window in tau.
+    fit_from_tau: f64,
+    reference: Reference,
+    /// The bath must end below T = 1e-300.
+    below_1e300: bool,
+}
+
+fn dsmc_cases(quick: bool) -> Vec<DsmcCase> {
+    let n = if quick { 20_000 } else { 200_000 };
+    let base = |name: String, dim: Dim, alpha: f64| DsmcCase {
+        name,
+        dim,
+        alpha,
+        n,
+        replicas: 10,
+        scheme: Scheme::Exact,
+        tau: 20.0,
+        every_tau: 0.5,
+        fit_from_tau: 5.0,
+        reference: Reference::None,
+        below_1e300: false,
+    };
+    let mut cases = Vec::new();
+    for dim in Dim::ALL {
+        let d = u32::from(dim);
+        for alpha in [0.0, 0.01] {
+            cases.push(base(format!("d={d} alpha={alpha} N={n}"), dim, alpha));
+        }
+        // Cooling to below T = 1e-300: T = exp(-2 zeta* tau), so tau = 700 / (2 zeta*) (1000
+        // for spheres, 660 for disks at alpha = 0.01); the late window's D* against a short run.
+        let zeta = haff_theory::zeta_star(0.01, dim);
+        let mut c = base(
+            format!("d={d} alpha=0.01 cooling to T < 1e-300 N={}", n / 4),
+            dim,
+            0.01,
+        );
+        c.n = n / 4;
+        c.tau = (700.0 / (2.0 * zeta)).ceil();
+        c.every_tau = 10.0;
+        c.fit_from_tau = 0.5 * c.tau;
+        c.reference = Reference::ShortRun { tau: 20.0 };
+        c.below_1e300 = true;
+        cases.push(c);
+    }
+    // One particle, and ten million.
+    let mut c = base("d=3 alpha=0.5 N=1".to_string(), Dim::Three, 0.5);
+    c.n = 1;
+    c.replicas = 1;
+    c.tau = 200.0;
+    cases.push(c);
+    let big = if quick { 1_000_000 } else { 10_000_000 };
+    let mut c = base(format!("d=3 alpha=0.8 N={big}"), Dim::Three, 0.8);
+    c.n = big;
+    c.tau = 2.0;
+    c.every_tau = 0.1;
+    c.fit_from_tau = 1.0;
+    cases.push(c);
+    // The stepped scheme with steps of 1 (the config's largest) and 20 initial mean free times,
+    // where a collision probability per step would be nu0 h = 1.1 and 23: it has none to cap.
+    for h in [1.0, 20.0] {
+        let mut c = base(
+            format!("d=3 alpha=0 stepped time_step={h} N={n}"),
+            Dim::Three,
+            0.0,
+        );
+        c.scheme = Scheme::Stepped { time_step: h };
+        c.tau = 12.0;
+        c.reference = Reference::ExactScheme;
+        cases.push(c);
+    }
+    cases
+}
+
+/// What one DSMC run gave.
+struct DsmcRun {
+    d_star: f64,
+    d_star_se: Option<f64>,
+    collisions: u64,
+    ln_temperature_bath: f64,
+}
+
+fn run_dsmc_case(case: &DsmcCase) -> CaseReport {
+    let started = Instant::now();
+    let mut report = CaseReport {
+        engine: "dsmc",
+        case: case.name.clone(),
+        outcome: Outcome::Completed,
+        collisions: 0,
+        collisions_per_particle: 0.0,
+        ln_temperature: None,
+        wall_seconds: 0.0,
+        worst: Worst::default(),
+        message: None,
+        failures: Vec::new(),
+    };
+    let mut checker = Checker::default();
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        dsmc_run(
+            case,
+            case.scheme,
+            case.tau,
+            case.fit_from_tau,
+            Some(&mut checker),
+        )
+    }));
+    match result {
+        Err(payload) => {
+            report.outcome = Outcome::Panic;
+            report.message = payload.downcast_ref::<String>().cloned();
+            report.failures.push("panicked".to_string());
+        }
+        Ok(Err(err)) => {
+            report.outcome = Outcome::Refused;
+            report.message = Some(err.to_string());
+            report.failures.push(format!("refused: {err}"));
+        }
+        Ok(Ok(run)) => {
+            report.collisions = run.collisions;
+            report.collisions_per_particle = run.collisions as f64 / case.n as f64;
+            report.ln_temperature = Some(run.ln_temperature_bath);
+            if case.below_1e300 && !(run.ln_temperature_bath < LN_1E_MINUS_300) {
+                checker.fail(format!(
+                    "requirement: the bath must end below T = 1e-300, ended at ln T = {:.1}",
+                    run.ln_temperature_bath
+                ));
+            }
+            let reference = match case.reference {
+                Reference::None => None,
+                Reference::ShortRun { tau } => Some(dsmc_run(case, case.scheme, tau, 5.0, None)),
+                Reference::ExactScheme => Some(dsmc_run(
+                    case,
+                    Scheme::Exact,
+                    case.tau,
+                    case.fit_from_tau,
+                    None,
+                )),
+            };
+            match reference {
+                None => {}
+                Some(Err(err)) => checker.fail(format!("reference run: {err}")),
+                Some(Ok(r)) => match (run.d_star_se, r.d_star_se) {
+                    (Some(a), Some(b)) => {
+                        let z = (run.d_star - r.d_star).abs() / (a * a + b * b).sqrt();
+                        checker.worst.d_star_deviation = Some(z);
+                        if !(z <= D_STAR_SIGMAS) {
+                            checker.fail(format!(
+                                "D*: {:.4} +- {a:.4} against the reference {:.4} +- {b:.4}: \
+                                 {z:.1} standard errors",
+                                run.d_star, r.d_star
+                            ));
+                        }
+                    }
+                    _ => checker.fail("D*: no standard error to compare with".to_string()),
+                },
+            }
+            if run.d_star_se.is_none() {
+                report.message = Some(format!(
+                    "D* = {:.4} (standard error n/a: one replica)",
+                    run.d_star
+                ));
+            } else {
+                report.message = Some(format!(
+                    "D* = {:.4} +- {:.4}",
+                    run.d_star,
+                    run.d_star_se.unwrap_or(0.0)
+                ));
+            }
+        }
+    }
+    report.worst = checker.worst;
+    report.failures.extend(checker.failures);
+    report.wall_seconds = started.elapsed().as_secs_f64();
+    report
+}
+
+/// One DSMC run of `case` with `scheme` to `tau`, fitting `D*` from `fit_from_tau`; with a
+/// checker, every sample's invariants are checked.
+fn dsmc_run(
+    case: &DsmcCase,
+    scheme: Scheme,
+    tau: f64,
+    fit_from_tau: f64,
+    mut checker: Option<&mut Checker>,
+) -> Result<DsmcRun, DsmcError> {
+    let haff = Units::new(case.dim).haff(case.alpha);
+    // A short reference run samples at the base grid, whatever the case's long grid.
+    let every_tau = case.every_tau.min(tau / 40.0);
+    let times = crate::dsmc_run::sample_times(
+        SamplingGrid::EveryTau(every_tau),
+        &haff,
+        haff.time(tau),
+        tau,
+        true,
+    )
+    .map_err(|e| DsmcError::InvalidParameter {
+        name: "sample_times",
+        value: e.to_string(),
+        allowed: "a grid within the sample bound".to_string(),
+    })?;
+    let params = DsmcParams {
+        dim: case.dim,
+        alpha: case.alpha,
+        bath: BathKind::FirstSonine,
+        method: Method::Msd,
+        scheme,
+        n_particles: case.n,
+        replicas: case.replicas,
+        sample_times: times,
+        fit_from_tau,
+        seed: 20_000_876,
+        stream: 0,
+        number_density: None,
+    };
+    let sim = DsmcSimulation::new(params)?;
+    let rate = sim.bath().collision_rate_factor();
+    let mut ln_bath = 0.0;
+    let outcome = sim.run(|s: &DsmcSample| -> Result<(), DsmcError> {
+        ln_bath = s.ln_temperature_bath;
+        if let Some(c) = checker.as_deref_mut() {
+            check_dsmc_sample(c, s, rate);
+        }
+        Ok(())
+    })?;
+    Ok(DsmcRun {
+        d_star: outcome.d_star.value,
+        d_star_se: outcome.d_star.std_error,
+        collisions: outcome.collisions,
+        ln_temperature_bath: ln_bath,
+    })
+}
+
+/// The DSMC invariants at one sample (module docs).
+fn check_dsmc_sample(c: &mut Checker, s: &DsmcSample, rate: f64) {
+    let values = [
+        s.time,
+        s.tau,
+        s.temperature_bath,
+        s.ln_temperature_bath,
+        s.temperature,
+        s.ln_temperature,
+        s.temperature_ratio,
+        s.tagged_a2,
+        s.tagged_a3,
+        s.tagged_collisions_per_particle,
+    ];
+    let non_finite = values.iter().filter(|x| !x.is_finite()).count() as u64
+        + [s.temperature_ratio_std_error, s.tagged_collisions_std_error]
+            .iter()
+            .flatten()
+            .filter(|x| !x.is_finite())
+            .count() as u64;
+    c.worst.non_finite += non_finite;
+    if non_finite > 0 {
+        c.fail(format!(
+            "finite: {non_finite} non-finite values at tau = {}",
+            s.tau
+        ));
+    }
+    let ratio = (s.temperature_ratio - 1.0).abs();
+    // One particle has no spread to judge its temperature by (its v^2/d scatters by ~80 %).
+    let Some(se) = s.temperature_ratio_std_error else {
+        return check_dsmc_collisions(c, s, rate);
+    };
+    c.worst.temperature_ratio = Some(
+        c.worst
+            .temperature_ratio
+            .map_or(ratio, |m: f64| m.max(ratio)),
+    );
+    if !(ratio <= TEMPERATURE_RATIO_BIAS_BOUND + DSMC_SIGMAS * se) {
+        c.fail(format!(
+            "temperature: |T/T_bath - 1| = {ratio:.4} > {TEMPERATURE_RATIO_BIAS_BOUND} + \
+             {DSMC_SIGMAS} x {se:.2e} at tau = {:.2}",
+            s.tau
+        ));
+    }
+    check_dsmc_collisions(c, s, rate);
+}
+
+/// Invariant 3: the collisions per tagged particle against `2 tau R`.
+fn check_dsmc_collisions(c: &mut Checker, s: &DsmcSample, rate: f64) {
+    if s.tau > 0.0 {
+        let expected = 2.0 * s.tau * rate;
+        let dev = (s.tagged_collisions_per_particle / expected - 1.0).abs();
+        c.worst.collision_rate = Some(c.worst.collision_rate.map_or(dev, |m: f64| m.max(dev)));
+        let se = s.tagged_collisions_std_error.unwrap_or(0.0) / expected;
+        // One particle: no spread to estimate; its count is Poisson-like, sd ~ sqrt(2 tau).
+        let se = if s.tagged_collisions_std_error.is_none() {
+            expected.sqrt() / expected
+        } else {
+            se
+        };
+        if !(dev <= COLLISION_RATE_BIAS_BOUND + DSMC_SIGMAS * se) {
+            c.fail(format!(
+                "collisions: |n/(2 tau R) - 1| = {dev:.4} > {COLLISION_RATE_BIAS_BOUND} + \
+                 {DSMC_SIGMAS} x {se:.2e} at tau = {:.2}",
+                s.tau
+            ));
+        }
+    }
 }
