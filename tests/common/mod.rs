@@ -1,5 +1,8 @@
 //! Helpers shared by the end-to-end tests that drive the `haff` binary.
 
+// Each test binary uses only some of them.
+#![allow(dead_code)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

@@ -520,7 +520,10 @@ fn check_md(
             collisions = total;
         }
     }
-    if !(collisions <= MAX_COLLISIONS_PER_TRAJECTORY) {
+    // Negated so that a NaN count fails too.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    let beyond = !(collisions <= MAX_COLLISIONS_PER_TRAJECTORY);
+    if beyond {
         let key = if md.run.collisions_per_particle.is_some() {
             "md.run.collisions_per_particle"
         } else {

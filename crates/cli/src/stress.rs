@@ -37,6 +37,9 @@
 //! protection must complete) or a final state (the long cooling runs must end below
 //! `T = 1e-300`). `haff stress` exits non-zero when any invariant or requirement fails.
 
+// Every bound is checked as `!(value <= bound)`, so that a NaN fails the check.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 use std::time::{Duration, Instant};
