@@ -223,13 +223,9 @@ sampling = { every_tau = 2 }
     }
 }
 
-/// Dense, strongly inelastic disks collapse: each trajectory ends `inelastic_collapse`, its
-/// file keeps the samples up to the stop and says so, the summary lists the outcome, and
-/// `haff run` exits non-zero naming the particles and suggesting the protections.
-#[test]
-fn inelastic_collapse_is_a_typed_stop_that_keeps_the_data() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let scene = r#"
+/// Dense, strongly inelastic disks: without protection they collapse within a few collisions
+/// per particle.
+const COLLAPSING: &str = r#"
 format_version = 1
 kind = "md"
 seed = 9
@@ -243,7 +239,14 @@ equilibration_collisions_per_particle = 2
 run = { collisions_per_particle = 50 }
 sampling = { every_tau = 0.05 }
 "#;
-    std::fs::write(dir.path().join("collapse.toml"), scene).expect("write scene");
+
+/// Dense, strongly inelastic disks collapse: each trajectory ends `inelastic_collapse`, its
+/// file keeps the samples up to the stop and says so, the summary lists the outcome, and
+/// `haff run` exits non-zero naming the particles and suggesting the protections.
+#[test]
+fn inelastic_collapse_is_a_typed_stop_that_keeps_the_data() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("collapse.toml"), COLLAPSING).expect("write scene");
     let out = haff(dir.path(), &["run", "collapse.toml", "--out", "out"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "a collapse must exit non-zero");
@@ -283,21 +286,8 @@ sampling = { every_tau = 0.05 }
 #[test]
 fn the_tc_model_lets_the_collapsing_scene_complete() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let scene = r#"
-format_version = 1
-kind = "md"
-seed = 9
-[md]
-dim = 2
-n_particles = 1000
-packing_fraction = 0.25
-alpha = 0.1
-equilibration_collisions_per_particle = 2
-run = { collisions_per_particle = 50 }
-sampling = { every_tau = 1 }
-[md.engine]
-tc = 1e-3
-"#;
+    let scene =
+        COLLAPSING.replace("every_tau = 0.05", "every_tau = 1") + "[md.engine]\ntc = 1e-3\n";
     std::fs::write(dir.path().join("tc.toml"), scene).expect("write scene");
     run_ok(dir.path(), &["run", "tc.toml", "--out", "out"]);
     for file in h5_files(&dir.path().join("out")) {

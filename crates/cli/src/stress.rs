@@ -201,6 +201,24 @@ pub struct CaseReport {
     pub failures: Vec<String>,
 }
 
+impl CaseReport {
+    /// A case that has not run yet: completed, nothing counted, nothing failed.
+    fn new(engine: &'static str, case: &str) -> Self {
+        CaseReport {
+            engine,
+            case: case.to_string(),
+            outcome: Outcome::Completed,
+            collisions: 0,
+            collisions_per_particle: 0.0,
+            ln_temperature: None,
+            wall_seconds: 0.0,
+            worst: Worst::default(),
+            message: None,
+            failures: Vec::new(),
+        }
+    }
+}
+
 /// `haff stress` options.
 pub struct StressArgs {
     /// The short matrix (CI): smaller systems and runs.
@@ -439,18 +457,11 @@ fn run_md_case(case: &MdCase) -> CaseReport {
                 .cloned()
                 .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
                 .unwrap_or_else(|| "a panic without a message".to_string());
-            CaseReport {
-                engine: "md",
-                case: case.name.clone(),
-                outcome: Outcome::Panic,
-                collisions: 0,
-                collisions_per_particle: 0.0,
-                ln_temperature: None,
-                wall_seconds: 0.0,
-                worst: Worst::default(),
-                message: Some(message),
-                failures: vec!["panicked".to_string()],
-            }
+            let mut report = CaseReport::new("md", &case.name);
+            report.outcome = Outcome::Panic;
+            report.message = Some(message);
+            report.failures.push("panicked".to_string());
+            report
         }
     };
     report.wall_seconds = started.elapsed().as_secs_f64();
@@ -567,18 +578,7 @@ impl Neumaier {
 }
 
 fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
-    let mut report = CaseReport {
-        engine: "md",
-        case: case.name.clone(),
-        outcome: Outcome::Completed,
-        collisions: 0,
-        collisions_per_particle: 0.0,
-        ln_temperature: None,
-        wall_seconds: 0.0,
-        worst: Worst::default(),
-        message: None,
-        failures: Vec::new(),
-    };
+    let mut report = CaseReport::new("md", &case.name);
     let mut sim = match build::<V>(case) {
         Ok(sim) => sim,
         Err(err) => {
@@ -918,18 +918,7 @@ struct DsmcRun {
 
 fn run_dsmc_case(case: &DsmcCase) -> CaseReport {
     let started = Instant::now();
-    let mut report = CaseReport {
-        engine: "dsmc",
-        case: case.name.clone(),
-        outcome: Outcome::Completed,
-        collisions: 0,
-        collisions_per_particle: 0.0,
-        ln_temperature: None,
-        wall_seconds: 0.0,
-        worst: Worst::default(),
-        message: None,
-        failures: Vec::new(),
-    };
+    let mut report = CaseReport::new("dsmc", &case.name);
     let mut checker = Checker::default();
     let result = catch_unwind(AssertUnwindSafe(|| {
         dsmc_run(
