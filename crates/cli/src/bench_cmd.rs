@@ -1,7 +1,7 @@
 //! `haff bench`: engine throughput on this machine (a command, not a timed test).
 
 use anyhow::Result;
-use haff_md::bench::{run_case_with, QueueKind};
+use haff_md::bench::{run_case_with, BenchOptions, QueueKind};
 use haff_theory::Dim;
 
 /// What `haff bench md` measures.
@@ -18,6 +18,12 @@ pub struct MdBenchArgs {
     pub collisions_per_particle: f64,
     /// Cell side override (sigma).
     pub cell_side: Option<f64>,
+    /// TC model's contact duration (real time units; 0 = off).
+    pub tc: f64,
+    /// Elastic threshold (real velocity units; 0 = off).
+    pub elastic_threshold: f64,
+    /// Elastic warm-up per case, collisions per particle.
+    pub warmup: f64,
 }
 
 /// One line describing this machine: CPU model, cores, memory, and the haff version.
@@ -72,9 +78,15 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
     println!("machine: {}", machine_description());
     println!(
         "each case: {} elastic collisions per particle of warm-up, then {} collisions per particle timed",
-        haff_md::bench::WARMUP_COLLISIONS_PER_PARTICLE,
+        args.warmup,
         args.collisions_per_particle
     );
+    if args.tc > 0.0 || args.elastic_threshold > 0.0 {
+        println!(
+            "collapse protection: tc = {} (real time), elastic_threshold = {} (real velocity)",
+            args.tc, args.elastic_threshold
+        );
+    }
     println!(
         "{:>2} {:>8} {:>7} {:>5} {:>7} {:>12} {:>12} {:>10} {:>8} {:>12} {:>12}",
         "d",
@@ -96,7 +108,14 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
                     let collisions = (args.collisions_per_particle * n as f64) as u64;
                     // Each case's own peak: a cumulative peak would mix in earlier, larger cases.
                     let own_peak = reset_peak_rss();
-                    match run_case_with(dim, n, phi, alpha, collisions, args.cell_side, QueueKind::Fast) {
+                    let options = BenchOptions {
+                        cell_side: args.cell_side,
+                        queue: QueueKind::Fast,
+                        tc: args.tc,
+                        elastic_threshold: args.elastic_threshold,
+                        warmup: Some(args.warmup),
+                    };
+                    match run_case_with(dim, n, phi, alpha, collisions, options) {
                         Ok(r) => println!(
                             "{:>2} {:>8} {:>7} {:>5} {:>7.2} {:>12.0} {:>12.0} {:>10.2} {:>8.2} {:>12.1} {:>12}",
                             u32::from(dim),

@@ -120,6 +120,15 @@ enum BenchEngine {
         /// Cell side override (sigma); default: the engine's rule.
         #[arg(long)]
         cell_side: Option<f64>,
+        /// TC model's contact duration (real time units sigma sqrt(m/T(0)); 0 = off).
+        #[arg(long, default_value_t = 0.0)]
+        tc: f64,
+        /// Elastic threshold (real velocity units sqrt(T(0)/m); 0 = off).
+        #[arg(long, default_value_t = 0.0)]
+        elastic_threshold: f64,
+        /// Elastic warm-up before timing, collisions per particle.
+        #[arg(long, default_value_t = haff_md::bench::WARMUP_COLLISIONS_PER_PARTICLE)]
+        warmup: f64,
     },
     /// DSMC tagged particles, on 1 and 2 threads, d = 2 and 3.
     Dsmc {
@@ -178,11 +187,17 @@ fn dispatch(command: Command) -> Result<()> {
                 alpha,
                 collisions_per_particle,
                 cell_side,
+                tc,
+                elastic_threshold,
+                warmup,
             } => {
                 let dims = parse_list::<u32>("--dim", &dim)?
                     .into_iter()
                     .map(|d| Dim::new(d).map_err(|e| anyhow::anyhow!("--dim: {e}")))
                     .collect::<Result<Vec<_>>>()?;
+                if !(warmup.is_finite() && warmup >= 0.0) {
+                    anyhow::bail!("--warmup: {warmup}; allowed: a number >= 0");
+                }
                 if !(collisions_per_particle.is_finite() && collisions_per_particle > 0.0) {
                     anyhow::bail!("--collisions-per-particle: {collisions_per_particle}; allowed: a number > 0");
                 }
@@ -193,6 +208,9 @@ fn dispatch(command: Command) -> Result<()> {
                     alphas: parse_list("--alpha", &alpha)?,
                     collisions_per_particle,
                     cell_side,
+                    tc,
+                    elastic_threshold,
+                    warmup,
                 })
             }
             BenchEngine::Dsmc {

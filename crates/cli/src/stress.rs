@@ -51,7 +51,9 @@ use haff_dsmc::{
     Simulation as DsmcSimulation, Units, COLLISION_RATE_BIAS_BOUND, TEMPERATURE_RATIO_BIAS_BOUND,
 };
 use haff_io::config::SamplingGrid;
-use haff_md::{MdError, MdParams, NoObserver, Simulation, Stop, StopReason, Vector};
+use haff_md::{
+    CollisionRecord, EventObserver, MdError, MdParams, Simulation, Stop, StopReason, Vector,
+};
 use haff_theory::Dim;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -555,6 +557,21 @@ impl Checker {
     }
 }
 
+/// Counts the collisions a collapse protection made elastic (alpha applied 1 while the
+/// gas's alpha is below 1).
+#[derive(Default)]
+struct ProtectedShare {
+    collisions: u64,
+    elastic: u64,
+}
+
+impl EventObserver for ProtectedShare {
+    fn on_collision(&mut self, record: &CollisionRecord) {
+        self.collisions += 1;
+        self.elastic += u64::from(record.alpha == 1.0);
+    }
+}
+
 /// Neumaier's compensated sum: the kinetic energy to a few ulps whatever N.
 #[derive(Default)]
 struct Neumaier {
@@ -595,6 +612,7 @@ fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
     let target = (case.collisions_per_particle * case.n as f64).round() as u64;
     let chunk = (target / CHECKS_PER_CASE).max(1);
     let mut outcome = Outcome::Completed;
+    let mut share = ProtectedShare::default();
     while sim.collisions() < target {
         if started.elapsed() > case.budget {
             outcome = Outcome::WallTimeBound;
@@ -605,7 +623,7 @@ fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
             break;
         }
         let next = (sim.collisions() + chunk).min(target);
-        match sim.advance(Stop::at_collisions(next), &mut NoObserver) {
+        match sim.advance(Stop::at_collisions(next), &mut share) {
             Ok(StopReason::NoEvents) => {
                 outcome = Outcome::AtRest;
                 break;
@@ -640,6 +658,12 @@ fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
             "requirement: must end below T = 1e-300, ended at ln T = {ln_t:.1}"
         )),
         _ => {}
+    }
+    if (case.tc > 0.0 || case.elastic_threshold > 0.0) && report.message.is_none() {
+        report.message = Some(format!(
+            "the protection made {:.2} % of the collisions elastic",
+            100.0 * share.elastic as f64 / share.collisions.max(1) as f64
+        ));
     }
     report.outcome = outcome;
     report.collisions = sim.collisions();
@@ -1043,7 +1067,7 @@ fn dsmc_run(
     let outcome = sim.run(|s: &DsmcSample| -> Result<(), DsmcError> {
         ln_bath = s.ln_temperature_bath;
         if let Some(c) = checker.as_deref_mut() {
-            check_dsmc_sample(c, s, rate);
+            check_dsmc_sample(c, s, rate, case.n);
         }
         Ok(())
     })?;
@@ -1056,7 +1080,7 @@ fn dsmc_run(
 }
 
 /// The DSMC invariants at one sample (module docs).
-fn check_dsmc_sample(c: &mut Checker, s: &DsmcSample, rate: f64) {
+fn check_dsmc_sample(c: &mut Checker, s: &DsmcSample, rate: f64, n: usize) {
     let values = [
         s.time,
         s.tau,
@@ -1085,7 +1109,7 @@ fn check_dsmc_sample(c: &mut Checker, s: &DsmcSample, rate: f64) {
     let ratio = (s.temperature_ratio - 1.0).abs();
     // One particle has no spread to judge its temperature by (its v^2/d scatters by ~80 %).
     let Some(se) = s.temperature_ratio_std_error else {
-        return check_dsmc_collisions(c, s, rate);
+        return check_dsmc_collisions(c, s, rate, n);
     };
     c.worst.temperature_ratio = Some(
         c.worst
@@ -1099,12 +1123,14 @@ fn check_dsmc_sample(c: &mut Checker, s: &DsmcSample, rate: f64) {
             s.tau
         ));
     }
-    check_dsmc_collisions(c, s, rate);
+    check_dsmc_collisions(c, s, rate, n);
 }
 
-/// Invariant 3: the collisions per tagged particle against `2 tau R`.
-fn check_dsmc_collisions(c: &mut Checker, s: &DsmcSample, rate: f64) {
-    if s.tau > 0.0 {
+/// Invariant 3: the collisions per tagged particle against `2 tau R`, from the samples by
+/// which the particles expect 100 collisions in all (before, the ratio is noise whatever its
+/// bound).
+fn check_dsmc_collisions(c: &mut Checker, s: &DsmcSample, rate: f64, n: usize) {
+    if 2.0 * s.tau * rate * n as f64 >= 100.0 {
         let expected = 2.0 * s.tau * rate;
         let dev = (s.tagged_collisions_per_particle / expected - 1.0).abs();
         c.worst.collision_rate = Some(c.worst.collision_rate.map_or(dev, |m: f64| m.max(dev)));

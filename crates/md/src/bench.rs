@@ -52,28 +52,42 @@ pub fn run_case(
     alpha: f64,
     collisions: u64,
 ) -> Result<BenchResult, MdError> {
-    run_case_with(dim, n, phi, alpha, collisions, None, QueueKind::Fast)
+    run_case_with(dim, n, phi, alpha, collisions, BenchOptions::default())
 }
 
-/// [`run_case`] with an explicit cell side (sigma; `None` is the default rule) and
-/// event queue.
+/// Engine options of a benchmark case beyond the system itself.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BenchOptions {
+    /// Cell side (sigma); `None` is the engine's rule.
+    pub cell_side: Option<f64>,
+    /// Event queue.
+    pub queue: QueueKind,
+    /// TC model's contact duration, real time units (0 = off).
+    pub tc: f64,
+    /// Elastic threshold, real velocity units (0 = off).
+    pub elastic_threshold: f64,
+    /// Elastic warm-up before timing, collisions per particle; `None`:
+    /// [`WARMUP_COLLISIONS_PER_PARTICLE`].
+    pub warmup: Option<f64>,
+}
+
+/// [`run_case`] with explicit engine options (cell side, queue, collapse protections).
 pub fn run_case_with(
     dim: Dim,
     n: usize,
     phi: f64,
     alpha: f64,
     collisions: u64,
-    cell_side: Option<f64>,
-    queue: QueueKind,
+    options: BenchOptions,
 ) -> Result<BenchResult, MdError> {
     use QueueKind::*;
-    match (dim, queue) {
-        (Dim::Two, Fast) => run::<DVec2, FastQueue>(n, phi, alpha, collisions, cell_side),
-        (Dim::Three, Fast) => run::<DVec3, FastQueue>(n, phi, alpha, collisions, cell_side),
-        (Dim::Two, Heap) => run::<DVec2, HeapQueue>(n, phi, alpha, collisions, cell_side),
-        (Dim::Three, Heap) => run::<DVec3, HeapQueue>(n, phi, alpha, collisions, cell_side),
-        (Dim::Two, Block) => run::<DVec2, BlockQueue>(n, phi, alpha, collisions, cell_side),
-        (Dim::Three, Block) => run::<DVec3, BlockQueue>(n, phi, alpha, collisions, cell_side),
+    match (dim, options.queue) {
+        (Dim::Two, Fast) => run::<DVec2, FastQueue>(n, phi, alpha, collisions, options),
+        (Dim::Three, Fast) => run::<DVec3, FastQueue>(n, phi, alpha, collisions, options),
+        (Dim::Two, Heap) => run::<DVec2, HeapQueue>(n, phi, alpha, collisions, options),
+        (Dim::Three, Heap) => run::<DVec3, HeapQueue>(n, phi, alpha, collisions, options),
+        (Dim::Two, Block) => run::<DVec2, BlockQueue>(n, phi, alpha, collisions, options),
+        (Dim::Three, Block) => run::<DVec3, BlockQueue>(n, phi, alpha, collisions, options),
     }
 }
 
@@ -94,18 +108,20 @@ fn run<V: Vector, Q: EventQueue>(
     phi: f64,
     alpha: f64,
     collisions: u64,
-    cell_side: Option<f64>,
+    options: BenchOptions,
 ) -> Result<BenchResult, MdError> {
     let params = MdParams {
         n_particles: n,
         packing_fraction: phi,
         alpha: 1.0,
-        cell_side,
+        cell_side: options.cell_side,
+        tc: options.tc,
+        elastic_threshold: options.elastic_threshold,
         ..MdParams::default()
     };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
     let mut sim: Simulation<V, Q> = Simulation::new(&params, &mut rng)?;
-    sim.equilibrate(WARMUP_COLLISIONS_PER_PARTICLE)?;
+    sim.equilibrate(options.warmup.unwrap_or(WARMUP_COLLISIONS_PER_PARTICLE))?;
     sim.set_alpha(alpha)?;
     let before = sim.event_counts();
     let start = Instant::now();
