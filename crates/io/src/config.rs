@@ -461,12 +461,13 @@ pub enum QueueChoice {
 pub struct MdEngineOptions {
     /// Cell side in `sigma` (>= 1); default chosen from density and N.
     pub cell_side: Option<f64>,
-    /// TC model (Luding & McNamara): a collision is elastic if either particle collided less
-    /// than this long before, in engine time units (rescaled velocities). Default 0 (off).
+    /// TC model (Luding & McNamara, Granular Matter 1, 113 (1998)): a collision is elastic if
+    /// either particle collided less than this long before, in real time units
+    /// `sigma sqrt(m/T(0))` (a contact duration, whatever the rescales). Default 0 (off).
     #[serde(default)]
     pub tc: f64,
-    /// A collision is elastic when the normal relative speed is below this, in units of the
-    /// rescaled thermal speed `sqrt(T/m)`. Default 0 (off).
+    /// A collision is elastic when the normal relative speed is below this, in real velocity
+    /// units `sqrt(T(0)/m)` (whatever the rescales). Default 0 (off).
     #[serde(default)]
     pub elastic_threshold: f64,
     /// Rescale velocities to `T = 1` when `T` has fallen by this factor since the last rescale,
