@@ -87,6 +87,8 @@ fn files_and_summary_hold_the_documented_numbers() {
     assert_eq!(files.len(), 2);
     assert!(files[0].ends_with("alpha_0.9000.h5"));
     let r = H5mdReader::open(&files[0]).expect("open");
+    // Every haff file records how its run ended; a DSMC run that was not refused completed.
+    assert_eq!(r.parameter_str("outcome").expect("outcome"), "completed");
     let names = r.observable_names().expect("names");
     for name in [
         "msd/all",

@@ -600,6 +600,9 @@ fn run_alpha(
         Ok(())
     })?;
     progress.finish();
+    // A DSMC run either completes or is refused before it starts (its plan is checked first),
+    // so every file it writes is a completed one (the outcome every haff file records).
+    writer.set_parameter_str("outcome", "completed")?;
     let e = &outcome.d_star;
     writer.set_parameter_f64("d_star", e.value)?;
     match e.std_error {

@@ -489,8 +489,8 @@ pub struct Simulation<V: Vector, Q: EventQueue = FastQueue> {
 /// with relative velocity `v = v_i - v_j`: `b = r.v`; none (`+inf`) if `b >= 0` (receding);
 /// the discriminant `disc = b^2 - v^2 (r^2 - sigma^2)`, evaluated as
 /// `v^2 sigma^2 - |r x v|^2` (Lagrange's identity, [`Vector::cross_squared`]); none if
-/// `disc < 0`; `t = (r^2 - sigma^2) / (-b + sqrt(disc))` (the cancellation-free form of the
-/// smaller root, docs/physics.md "Contact time"); an approaching pair found overlapping
+/// `disc < 0`; `t = (r^2 - sigma^2) / (-b + sqrt(disc))` (the smaller root of
+/// `|r + v t| = sigma` in the form without cancellation); an approaching pair found overlapping
 /// (`r^2 < sigma^2`, by round-off) collides at once, `t = 0`. Units: `r` in sigma, `v` in
 /// engine velocity units; `t` in engine time units.
 ///
