@@ -914,7 +914,24 @@ fn assess_hcs(md: &MdScene, alpha: f64, mine: &[&TrajectoryResult]) -> (Option<b
     match assess(&setup, &members) {
         Ok(a) => {
             let tested = a.haff.as_ref().is_ok_and(|h| h.departs.is_some());
-            preface.extend(a.warnings());
+            let warnings = a.warnings();
+            if warnings.is_empty() && tested && !a.left_hcs() {
+                // Say it when the gas stayed in the HCS too: silence is not a verdict.
+                let end = a.tau.last().copied().unwrap_or(0.0);
+                let homogeneity = match &a.homogeneity {
+                    Some(_) => "and the density and flow indicators stay below their thresholds",
+                    None => "(no homogeneity observable recorded: `homogeneity = true` adds the \
+                             clustering and vortex checks)",
+                };
+                preface.push(format!(
+                    "alpha = {alpha}: the gas stays in the homogeneous cooling state up to tau = \
+                     {end:.4}: T follows Haff's law (no departure over {} blocks, {} \
+                     trajectories) {homogeneity}",
+                    a.bounds.len(),
+                    a.members
+                ));
+            }
+            preface.extend(warnings);
             if !tested {
                 // No verdict, but the numbers against the theory curve, so that a gross
                 // departure is not passed over in silence.
