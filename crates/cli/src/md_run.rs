@@ -915,13 +915,16 @@ fn assess_hcs(md: &MdScene, alpha: f64, mine: &[&TrajectoryResult]) -> (Option<b
         Ok(a) => {
             let tested = a.haff.as_ref().is_ok_and(|h| h.departs.is_some());
             let warnings = a.warnings();
-            if warnings.is_empty() && tested && !a.left_hcs() {
+            if let (true, true, false, Some(&end)) =
+                (warnings.is_empty(), tested, a.left_hcs(), a.tau.last())
+            {
                 // Say it when the gas stayed in the HCS too: silence is not a verdict.
-                let end = a.tau.last().copied().unwrap_or(0.0);
                 let homogeneity = match &a.homogeneity {
                     Some(_) => "and the density and flow indicators stay below their thresholds",
-                    None => "(no homogeneity observable recorded: `homogeneity = true` adds the \
-                             clustering and vortex checks)",
+                    None => {
+                        "(no homogeneity observable recorded: `homogeneity = true` adds the \
+                             clustering and vortex checks)"
+                    }
                 };
                 preface.push(format!(
                     "alpha = {alpha}: the gas stays in the homogeneous cooling state up to tau = \
