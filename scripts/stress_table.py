@@ -19,10 +19,10 @@ def main(path):
         sys.exit(f"{path}: not a haff stress report (schema {report.get('schema')!r})")
     print(
         "| engine | case | outcome | collisions | coll./particle | ln T at end | wall s "
-        "| worst overlap (sigma) | worst \\|P\\|/Σ\\|v\\| | worst E rise / drift "
+        "| worst overlap (sigma) | worst \\|P\\|/Σ\\|v\\| | worst E rise / drift | worst E book "
         "| worst \\|T/T_b − 1\\| | worst \\|n/(2τR) − 1\\| | D* dev (s.e.) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for c in report["cases"]:
         w = c["worst"]
         energy = w["energy_drift"] if w["energy_drift"] is not None else w["energy_increase"]
@@ -31,7 +31,7 @@ def main(path):
         else:
             outcome = c["outcome"]
         print(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |".format(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |".format(
                 c["engine"],
                 c["case"],
                 outcome,
@@ -42,6 +42,7 @@ def main(path):
                 num(w["overlap"], ".1e"),
                 num(w["momentum"], ".1e"),
                 num(energy, ".1e"),
+                num(w["energy_bookkeeping"], ".1e"),
                 num(w["temperature_ratio"], ".4f"),
                 num(w["collision_rate"], ".4f"),
                 num(w["d_star_deviation"], ".1f"),

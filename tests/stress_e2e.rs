@@ -26,6 +26,7 @@ fn quick_stress_matrix_holds_every_invariant() {
         "inelastic_collapse",
         "no_progress",
         "resource_bound",
+        "float_range",
         "wall_time_bound",
         "refused",
     ];

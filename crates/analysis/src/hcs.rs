@@ -228,10 +228,12 @@ impl HcsAssessment {
                         "alpha = {alpha}: the departure from Haff's law was not tested: {reason}."
                     ));
                 }
-                if let (Some(true), Some(tau), Some(t)) =
-                    (h.departs, h.departure_tau, h.departure_t_nu0)
-                {
-                    let at = h.excess_at_departure.unwrap_or(0.0);
+                if let (Some(true), Some(tau), Some(t), Some(at)) = (
+                    h.departs,
+                    h.departure_tau,
+                    h.departure_t_nu0,
+                    h.excess_at_departure,
+                ) {
                     let how = if at >= 0.0 {
                         (
                             "above",

@@ -20,8 +20,8 @@
 //!   `d_star_std_error`; observables `tau` and `msd/replicas` (reduced length^2, (E 36)) or
 //!   `sine/amplitude/replicas` (units of n0), `tagged_collisions_per_particle`.
 //! - Both: `/parameters@outcome` ("completed", or a typed stop "inelastic_collapse",
-//!   "no_progress", "resource_bound", with `outcome_message`; the file then holds the samples
-//!   up to the stop). Files written before the attribute existed have none: their outcome is
+//!   "no_progress", "resource_bound", "float_range", or "at_rest", with `outcome_message`; the
+//!   file then holds the samples up to the stop). Files written before the attribute existed have none: their outcome is
 //!   [`Outcome::Unknown`], reported in the group's notes, not an error.
 //! - `summary.json` beside the files, if present, for the CPU cost: per MD trajectory
 //!   `wall_seconds` (CPU seconds of a single-threaded job), per DSMC alpha `cpu_seconds` (never
@@ -67,7 +67,15 @@ pub enum DsmcMethod {
 }
 
 /// The typed stops a run file may record in `/parameters@outcome`.
-pub const STOP_OUTCOMES: [&str; 3] = ["inelastic_collapse", "no_progress", "resource_bound"];
+/// `at_rest` (every particle stopped before the end: `T = 0`) ends a trajectory early too, so
+/// it is treated like a stop.
+pub const STOP_OUTCOMES: [&str; 5] = [
+    "inelastic_collapse",
+    "no_progress",
+    "resource_bound",
+    "float_range",
+    "at_rest",
+];
 
 /// How the run of a file ended (`/parameters@outcome`).
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -504,7 +504,10 @@ fn run_alpha(
     let sim = Simulation::new(params)?;
     let clipped_mass = sim.bath().clipped_mass();
 
-    let file = out_dir.join(format!("alpha_{alpha:.4}.h5"));
+    let file = out_dir.join(format!(
+        "alpha_{}.h5",
+        haff_io::config::alpha_file_label(alpha)
+    ));
     let writer = H5mdWriter::create(
         &file,
         &RunInfo {

@@ -6,9 +6,9 @@
 //! A trajectory ends in exactly one outcome, written to its file (`/parameters/outcome`, and
 //! `outcome_message` for a stop) and to `summary.json`: `completed`, `at_rest` (every particle
 //! stopped: `T = 0`), or a typed stop that keeps the samples taken so far —
-//! `inelastic_collapse`, `no_progress` (the engine's diagnostics) or `resource_bound` (more
-//! samples than [`MAX_SAMPLES_PER_RUN`], or a real time or velocity scale at the end of the
-//! float range: the engine's [`MdError::BeyondFloatRange`]). A stopped trajectory does not stop the others; the
+//! `inelastic_collapse`, `no_progress` (the engine's diagnostics), `resource_bound` (more
+//! samples than [`MAX_SAMPLES_PER_RUN`]) or `float_range` (the real time or velocity scale at
+//! the end of the float range: the engine's [`MdError::BeyondFloatRange`]). A stopped trajectory does not stop the others; the
 //! run then exits non-zero, naming each stop.
 //!
 //! Temperatures are handled as `ln T` throughout (the engine's exact `ln T_real`), so a run
@@ -61,7 +61,7 @@ enum Outcome {
     AtRest,
     /// A typed stop; the file holds the samples up to it.
     Stopped {
-        /// `inelastic_collapse`, `no_progress` or `resource_bound`.
+        /// `inelastic_collapse`, `no_progress`, `resource_bound` or `float_range`.
         kind: &'static str,
         /// The diagnostic, with what to change.
         message: String,
@@ -93,7 +93,7 @@ impl Outcome {
         let kind = match err {
             MdError::InelasticCollapse { .. } => "inelastic_collapse",
             MdError::NoProgress { .. } => "no_progress",
-            MdError::BeyondFloatRange { .. } => "resource_bound",
+            MdError::BeyondFloatRange { .. } => "float_range",
             _ => return None,
         };
         Some(Outcome::Stopped {
@@ -136,8 +136,10 @@ struct TrajectoryResult {
     ln_temperature: f64,
     /// T / T_Haff at the end (Enskog-corrected zeta, first Sonine).
     temperature_over_haff: f64,
-    /// Largest |T / T_Haff - 1| over the samples.
+    /// Largest |T / T_Haff - 1| over the samples (those where it is finite).
     max_haff_deviation: f64,
+    /// Samples whose T / T_Haff was not finite, left out of `max_haff_deviation`.
+    non_finite_haff_ratios: usize,
     /// Largest density rms over its ideal-gas value (if homogeneity was asked for).
     max_density_rms_over_ideal: Option<f64>,
     /// Largest flow/thermal energy ratio over its ideal-gas value.
@@ -267,9 +269,10 @@ fn run_dim<V: Vector>(scene: &Scene, md: &MdScene, out_dir: &Path) -> Result<()>
         path.display(),
         results.len()
     );
+    // Typed stops fail the run; `at_rest` (the gas came to rest) is an end, not a failure.
     let stopped: Vec<String> = results
         .iter()
-        .filter(|r| r.outcome != "completed")
+        .filter(|r| !matches!(r.outcome, "completed" | "at_rest"))
         .map(|r| {
             format!(
                 "alpha = {}, trajectory {}: {}: {}",
@@ -475,8 +478,9 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     let nu0_initial = nu0(density, 1.0, 1.0, 1.0, dim);
 
     let path = out_dir.join(format!(
-        "alpha_{:.4}_traj_{:03}.h5",
-        job.alpha, job.trajectory
+        "alpha_{}_traj_{:03}.h5",
+        haff_io::config::alpha_file_label(job.alpha),
+        job.trajectory
     ));
     let writer = H5mdWriter::create(
         &path,
@@ -609,6 +613,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     let mut tau_e36 = 0.0;
     let mut last = (0.0_f64, sim.ln_temperature());
     let mut max_haff_deviation: f64 = 0.0;
+    let mut non_finite_haff_ratios = 0usize;
     let mut max_density: Option<f64> = None;
     let mut max_flow: Option<f64> = None;
     let mut samples = 0usize;
@@ -629,6 +634,8 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         let ratio = (ln_temperature - haff.ln_temperature(t)).exp();
         if ratio.is_finite() {
             max_haff_deviation = max_haff_deviation.max((ratio - 1.0).abs());
+        } else {
+            non_finite_haff_ratios += 1;
         }
         series.time.push(t);
         series.ln_temperature.push(ln_temperature);
@@ -785,6 +792,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         ln_temperature,
         temperature_over_haff: (ln_temperature - haff.ln_temperature(t)).exp(),
         max_haff_deviation,
+        non_finite_haff_ratios,
         max_density_rms_over_ideal: max_density,
         max_flow_ratio_over_ideal: max_flow,
         rescales: sim.event_counts().rescales,
@@ -814,6 +822,13 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
         ));
         None
     };
+    let skipped: usize = mine.iter().map(|r| r.non_finite_haff_ratios).sum();
+    if skipped > 0 {
+        notes.push(format!(
+            "max_haff_deviation leaves out {skipped} sample(s) whose T/T_Haff was not finite \
+             (see non_finite_haff_ratios per trajectory)"
+        ));
+    }
     if let Some((&name, _)) = outcomes.iter().find(|(&name, _)| name != "completed") {
         notes.push(format!(
             "not every trajectory completed (first other outcome: {name}); the means include \

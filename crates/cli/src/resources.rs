@@ -455,7 +455,8 @@ fn check_md(
             format!("at most {MAX_ALPHA_VALUES} values (each is a run of its own)"),
         ));
     }
-    let files = alphas as u64 * md.trajectories as u64;
+    // Saturating: a huge trajectory count must read as huge, not wrap to a small number.
+    let files = (alphas as u64).saturating_mul(md.trajectories as u64);
     if files > MAX_FILES_PER_SCENE {
         let per_alpha = MAX_FILES_PER_SCENE / alphas.max(1) as u64;
         problems.push(violation(
@@ -572,7 +573,7 @@ fn check_md(
             };
         let series = jobs as f64 * (samples + 1.0) * (8 * series_numbers) as f64;
         let total = per_trajectory as f64 * concurrent as f64
-            + (BYTES_PER_MD_JOB * jobs) as f64
+            + BYTES_PER_MD_JOB as f64 * jobs as f64
             + series
             + PROCESS_BASELINE_BYTES as f64;
         memory_bytes = total.min(u64::MAX as f64) as u64;

@@ -6,9 +6,9 @@
 //! - `at_rest`: every particle stopped (T = 0) before the end, so nothing more can happen;
 //! - `inelastic_collapse`, `no_progress`: the MD engine's typed stops
 //!   ([`haff_md::MdError::InelasticCollapse`], [`haff_md::MdError::NoProgress`]);
-//! - `resource_bound`: a stated limit of the tool, here the end of the float range (the MD
-//!   engine's [`haff_md::MdError::BeyondFloatRange`]: real time or velocity scale past 1e300,
-//!   T about 1e-600);
+//! - `float_range`: the end of the float range (the MD engine's
+//!   [`haff_md::MdError::BeyondFloatRange`]: real time or velocity scale past 1e300, T about
+//!   1e-600);
 //! - `wall_time_bound`: the case used up its wall-time budget (checked between chunks of
 //!   collisions) and was stopped there;
 //! - `refused`: the engine rejected the case's parameters with a clear error;
@@ -17,10 +17,13 @@
 //! # Invariants (MD), checked at every check point (about 20 per case) and at the end
 //! - overlap: the deepest pair overlap `sigma - |r_ij|` stays <= 1e-9 sigma;
 //! - finite: every position, velocity, the real time and `ln T` are finite;
-//! - momentum: `|sum v_i| / sum |v_i| <= 1e-12` (engine units; zero at the start and after
-//!   every rescale, which removes the round-off drift);
+//! - momentum: `|sum v_i| / sum |v_i| <= 1e-12` (engine units; zero at the start; every
+//!   rescale removes the drift, so what it removed counts too);
 //! - energy increase (alpha < 1): the real kinetic energy, recomputed from the velocities
 //!   with compensated summation, never rises by more than 1e-12 relative between two checks;
+//! - energy bookkeeping: the engine's kinetic energy, lowered at each collision by the rule's
+//!   loss `(1 - alpha^2)(s.g)^2/4 >= 0`, equals the sum over the velocities to 1e-10 relative
+//!   (so no single collision gained energy, between checks too);
 //! - energy drift (alpha = 1): `|E(t)/E(0) - 1| <= 1e-10`.
 //!
 //! # Invariants (DSMC), checked at every sample (`haff_dsmc::sim` module docs)
@@ -52,7 +55,8 @@ use haff_dsmc::{
 };
 use haff_io::config::SamplingGrid;
 use haff_md::{
-    CollisionRecord, EventObserver, MdError, MdParams, Simulation, Stop, StopReason, Vector,
+    CollisionRecord, EventObserver, MdError, MdParams, RescaleRecord, Simulation, Stop, StopReason,
+    Vector,
 };
 use haff_theory::Dim;
 use rand::SeedableRng;
@@ -69,6 +73,12 @@ pub const MAX_ENERGY_INCREASE: f64 = 1e-12;
 pub const MAX_ENERGY_DRIFT: f64 = 1e-10;
 /// Check points per case (each costs O(N): the overlap scan and the energy sum).
 const CHECKS_PER_CASE: u64 = 20;
+/// Largest relative difference between the engine's kinetic energy, updated at each
+/// collision by the loss `(1 - alpha^2)(s.g)^2 / 4 >= 0`, and the exact sum over the
+/// velocities: so every collision lost what the rule says, never gained.
+pub const MAX_ENERGY_BOOKKEEPING: f64 = 1e-10;
+/// Most collisions between two looks at the wall clock.
+const BUDGET_STEP: u64 = 100_000;
 /// Standard errors allowed on top of the bias bounds of the DSMC invariants (checked at every
 /// sample: a false alarm every ~1.7e6 checks).
 const DSMC_SIGMAS: f64 = 5.0;
@@ -89,9 +99,9 @@ pub enum Outcome {
     InelasticCollapse,
     /// The MD engine's no-progress stop.
     NoProgress,
-    /// A stated limit of the tool: here the end of the float range of the real time or the
-    /// velocity scale (the MD engine's beyond-float-range stop).
-    ResourceBound,
+    /// The end of the float range of the real time or the velocity scale (the MD engine's
+    /// beyond-float-range stop).
+    FloatRange,
     /// Stopped at its wall-time budget.
     WallTimeBound,
     /// The engine refused the parameters.
@@ -108,7 +118,7 @@ impl Outcome {
             Outcome::AtRest => "at_rest",
             Outcome::InelasticCollapse => "inelastic_collapse",
             Outcome::NoProgress => "no_progress",
-            Outcome::ResourceBound => "resource_bound",
+            Outcome::FloatRange => "float_range",
             Outcome::WallTimeBound => "wall_time_bound",
             Outcome::Refused => "refused",
             Outcome::Panic => "panic",
@@ -170,6 +180,9 @@ pub struct Worst {
     pub energy_increase: Option<f64>,
     /// Largest `|E/E(0) - 1|` (alpha = 1).
     pub energy_drift: Option<f64>,
+    /// Largest `|E_tracked / E_exact - 1|`: the engine's per-collision energy bookkeeping
+    /// against the velocities.
+    pub energy_bookkeeping: Option<f64>,
     /// DSMC: largest `|T_tagged/T_bath - 1|`.
     pub temperature_ratio: Option<f64>,
     /// DSMC: largest `|n / (2 tau R) - 1|` of the collisions per tagged particle.
@@ -480,6 +493,20 @@ struct Checker {
 }
 
 impl Checker {
+    /// The momentum drift the rescales removed (hidden from the checks after them).
+    fn note_rescales(&mut self, observer: &StressObserver) {
+        let removed = observer.momentum_removed;
+        if removed > 0.0 {
+            let w = &mut self.worst;
+            w.momentum = Some(w.momentum.map_or(removed, |m: f64| m.max(removed)));
+            if !(removed <= MAX_MOMENTUM_RATIO) {
+                self.fail(format!(
+                    "momentum: |P|/sum|v| = {removed:e} > {MAX_MOMENTUM_RATIO:e} before a rescale"
+                ));
+            }
+        }
+    }
+
     fn fail(&mut self, what: String) {
         // One line per kind of failure is enough.
         let kind = what.split(':').next().unwrap_or("").to_string();
@@ -527,6 +554,16 @@ impl Checker {
         }
         let e = energy.sum();
         if e > 0.0 {
+            let book = (sim.kinetic_energy() / e - 1.0).abs();
+            let w = &mut self.worst;
+            w.energy_bookkeeping = Some(w.energy_bookkeeping.map_or(book, |m: f64| m.max(book)));
+            if !(book <= MAX_ENERGY_BOOKKEEPING) {
+                self.fail(format!(
+                    "energy bookkeeping: |E_tracked/E_exact - 1| = {book:e} > \
+                     {MAX_ENERGY_BOOKKEEPING:e} (a collision changed the energy by other than \
+                     its loss)"
+                ));
+            }
             // Real energy E_engine / S^2, in logarithms (below the float range).
             let ln_e = e.ln() - 2.0 * sim.ln_velocity_scale();
             if alpha < 1.0 {
@@ -558,17 +595,22 @@ impl Checker {
 }
 
 /// Counts the collisions a collapse protection made elastic (alpha applied 1 while the
-/// gas's alpha is below 1).
+/// gas's alpha is below 1), and the momentum drift each rescale removed.
 #[derive(Default)]
-struct ProtectedShare {
+struct StressObserver {
     collisions: u64,
     elastic: u64,
+    /// Largest `|sum v| / sum |v|` a rescale removed.
+    momentum_removed: f64,
 }
 
-impl EventObserver for ProtectedShare {
+impl EventObserver for StressObserver {
     fn on_collision(&mut self, record: &CollisionRecord) {
         self.collisions += 1;
         self.elastic += u64::from(record.alpha == 1.0);
+    }
+    fn on_rescale(&mut self, record: &RescaleRecord) {
+        self.momentum_removed = self.momentum_removed.max(record.momentum_ratio_removed);
     }
 }
 
@@ -599,11 +641,10 @@ fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
     let mut sim = match build::<V>(case) {
         Ok(sim) => sim,
         Err(err) => {
+            // Every case of the matrix is valid input: a refusal is a failure.
             report.outcome = Outcome::Refused;
             report.message = Some(err.to_string());
-            if case.require != Require::AnyOutcome {
-                report.failures.push(format!("refused: {err}"));
-            }
+            report.failures.push(format!("refused: {err}"));
             return report;
         }
     };
@@ -612,8 +653,11 @@ fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
     let target = (case.collisions_per_particle * case.n as f64).round() as u64;
     let chunk = (target / CHECKS_PER_CASE).max(1);
     let mut outcome = Outcome::Completed;
-    let mut share = ProtectedShare::default();
-    while sim.collisions() < target {
+    let mut observer = StressObserver::default();
+    // Invariants at every check point; the wall-time budget between steps of at most
+    // BUDGET_STEP collisions (so a slow case overruns it by one step at most).
+    let mut next_check = chunk.min(target);
+    'run: while sim.collisions() < target {
         if started.elapsed() > case.budget {
             outcome = Outcome::WallTimeBound;
             report.message = Some(format!(
@@ -622,25 +666,37 @@ fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
             ));
             break;
         }
-        let next = (sim.collisions() + chunk).min(target);
-        match sim.advance(Stop::at_collisions(next), &mut share) {
+        let next = (sim.collisions() + BUDGET_STEP).min(next_check);
+        match sim.advance(Stop::at_collisions(next), &mut observer) {
             Ok(StopReason::NoEvents) => {
                 outcome = Outcome::AtRest;
                 break;
             }
-            Ok(_) => checker.check(&sim, case.alpha),
+            Ok(_) => {
+                if sim.collisions() >= next_check {
+                    checker.check(&sim, case.alpha);
+                    next_check = (next_check + chunk).min(target);
+                }
+            }
             Err(err) => {
                 outcome = match err {
                     MdError::InelasticCollapse { .. } => Outcome::InelasticCollapse,
                     MdError::NoProgress { .. } => Outcome::NoProgress,
-                    MdError::BeyondFloatRange { .. } => Outcome::ResourceBound,
-                    _ => Outcome::Refused,
+                    MdError::BeyondFloatRange { .. } => Outcome::FloatRange,
+                    other => {
+                        // Not a typed stop: a failure of the engine, whatever the case allows.
+                        checker.fail(format!("error: unexpected engine error: {other}"));
+                        report.message = Some(other.to_string());
+                        outcome = Outcome::Refused;
+                        break 'run;
+                    }
                 };
                 report.message = Some(err.to_string());
                 break;
             }
         }
     }
+    checker.note_rescales(&observer);
     // The state at a stop is checked too: a stop must not leave a broken state behind (a
     // case that ran to its end was checked after its last chunk).
     if outcome != Outcome::Completed {
@@ -662,7 +718,7 @@ fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
     if (case.tc > 0.0 || case.elastic_threshold > 0.0) && report.message.is_none() {
         report.message = Some(format!(
             "the protection made {:.2} % of the collisions elastic",
-            100.0 * share.elastic as f64 / share.collisions.max(1) as f64
+            100.0 * observer.elastic as f64 / observer.collisions.max(1) as f64
         ));
     }
     report.outcome = outcome;
@@ -771,7 +827,7 @@ fn contact_and_grazing<V: Vector>(params: &MdParams) -> Result<(Vec<V>, Vec<V>),
 
 fn print_header() {
     println!(
-        "{:<4} {:<58} {:<19} {:>12} {:>10} {:>9} {:>8} {:>9} {:>4} {:>9} {:>9} {:>9} {:>8} {:>8} {:>6}",
+        "{:<4} {:<58} {:<19} {:>12} {:>10} {:>9} {:>8} {:>9} {:>4} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>6}",
         "",
         "case",
         "outcome",
@@ -783,6 +839,7 @@ fn print_header() {
         "nan",
         "momentum",
         "E rise",
+        "E book",
         "E drift",
         "T/Tb-1",
         "n/2tR-1",
@@ -794,7 +851,7 @@ fn print_row(r: &CaseReport) {
     let num = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.1e}"));
     let small = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.4}"));
     println!(
-        "{:<4} {:<58} {:<19} {:>12} {:>10.2} {:>9} {:>8.2} {:>9} {:>4} {:>9} {:>9} {:>9} {:>8} {:>8} {:>6}{}",
+        "{:<4} {:<58} {:<19} {:>12} {:>10.2} {:>9} {:>8.2} {:>9} {:>4} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>6}{}",
         r.engine,
         r.case,
         r.outcome.name(),
@@ -806,6 +863,7 @@ fn print_row(r: &CaseReport) {
         r.worst.non_finite,
         num(r.worst.momentum),
         num(r.worst.energy_increase),
+        num(r.worst.energy_bookkeeping),
         num(r.worst.energy_drift),
         small(r.worst.temperature_ratio),
         small(r.worst.collision_rate),
@@ -824,7 +882,9 @@ fn print_legend() {
          touching at any check; nan: non-finite values; momentum: largest |P|/sum|v|, bound \
          {MAX_MOMENTUM_RATIO:e}; E rise: largest relative rise of the kinetic energy between \
          checks with alpha < 1, bound {MAX_ENERGY_INCREASE:e} (negative: it fell between every \
-         two checks); E drift: largest |E/E(0) - 1| at alpha = 1, bound {MAX_ENERGY_DRIFT:e}; \
+         two checks); E book: largest |E_tracked/E_exact - 1|, the per-collision energy \
+         bookkeeping against the velocities, bound {MAX_ENERGY_BOOKKEEPING:e}; E drift: largest \
+         |E/E(0) - 1| at alpha = 1, bound {MAX_ENERGY_DRIFT:e}; \
          DSMC: T/Tb-1 = largest |T_tagged/T_bath - 1|, bound {TEMPERATURE_RATIO_BIAS_BOUND} + \
          {DSMC_SIGMAS} se; n/2tR-1 = largest |n/(2 tau R) - 1| of the collisions per tagged \
          particle, bound {COLLISION_RATE_BIAS_BOUND} + {DSMC_SIGMAS} se; D* dev = |D* - D*_ref| \
@@ -864,11 +924,15 @@ struct DsmcCase {
     reference: Reference,
     /// The bath must end below T = 1e-300.
     below_1e300: bool,
+    /// Wall-time budget (checked at every sample).
+    budget: Duration,
 }
 
 fn dsmc_cases(quick: bool) -> Vec<DsmcCase> {
     let n = if quick { 20_000 } else { 200_000 };
+    let budget = Duration::from_secs(if quick { 60 } else { 600 });
     let base = |name: String, dim: Dim, alpha: f64| DsmcCase {
+        budget,
         name,
         dim,
         alpha,
@@ -932,6 +996,30 @@ fn dsmc_cases(quick: bool) -> Vec<DsmcCase> {
     cases
 }
 
+/// Why a DSMC run of the harness ended early.
+#[derive(Debug)]
+enum DsmcStop {
+    /// The engine's error.
+    Engine(DsmcError),
+    /// The case's wall-time budget ran out.
+    Budget,
+}
+
+impl From<DsmcError> for DsmcStop {
+    fn from(e: DsmcError) -> Self {
+        DsmcStop::Engine(e)
+    }
+}
+
+impl std::fmt::Display for DsmcStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DsmcStop::Engine(e) => write!(f, "{e}"),
+            DsmcStop::Budget => write!(f, "the wall-time budget ran out"),
+        }
+    }
+}
+
 /// What one DSMC run gave.
 struct DsmcRun {
     d_star: f64,
@@ -959,7 +1047,14 @@ fn run_dsmc_case(case: &DsmcCase) -> CaseReport {
             report.message = payload.downcast_ref::<String>().cloned();
             report.failures.push("panicked".to_string());
         }
-        Ok(Err(err)) => {
+        Ok(Err(DsmcStop::Budget)) => {
+            report.outcome = Outcome::WallTimeBound;
+            report.message = Some(format!(
+                "stopped at its wall-time budget of {} s",
+                case.budget.as_secs()
+            ));
+        }
+        Ok(Err(DsmcStop::Engine(err))) => {
             report.outcome = Outcome::Refused;
             report.message = Some(err.to_string());
             report.failures.push(format!("refused: {err}"));
@@ -1031,7 +1126,8 @@ fn dsmc_run(
     tau: f64,
     fit_from_tau: f64,
     mut checker: Option<&mut Checker>,
-) -> Result<DsmcRun, DsmcError> {
+) -> Result<DsmcRun, DsmcStop> {
+    let started = Instant::now();
     let haff = Units::new(case.dim).haff(case.alpha);
     // A short reference run samples at the base grid, whatever the case's long grid.
     let every_tau = case.every_tau.min(tau / 40.0);
@@ -1064,7 +1160,10 @@ fn dsmc_run(
     let sim = DsmcSimulation::new(params)?;
     let rate = sim.bath().collision_rate_factor();
     let mut ln_bath = 0.0;
-    let outcome = sim.run(|s: &DsmcSample| -> Result<(), DsmcError> {
+    let outcome = sim.run(|s: &DsmcSample| -> Result<(), DsmcStop> {
+        if started.elapsed() > case.budget {
+            return Err(DsmcStop::Budget);
+        }
         ln_bath = s.ln_temperature_bath;
         if let Some(c) = checker.as_deref_mut() {
             check_dsmc_sample(c, s, rate, case.n);

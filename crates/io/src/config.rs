@@ -1107,11 +1107,15 @@ impl Validator {
             );
         }
         if let Some(r) = eng.rescale_below {
-            if !(r > 0.0 && r < 1.0) {
+            let min = haff_md::params::MIN_RESCALE_BELOW;
+            if !(r >= min && r < 1.0) {
                 self.reject(
                     "md.engine.rescale_below",
                     format_number(r),
-                    "0 < rescale_below < 1",
+                    &format!(
+                        "{min:e} <= rescale_below < 1 (one rescale may change the velocity \
+                         scale by at most 1e6)"
+                    ),
                 );
             }
         }

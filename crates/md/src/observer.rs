@@ -49,6 +49,10 @@ pub struct RescaleRecord {
     pub factor: f64,
     /// The cumulative velocity scale `S` after it (`v_engine = S v_real`).
     pub cumulative_scale: f64,
+    /// `|sum v_i| / sum |v_i|` just before the rescale removed the centre-of-mass velocity:
+    /// the momentum drift since the last rescale (zero up to round-off; the rescale hides it
+    /// from later momentum checks, so it is reported here).
+    pub momentum_ratio_removed: f64,
 }
 
 /// Hooks called by the event loop; all default to doing nothing.

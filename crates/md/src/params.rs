@@ -26,6 +26,12 @@ pub fn max_packing_fraction(dim: Dim) -> f64 {
 /// `ln(100) / (2 zeta*)` collisions per particle (six or more for `alpha >= 0.5`).
 pub const DEFAULT_RESCALE_BELOW: f64 = 1e-2;
 
+/// Smallest `rescale_below`: one rescale then multiplies the velocity scale by at most
+/// `1e6`, so the float-range stop ([`crate::sim::FLOAT_RANGE_LIMIT`], eight decades below the
+/// end of the range) always comes before a rescale could overflow, and engine temperatures
+/// stay far above the subnormal range.
+pub const MIN_RESCALE_BELOW: f64 = 1e-12;
+
 /// Smallest box side in `sigma`: the cell grid needs 3 cells of side `>= sigma` per axis.
 pub const MIN_BOX_SIDE: f64 = 3.0;
 
@@ -183,11 +189,11 @@ impl MdParams {
                 "a finite number >= 0 (0 = off)",
             ));
         }
-        if !(self.rescale_below > 0.0 && self.rescale_below < 1.0) {
+        if !(self.rescale_below >= MIN_RESCALE_BELOW && self.rescale_below < 1.0) {
             return Err(MdError::invalid(
                 "rescale_below",
                 self.rescale_below,
-                "0 < rescale_below < 1",
+                format!("{MIN_RESCALE_BELOW:e} <= rescale_below < 1"),
             ));
         }
         Ok(())

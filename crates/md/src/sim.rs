@@ -23,10 +23,13 @@
 //!   advanced only when it collides or crosses a wall; [`Simulation::sync`]
 //!   advances everyone (only needed before a rescale; the accessors compute
 //!   current positions on the fly).
-//! - **Collision times** in the cancellation-free form of physics.md:
-//!   `b = r.v`, none if `b >= 0`; `disc = b^2 - v^2 (r^2 - sigma^2)`, none if
-//!   `disc < 0`; `t = (r^2 - sigma^2) / (-b + sqrt(disc))`, clamped at 0 for
-//!   an approaching pair found overlapping by round-off.
+//! - **Collision times** in the cancellation-free form: `b = r.v`, none if
+//!   `b >= 0`; `disc = b^2 - v^2 (r^2 - sigma^2)` (in dilute gases evaluated as
+//!   `v^2 sigma^2 - |r x v|^2`, exact for partners far apart; see [`contact_time`]),
+//!   none if `disc < 0`; `t = (r^2 - sigma^2) / (-b + sqrt(disc))`, clamped at 0
+//!   for an approaching pair found overlapping by round-off; a pair sliding at
+//!   contact (normal speed at round-off level, e.g. after an `alpha = 0`
+//!   collision) does not collide.
 //! - **Rescaling** for long cooling runs: when the engine temperature has
 //!   fallen below `rescale_below` times its value at the last rescale, the
 //!   state is synced, the centre-of-mass velocity (zero up to round-off) is
@@ -50,8 +53,9 @@
 //!   transparent huge pages.
 //! - **Pair tests**: with an early exit in dilute gases (almost no pair can
 //!   meet), branch-free and four at a time (AVX when the CPU has it, detected
-//!   at run time; no FMA, so all paths give bit-identical times) for
-//!   `phi >= 0.1`, where half the pairs approach at random.
+//!   at run time; no FMA, so the scalar and packed branch-free paths give
+//!   bit-identical times, whatever the CPU) for `phi >= 0.1`, where half the
+//!   pairs approach at random.
 //! - **Inelastic collapse**: a particle with [`ZERO_TIME_LIMIT`] consecutive
 //!   collisions at the same clock value stops the run with
 //!   [`MdError::InelasticCollapse`] (a collapse always ends that way, since its
@@ -172,13 +176,24 @@ unsafe fn contact_times_avx(
         let v2 = _mm256_loadu_pd(v2.as_ptr());
         let zero = _mm256_setzero_pd();
         let c = _mm256_sub_pd(r2, _mm256_set1_pd(SIGMA2));
-        let disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(v2, c));
+        let bb = _mm256_mul_pd(b, b);
+        let disc = _mm256_sub_pd(bb, _mm256_mul_pd(v2, c));
         let c_pos = _mm256_max_pd(c, zero);
         let disc_pos = _mm256_max_pd(disc, zero);
         let t = _mm256_div_pd(c_pos, _mm256_sub_pd(_mm256_sqrt_pd(disc_pos), b));
-        let ok = _mm256_and_pd(
-            _mm256_cmp_pd::<_CMP_LT_OQ>(b, zero),
-            _mm256_cmp_pd::<_CMP_GE_OQ>(disc, zero),
+        let sliding = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_LE_OQ>(c, _mm256_set1_pd(CONTACT_SLACK)),
+            _mm256_cmp_pd::<_CMP_LE_OQ>(
+                bb,
+                _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(SLIDING_COS2), r2), v2),
+            ),
+        );
+        let ok = _mm256_andnot_pd(
+            sliding,
+            _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_LT_OQ>(b, zero),
+                _mm256_cmp_pd::<_CMP_GE_OQ>(disc, zero),
+            ),
         );
         let res = _mm256_blendv_pd(_mm256_set1_pd(f64::INFINITY), t, ok);
         _mm256_storeu_pd(out.as_mut_ptr(), res);
@@ -491,8 +506,9 @@ pub struct Simulation<V: Vector, Q: EventQueue = FastQueue> {
 /// `v^2 sigma^2 - |r x v|^2` (Lagrange's identity, [`Vector::cross_squared`]); none if
 /// `disc < 0`; `t = (r^2 - sigma^2) / (-b + sqrt(disc))` (the smaller root of
 /// `|r + v t| = sigma` in the form without cancellation); an approaching pair found overlapping
-/// (`r^2 < sigma^2`, by round-off) collides at once, `t = 0`. Units: `r` in sigma, `v` in
-/// engine velocity units; `t` in engine time units.
+/// (`r^2 < sigma^2`, by round-off) collides at once, `t = 0`, unless it is sliding at contact
+/// (within [`CONTACT_SLACK`] of contact with `|s.g| <= 1e-12 |g|`, [`SLIDING_COS2`]): then
+/// none. Units: `r` in sigma, `v` in engine velocity units; `t` in engine time units.
 ///
 /// Why the cross product: `b^2` and `v^2 r^2` are both about `(r v)^2`, so for a pair `r`
 /// apart their difference loses `log10(r^2)` digits: at `r = 3000 sigma` (dilute gases,
@@ -509,16 +525,34 @@ pub fn contact_time<V: Vector>(r: V, v: V) -> f64 {
         return f64::INFINITY;
     }
     let v2 = v.length_squared();
+    let r2 = r.length_squared();
+    let c = r2 - SIGMA2;
+    if c <= CONTACT_SLACK && b * b <= SLIDING_COS2 * r2 * v2 {
+        return f64::INFINITY;
+    }
     let disc = v2 * SIGMA2 - r.cross_squared(v);
     if !(disc >= 0.0) {
         return f64::INFINITY;
     }
-    let c = r.length_squared() - SIGMA2;
     if c <= 0.0 {
         return 0.0;
     }
     c / (disc.sqrt() - b)
 }
+
+/// `r^2 - sigma^2` below which a pair counts as at contact (a gap below `5e-13 sigma`).
+const CONTACT_SLACK: f64 = 1e-12;
+
+/// `cos^2` of the angle between `r` and `v` below which a pair at contact is sliding, not
+/// approaching: `|s.g| <= 1e-12 |g|`.
+///
+/// Why: after a collision with `alpha = 0` the normal relative velocity is zero, and its
+/// computed value is a few ulps of either sign; taken as an approach, the pair collided again
+/// at the same instant, with nothing to lose, over and over (a zero-time loop that looked like
+/// an inelastic collapse). Round-off gives `|s.g| ~ 1e-15 |g|`; a real approach this slow at
+/// contact would change the velocities by less than `1e-12 |g|` and overlap by less than
+/// `1e-12 sigma` before the pair slides apart.
+const SLIDING_COS2: f64 = 1e-24;
 
 /// The contact time without data-dependent branches, for dense gases (`phi >= 0.1`): in a
 /// neighbour scan half the pairs recede, at random, so the branchy form pays a
@@ -537,12 +571,14 @@ fn contact_time_branchless<V: Vector>(r: V, v: V) -> f64 {
 #[inline(always)]
 fn contact_time_from(b: f64, r2: f64, v2: f64) -> f64 {
     let c = r2 - SIGMA2;
-    let disc = b * b - v2 * c;
+    let bb = b * b;
+    let disc = bb - v2 * c;
     let c_pos = if c > 0.0 { c } else { 0.0 };
     let disc_pos = if disc > 0.0 { disc } else { 0.0 };
     let t = c_pos / (disc_pos.sqrt() - b);
+    let sliding = (c <= CONTACT_SLACK) & (bb <= SLIDING_COS2 * r2 * v2);
     // `&`, not `&&`: no short-circuit branch, so the select vectorises.
-    if (b < 0.0) & (disc >= 0.0) {
+    if (b < 0.0) & (disc >= 0.0) & !sliding {
         t
     } else {
         f64::INFINITY
@@ -1435,6 +1471,17 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                 c.zero_streak += 1;
                 if c.zero_streak >= ZERO_TIME_LIMIT {
                     let count = u32::from(c.zero_streak);
+                    if self.alpha == 1.0 {
+                        // An elastic gas does not collapse: a zero-time loop there is an
+                        // overlapping configuration or a numerical failure.
+                        return Err(MdError::NoProgress {
+                            events: u64::from(count),
+                            what: "of one particle colliding at the same time in an elastic \
+                                   gas",
+                            i: self.id_of_slot[p as usize] as usize,
+                            engine_time: now,
+                        });
+                    }
                     return Err(MdError::InelasticCollapse {
                         i: self.id_of_slot[p as usize] as usize,
                         j: self.id_of_slot[q as usize] as usize,
@@ -1584,6 +1631,12 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             }
             self.slot_of_id[self.id_of_slot[slot] as usize] = slot as u32;
         }
+        // The ring of recent collisions holds slots too (entries not yet written hold slot 0,
+        // which stays a valid slot).
+        for e in self.recent.iter_mut() {
+            e.i = self.new_of_old[e.i as usize];
+            e.j = self.new_of_old[e.j as usize];
+        }
         self.heads.fill(NONE);
         // Link in reverse so each list runs in increasing slot order.
         for i in (0..n as u32).rev() {
@@ -1597,9 +1650,16 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         self.sync();
         let n = self.hot.len() as f64;
         let mut sum = V::zero();
+        let mut speeds = 0.0;
         for h in &self.hot {
             sum += h.vel;
+            speeds += h.vel.length_squared().sqrt();
         }
+        let momentum_ratio_removed = if speeds > 0.0 {
+            sum.length_squared().sqrt() / speeds
+        } else {
+            0.0
+        };
         let u = sum / n;
         for h in self.hot.iter_mut() {
             h.vel -= u;
@@ -1631,6 +1691,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             engine_temperature_before: t_engine,
             factor: s,
             cumulative_scale: self.scale,
+            momentum_ratio_removed,
         });
         true
     }

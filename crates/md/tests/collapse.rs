@@ -200,3 +200,94 @@ fn tc_model_acts_in_real_time() {
 fn elastic_threshold_acts_in_real_velocity_units() {
     protection_is_independent_of_rescaling(0.0, 0.03);
 }
+
+/// Records the (real) time of each collision and its pair.
+#[derive(Default)]
+struct Log(Vec<(f64, usize, usize)>);
+
+impl EventObserver for Log {
+    fn on_collision(&mut self, record: &CollisionRecord) {
+        self.0.push((
+            record.real_time,
+            record.i.min(record.j),
+            record.i.max(record.j),
+        ));
+    }
+}
+
+/// After a collision with alpha = 0 the normal relative velocity is zero: the pair slides
+/// apart and must not collide again at the same instant. (Its computed value is a few ulps
+/// of either sign; taken as an approach, the pair re-collided at zero time until the run
+/// stopped as an "inelastic collapse" of two particles, or cooled for ever at one instant.)
+fn alpha_zero_pairs_slide_apart<V: haff_md::Vector>() {
+    for seed in 0..10 {
+        let params = MdParams {
+            n_particles: 2,
+            packing_fraction: 0.01,
+            ..MdParams::default()
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut sim: Simulation<V> = Simulation::new(&params, &mut rng).expect("init");
+        sim.set_alpha(0.0).expect("alpha = 0 is valid");
+        let mut log = Log::default();
+        let reason = sim
+            .advance(Stop::at_collisions(20).or_real_time(1e6), &mut log)
+            .expect("no zero-time loop");
+        let repeats = log.0.windows(2).filter(|w| w[0] == w[1]).count();
+        assert_eq!(
+            repeats,
+            0,
+            "d = {}, seed {seed}: {repeats} repeated collisions at one instant ({reason:?}): {:?}",
+            V::D,
+            &log.0[..log.0.len().min(6)]
+        );
+        assert!(sim.max_overlap() < 1e-9);
+    }
+}
+
+#[test]
+fn alpha_zero_pairs_slide_apart_in_2d() {
+    alpha_zero_pairs_slide_apart::<DVec2>();
+}
+
+#[test]
+fn alpha_zero_pairs_slide_apart_in_3d() {
+    alpha_zero_pairs_slide_apart::<haff_md::DVec3>();
+}
+
+/// The collapse report names the particles of the gas's last collisions by their ids, also
+/// across the slot renumberings at every re-basing (every 4 N collisions: many of them within
+/// the last 128 collisions of a 12-particle gas): the set equals the ids an observer saw.
+#[test]
+fn collapse_report_names_the_particles_that_collided_last() {
+    let mut collapses = 0;
+    for seed in 0..40 {
+        let params = MdParams {
+            n_particles: 12,
+            packing_fraction: 0.5,
+            ..MdParams::default()
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut sim: Simulation<DVec2> = Simulation::new(&params, &mut rng).expect("init");
+        sim.set_alpha(0.05).expect("alpha");
+        let mut log = Log::default();
+        let Err(MdError::InelasticCollapse { i, j, report, .. }) =
+            sim.advance(Stop::at_collisions(200_000), &mut log)
+        else {
+            continue;
+        };
+        collapses += 1;
+        assert!(
+            sim.event_counts().rebases >= 2,
+            "re-basings must fall in the window"
+        );
+        // The ring: the logged collisions plus the one that raised the error.
+        let last = &log.0[log.0.len().saturating_sub(report.collisions - 1)..];
+        let mut ids: Vec<usize> = last.iter().flat_map(|&(_, a, b)| [a, b]).collect();
+        ids.extend([i, j]);
+        ids.sort_unstable();
+        ids.dedup();
+        assert_eq!(report.particles, ids, "seed {seed}");
+    }
+    assert!(collapses >= 5, "only {collapses} of 40 seeds collapsed");
+}

@@ -43,7 +43,8 @@ fn pairs_until_cooled<V: Vector>(rescale_below: f64) -> (Vec<(usize, usize)>, u6
 
 fn rescale_keeps_the_sequence<V: Vector>() {
     let (with, rescales, t_with) = pairs_until_cooled::<V>(1e-2);
-    let (without, none, t_without) = pairs_until_cooled::<V>(1e-300);
+    // The smallest rescale_below: no rescale before T has fallen by 1e-12.
+    let (without, none, t_without) = pairs_until_cooled::<V>(haff_md::params::MIN_RESCALE_BELOW);
     assert!(rescales >= 1, "the run must cross a rescale");
     assert_eq!(none, 0);
     let same = with
