@@ -16,7 +16,7 @@ use std::mem::size_of;
 use haff_dsmc::fit::{fit_window, MIN_FIT_POINTS};
 use haff_dsmc::{DsmcError, Units};
 use haff_io::config::{
-    format_number, DsmcMethod, DsmcScene, MdScene, MsdParticles, QueueChoice, Sampling,
+    format_number, DsmcMethod, DsmcScene, MdScene, MsdParticles, QueueChoice, RunLength, Sampling,
     SamplingGrid, Scene, SceneBody, Violation,
 };
 use haff_io::h5md::observable_chunk_rows;
@@ -267,6 +267,18 @@ fn violation(key: impl Into<String>, value: impl std::fmt::Display, allowed: Str
         key: key.into(),
         value: value.to_string(),
         allowed,
+    }
+}
+
+/// The key and value of the run length a scene gives (validation has made it exactly one).
+fn run_key(table: &str, run: &RunLength) -> (String, String) {
+    match (run.collisions_per_particle, run.time) {
+        (Some(c), _) => (
+            format!("{table}.run.collisions_per_particle"),
+            format_number(c),
+        ),
+        (None, Some(t)) => (format!("{table}.run.time"), format_number(t)),
+        (None, None) => (format!("{table}.run"), "(missing)".to_string()),
     }
 }
 
@@ -525,16 +537,7 @@ fn check_md(
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
     let beyond = !(collisions <= MAX_COLLISIONS_PER_TRAJECTORY);
     if beyond {
-        let key = if md.run.collisions_per_particle.is_some() {
-            "md.run.collisions_per_particle"
-        } else {
-            "md.run.time"
-        };
-        let value = md
-            .run
-            .collisions_per_particle
-            .or(md.run.time)
-            .map_or("(missing)".to_string(), format_number);
+        let (key, value) = run_key("md", &md.run);
         problems.push(violation(
             key,
             value,
@@ -696,19 +699,10 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
         };
         if !(t_end.is_finite() && tau_end.is_finite() && t_end > 0.0 && tau_end > 0.0) {
             if !run_reported {
-                let key = if dsmc.run.time.is_some() {
-                    "dsmc.run.time"
-                } else {
-                    "dsmc.run.collisions_per_particle"
-                };
-                let value = dsmc
-                    .run
-                    .time
-                    .or(dsmc.run.collisions_per_particle)
-                    .unwrap_or(0.0);
+                let (key, value) = run_key("dsmc", &dsmc.run);
                 problems.push(violation(
                     key,
-                    format_number(value),
+                    value,
                     format!(
                         "a run whose length is finite and > 0 both in time and in tau under the \
                          bath's Haff law (at alpha = {alpha}: time {t_end:e}, tau {tau_end:e})"

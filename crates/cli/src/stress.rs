@@ -246,13 +246,14 @@ pub struct StressArgs {
 
 /// Runs the matrix, prints the table (and writes the JSON), fails if any case failed.
 pub fn run(args: &StressArgs) -> Result<()> {
+    let selected = |name: &str| {
+        args.filter
+            .as_ref()
+            .is_none_or(|f| name.contains(f.as_str()))
+    };
     let cases: Vec<MdCase> = md_cases(args.quick)
         .into_iter()
-        .filter(|c| {
-            args.filter
-                .as_ref()
-                .is_none_or(|f| c.name.contains(f.as_str()))
-        })
+        .filter(|c| selected(&c.name))
         .collect();
     println!(
         "haff stress{}: machine: {}",
@@ -262,11 +263,7 @@ pub fn run(args: &StressArgs) -> Result<()> {
     print_header();
     let dsmc: Vec<DsmcCase> = dsmc_cases(args.quick)
         .into_iter()
-        .filter(|c| {
-            args.filter
-                .as_ref()
-                .is_none_or(|f| c.name.contains(f.as_str()))
-        })
+        .filter(|c| selected(&c.name))
         .collect();
     let mut reports = Vec::new();
     for case in &cases {

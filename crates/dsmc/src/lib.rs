@@ -2,7 +2,7 @@
 //! colliding with partners drawn from a prescribed homogeneous-cooling-state bath at the Haff
 //! temperature (J. J. Brey, M. J. Ruiz-Montero, D. Cubero, R. García-Rojo, "Self-diffusion in
 //! freely evolving granular gases", Phys. Fluids 12, 876 (2000), Sec. III). Equation numbers
-//! `(E n)` refer to that paper; the formulas live in `haff_theory` and `shared/physics.md`.
+//! `(E n)` refer to that paper; the formulas live in `haff_theory`, each citing its equation.
 //!
 //! - [`bath`]: the bath distribution (first Sonine (E 11), clipped, or Maxwellian) and its exact
 //!   samplers;

@@ -177,13 +177,8 @@ impl LateAverages {
     }
 }
 
-/// Mean and standard error of samples treated as independent.
-fn mean_and_error(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
-}
+/// Mean and standard error of samples treated as independent (the crate's own estimator).
+use haff_dsmc::fit::mean_and_std_error as mean_and_error;
 
 /// A run whose bath would cool below `exp(MIN_LN_TEMPERATURE)` is refused before any work, with
 /// the temperature it would reach and the longest run allowed; the longest allowed run itself

@@ -24,13 +24,8 @@ use haff_dsmc::{
 };
 use haff_theory::{a2, Dim};
 
-/// Mean and standard error of samples treated as independent.
-fn mean_and_error(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
-}
+/// Mean and standard error of samples treated as independent (the crate's own estimator).
+use haff_dsmc::fit::mean_and_std_error as mean_and_error;
 
 #[test]
 fn tagged_temperature_and_collision_rate_follow_the_energy_balance_at_alpha_0() {
