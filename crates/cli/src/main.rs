@@ -2,12 +2,6 @@
 
 mod bench_cmd;
 mod bench_dsmc;
-mod dsmc_run;
-mod md_run;
-mod output;
-mod progress;
-mod resources;
-mod seeds;
 mod stress;
 mod theory_cmd;
 
@@ -19,13 +13,7 @@ use clap::{Parser, Subcommand};
 use haff_io::config::{check_output_writable, load_scene, Scene, SceneBody};
 use haff_theory::Dim;
 
-/// The version written into every output file: crate version and git revision.
-pub const CREATOR_VERSION: &str = concat!(
-    env!("CARGO_PKG_VERSION"),
-    " (git ",
-    env!("HAFF_GIT_REVISION"),
-    ")"
-);
+use haff_scene::{output, resources, CREATOR_VERSION};
 
 #[derive(Parser)]
 #[command(
@@ -349,10 +337,8 @@ fn run(config: &Path, out: Option<&Path>, threads: Option<usize>, force: bool) -
         dir.display(),
         pool.current_num_threads()
     );
-    pool.install(|| match &scene.body {
-        SceneBody::Md(md) => md_run::run(&scene, md, &dir),
-        SceneBody::Dsmc(dsmc) => dsmc_run::run(&scene, dsmc, &dir),
-    })
+    pool.install(|| haff_scene::run_scene(&scene, &dir))?;
+    Ok(())
 }
 
 fn rayon_pool_builder() -> rayon::ThreadPoolBuilder {

@@ -1128,7 +1128,7 @@ fn dsmc_run(
     let haff = Units::new(case.dim).haff(case.alpha);
     // A short reference run samples at the base grid, whatever the case's long grid.
     let every_tau = case.every_tau.min(tau / 40.0);
-    let times = crate::dsmc_run::sample_times(
+    let times = haff_scene::dsmc_run::sample_times(
         SamplingGrid::EveryTau(every_tau),
         &haff,
         haff.time(tau),

@@ -18,6 +18,21 @@ pub fn stream_seed(master: u64, path: &[u64]) -> u64 {
     })
 }
 
+/// FNV-1a, 64 bit (Fowler, Noll, Vo): a stable hash of a point's key text, fixed for ever
+/// (unlike `std`'s hasher), so that a seed never changes between builds.
+pub fn key_hash(key: &str) -> u64 {
+    key.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// The seed of trajectory `trajectory` of the sweep point `point_key` (e.g.
+/// [`crate::md_run::md_point_key`]) below the scene's `master` seed. It depends on nothing
+/// else: adding alphas, densities or trajectories to a scene never changes the others.
+pub fn trajectory_seed(master: u64, point_key: &str, trajectory: usize) -> u64 {
+    stream_seed(master, &[key_hash(point_key), trajectory as u64])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -33,5 +48,13 @@ mod tests {
             }
         }
         assert_ne!(stream_seed(1, &[0, 1]), stream_seed(1, &[1, 0]));
+    }
+
+    /// FNV-1a's published test vectors (the hash must never change: seeds derive from it).
+    #[test]
+    fn key_hash_is_fnv1a() {
+        assert_eq!(key_hash(""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(key_hash("a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(key_hash("foobar"), 0x8594_4171_f739_67e8);
     }
 }

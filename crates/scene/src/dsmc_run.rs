@@ -16,7 +16,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use crate::bail;
+use crate::error::{Context, Result};
 use haff_dsmc::fit::NO_STD_ERROR;
 use haff_dsmc::{
     check_run_tau, BathKind, Method, Observables, Outcome, Params, Scheme, Simulation,
@@ -302,15 +303,15 @@ fn bath_kind(bath: BathDistribution) -> BathKind {
 /// End of the run in time and in `tau`. Refused (a [`haff_dsmc::DsmcError`] with the key as
 /// context) if the bath would cool below the lowest temperature the engine represents
 /// ([`check_run_tau`]), or if the end is not a finite time.
-pub(crate) fn run_end(dsmc: &DsmcScene, haff: &HaffCooling) -> Result<(f64, f64)> {
+pub fn run_end(dsmc: &DsmcScene, haff: &HaffCooling) -> Result<(f64, f64)> {
     let (key, value, t_end, tau_end) = match (dsmc.run.collisions_per_particle, dsmc.run.time) {
         (Some(tau), _) => ("dsmc.run.collisions_per_particle", tau, haff.time(tau), tau),
         (None, Some(t)) => ("dsmc.run.time", t, t, haff.tau(t)),
-        (None, None) => anyhow::bail!("dsmc.run: neither collisions_per_particle nor time"),
+        (None, None) => bail!("dsmc.run: neither collisions_per_particle nor time"),
     };
     check_run_tau(haff, tau_end).with_context(|| format!("{key} = {value:?}"))?;
     if !(t_end.is_finite() && t_end > 0.0 && tau_end.is_finite()) {
-        anyhow::bail!(
+        bail!(
             "{key} = {value:?}: the run ends at t = {t_end}, tau = {tau_end}; allowed: a finite \
              run length > 0"
         );
@@ -346,7 +347,7 @@ fn sample_count(grid: SamplingGrid, t_end: f64, tau_end: f64) -> Result<u64> {
     // One more for the end of the run, if it is not a grid point.
     let count = points + 1.0;
     if !(valid && count.is_finite() && count <= MAX_SAMPLES_PER_RUN as f64) {
-        anyhow::bail!(
+        bail!(
             "{key} = {value}: gives {count:.3e} samples to the end of the run (tau = {tau_end}, \
              t = {t_end:.6e}); allowed: at most {MAX_SAMPLES_PER_RUN} samples per run (a coarser \
              grid)"
@@ -361,7 +362,7 @@ fn sample_count(grid: SamplingGrid, t_end: f64, tau_end: f64) -> Result<u64> {
 /// its key, and no vector larger than that is ever built. The log grid is spaced in the run's
 /// own measure, as in MD: in `tau` (`log_first_time` in tau) when `run_in_tau` (a run given as
 /// `collisions_per_particle`), else in time.
-pub(crate) fn sample_times(
+pub fn sample_times(
     grid: SamplingGrid,
     haff: &HaffCooling,
     t_end: f64,
@@ -384,7 +385,7 @@ pub(crate) fn sample_times(
             };
             let first = first_time.unwrap_or(0.01 * end);
             if first >= end {
-                anyhow::bail!(
+                bail!(
                     "dsmc.sampling.log_first_time = {first}: allowed: below the run length in \
                      {measure} ({end})"
                 );
@@ -426,7 +427,7 @@ struct Writers {
 }
 
 /// One alpha's run, checked but not started.
-pub(crate) struct Plan {
+pub struct Plan {
     params: Params,
     t_end: f64,
     tau_end: f64,
@@ -434,12 +435,7 @@ pub(crate) struct Plan {
 
 /// The run of `dsmc.alpha[index]`: its length, sampling times and engine parameters, checked
 /// by [`Simulation::check`] (nothing allocated beyond the sampling times).
-pub(crate) fn plan_alpha(
-    scene: &Scene,
-    dsmc: &DsmcScene,
-    index: usize,
-    alpha: f64,
-) -> Result<Plan> {
+pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, index: usize, alpha: f64) -> Result<Plan> {
     let units = Units::new(dsmc.dim);
     let haff = units.haff(alpha);
     let (t_end, tau_end) = run_end(dsmc, &haff)?;
@@ -793,7 +789,7 @@ mod tests {
         ] {
             let err = run_end(&scene(run, "{ every_tau = 100 }"), &haff).expect_err("too cold");
             assert!(
-                err.downcast_ref::<haff_dsmc::DsmcError>().is_some(),
+                matches!(err.root(), crate::SceneError::Dsmc(_)),
                 "typed: {err:?}"
             );
             let text = format!("{err:#}");

@@ -20,7 +20,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use crate::bail;
+use crate::error::{Context, Result};
 use glam::{DVec2, DVec3};
 use haff_dsmc::fit::mean_and_std_error;
 use haff_io::config::{MdScene, MsdParticles, QueueChoice, SamplingGrid, Scene};
@@ -39,17 +40,21 @@ use serde::Serialize;
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
-use crate::seeds::stream_seed;
 use crate::CREATOR_VERSION;
 
 /// Progress units per trajectory (its run is reported in thousandths).
 const PROGRESS_UNITS: u64 = 1000;
 
-/// One trajectory's job.
-struct Job {
-    alpha_index: usize,
-    alpha: f64,
-    trajectory: usize,
+/// One trajectory's job: a task of the run.
+pub struct Job {
+    /// Position of `alpha` in the scene's alpha list (written to the file).
+    pub alpha_index: usize,
+    pub alpha: f64,
+    pub trajectory: usize,
+    /// The trajectory's RNG seed ([`crate::seeds::trajectory_seed`]).
+    pub seed: u64,
+    /// The output file, relative to the run's output directory.
+    pub file: PathBuf,
 }
 
 /// How a trajectory ended.
@@ -193,6 +198,18 @@ struct Summary<'a> {
     trajectories: &'a [TrajectoryResult],
 }
 
+/// The identity of an MD sweep point, from which its trajectories' seeds derive: the same
+/// physics gives the same seeds whatever else a scene or sweep holds.
+pub fn md_point_key(md: &MdScene, alpha: f64) -> String {
+    format!(
+        "md d={} N={} phi={:?} alpha={}",
+        u32::from(md.dim),
+        md.n_particles,
+        md.packing_fraction,
+        haff_io::config::alpha_file_label(alpha)
+    )
+}
+
 /// Runs an MD scene into `out_dir` (which exists and holds no earlier run files).
 pub fn run(scene: &Scene, md: &MdScene, out_dir: &Path) -> Result<()> {
     match md.dim {
@@ -213,6 +230,16 @@ fn run_dim<V: Vector>(scene: &Scene, md: &MdScene, out_dir: &Path) -> Result<()>
                 alpha_index,
                 alpha,
                 trajectory,
+                seed: crate::seeds::trajectory_seed(
+                    scene.seed,
+                    &md_point_key(md, alpha),
+                    trajectory,
+                ),
+                file: PathBuf::from(format!(
+                    "alpha_{}_traj_{:03}.h5",
+                    haff_io::config::alpha_file_label(alpha),
+                    trajectory
+                )),
             })
         })
         .collect();
@@ -222,7 +249,7 @@ fn run_dim<V: Vector>(scene: &Scene, md: &MdScene, out_dir: &Path) -> Result<()>
         .par_iter()
         .map(|job| {
             if cancelled.load(Ordering::Relaxed) {
-                anyhow::bail!("cancelled after an earlier trajectory failed");
+                bail!("cancelled after an earlier trajectory failed");
             }
             let result = match md.engine.queue {
                 QueueChoice::Fast => {
@@ -284,7 +311,7 @@ fn run_dim<V: Vector>(scene: &Scene, md: &MdScene, out_dir: &Path) -> Result<()>
         })
         .collect();
     if !stopped.is_empty() {
-        anyhow::bail!(
+        bail!(
             "{} of {} trajectories did not complete (their files keep the samples up to the stop, \
              with /parameters/outcome):\n  {}",
             stopped.len(),
@@ -454,7 +481,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     progress: &Progress,
 ) -> Result<TrajectoryResult> {
     let started = Instant::now();
-    let seed = stream_seed(scene.seed, &[job.alpha_index as u64, job.trajectory as u64]);
+    let seed = job.seed;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let params = MdParams {
         n_particles: md.n_particles,
@@ -477,11 +504,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     let haff = HaffCooling::new(job.alpha, dim, density, 1.0, 1.0, 1.0, contact_value);
     let nu0_initial = nu0(density, 1.0, 1.0, 1.0, dim);
 
-    let path = out_dir.join(format!(
-        "alpha_{}_traj_{:03}.h5",
-        haff_io::config::alpha_file_label(job.alpha),
-        job.trajectory
-    ));
+    let path = out_dir.join(&job.file);
     let writer = H5mdWriter::create(
         &path,
         &RunInfo {
@@ -601,7 +624,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     let end = match (md.run.collisions_per_particle, md.run.time) {
         (Some(c), _) => Mark::Collisions((c * n as f64).round() as u64),
         (None, Some(t)) => Mark::Time(t),
-        (None, None) => anyhow::bail!("md.run: no run length (validation should have caught it)"),
+        (None, None) => bail!("md.run: no run length (validation should have caught it)"),
     };
     let grid_kind = md.sampling.grid();
 

@@ -2,7 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use crate::bail;
+use crate::error::{Context, Result};
 
 /// Files a run writes into its output directory: HDF5 (H5MD) files and the run summary.
 fn is_run_file(path: &Path) -> bool {
