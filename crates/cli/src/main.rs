@@ -337,7 +337,7 @@ fn run(config: &Path, out: Option<&Path>, threads: Option<usize>, force: bool) -
         dir.display(),
         pool.current_num_threads()
     );
-    pool.install(|| haff_scene::run_scene(&scene, &dir))?;
+    pool.install(|| haff_scene::run_scene(&scene, &dir, &haff_scene::RunOptions::default()))?;
     Ok(())
 }
 

@@ -34,11 +34,13 @@ use serde_json::{json, Value};
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
+use crate::RunOptions;
 
 /// Runs a DSMC scene and writes its output into `out_dir` (which exists and holds no earlier
 /// run files). Every alpha's run is planned and checked ([`Simulation::check`]) before the first
 /// one starts, so a scene that cannot run writes nothing.
-pub fn run(scene: &Scene, dsmc: &DsmcScene, out_dir: &Path) -> Result<()> {
+pub fn run(scene: &Scene, dsmc: &DsmcScene, out_dir: &Path, options: &RunOptions) -> Result<()> {
+    let _ = options;
     let config = scene.source_path.display().to_string();
     let mut plans = Vec::new();
     for (index, &alpha) in dsmc.alpha.0.iter().enumerate() {

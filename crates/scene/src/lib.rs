@@ -27,11 +27,23 @@ pub const CREATOR_VERSION: &str = concat!(
     ")"
 );
 
-/// Runs a scene into `out_dir` (which exists and holds no earlier run files) on the current
-/// rayon pool.
-pub fn run_scene(scene: &Scene, out_dir: &Path) -> Result<()> {
+/// How a run treats earlier work in its output directory and which of its tasks it runs.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Skip tasks the manifest records as completed (and whose files verify), resume tasks
+    /// from their checkpoints, and run the rest.
+    pub resume: bool,
+    /// Run only these tasks (indices into the scene's task list); `None`: all.
+    pub tasks: Option<Vec<usize>>,
+    /// Wall-time interval between checkpoints of a running task; `None`: the scene's own
+    /// setting.
+    pub checkpoint_every: Option<std::time::Duration>,
+}
+
+/// Runs a scene into `out_dir` on the current rayon pool.
+pub fn run_scene(scene: &Scene, out_dir: &Path, options: &RunOptions) -> Result<()> {
     match &scene.body {
-        SceneBody::Md(md) => md_run::run(scene, md, out_dir),
-        SceneBody::Dsmc(dsmc) => dsmc_run::run(scene, dsmc, out_dir),
+        SceneBody::Md(md) => md_run::run(scene, md, out_dir, options),
+        SceneBody::Dsmc(dsmc) => dsmc_run::run(scene, dsmc, out_dir, options),
     }
 }

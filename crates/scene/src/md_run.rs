@@ -40,7 +40,7 @@ use serde::Serialize;
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
-use crate::CREATOR_VERSION;
+use crate::{RunOptions, CREATOR_VERSION};
 
 /// Progress units per trajectory (its run is reported in thousandths).
 const PROGRESS_UNITS: u64 = 1000;
@@ -211,14 +211,20 @@ pub fn md_point_key(md: &MdScene, alpha: f64) -> String {
 }
 
 /// Runs an MD scene into `out_dir` (which exists and holds no earlier run files).
-pub fn run(scene: &Scene, md: &MdScene, out_dir: &Path) -> Result<()> {
+pub fn run(scene: &Scene, md: &MdScene, out_dir: &Path, options: &RunOptions) -> Result<()> {
     match md.dim {
-        Dim::Two => run_dim::<DVec2>(scene, md, out_dir),
-        Dim::Three => run_dim::<DVec3>(scene, md, out_dir),
+        Dim::Two => run_dim::<DVec2>(scene, md, out_dir, options),
+        Dim::Three => run_dim::<DVec3>(scene, md, out_dir, options),
     }
 }
 
-fn run_dim<V: Vector>(scene: &Scene, md: &MdScene, out_dir: &Path) -> Result<()> {
+fn run_dim<V: Vector>(
+    scene: &Scene,
+    md: &MdScene,
+    out_dir: &Path,
+    options: &RunOptions,
+) -> Result<()> {
+    let _ = options;
     let start = Instant::now();
     let jobs: Vec<Job> = md
         .alpha
