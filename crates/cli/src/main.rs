@@ -63,8 +63,17 @@ enum Command {
         #[arg(long, value_name = "N")]
         threads: Option<usize>,
         /// Replace the output files of an earlier run in the output directory.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "resume")]
         force: bool,
+        /// Continue an earlier run in the output directory: skip the tasks its manifest
+        /// records as completed (files verified by checksum), resume tasks from their
+        /// checkpoints, run the rest.
+        #[arg(long)]
+        resume: bool,
+        /// Run only these tasks: indices into the task list `haff plan CONFIG` prints, as a
+        /// comma-separated list of indices and ranges (e.g. `0-9,15`).
+        #[arg(long, value_name = "SPEC")]
+        tasks: Option<String>,
     },
     /// Run the engines on stiff and extreme cases and check their invariants: each case
     /// ends in one named outcome; exits non-zero if an invariant or requirement fails.
@@ -161,7 +170,16 @@ fn dispatch(command: Command) -> Result<()> {
             out,
             threads,
             force,
-        } => run(&config, out.as_deref(), threads, force),
+            resume,
+            tasks,
+        } => {
+            let options = haff_scene::RunOptions {
+                resume,
+                tasks: tasks.as_deref().map(parse_task_spec).transpose()?,
+                checkpoint_every: None,
+            };
+            run(&config, out.as_deref(), threads, force, &options)
+        }
         Command::Stress { quick, cases, json } => stress::run(&stress::StressArgs {
             quick,
             filter: cases,
@@ -208,6 +226,39 @@ fn dispatch(command: Command) -> Result<()> {
             } => bench_dsmc::run(particles, tau, &parse_list("--threads", &threads)?),
         },
     }
+}
+
+/// Parses `--tasks SPEC`: comma-separated task indices and inclusive ranges `a-b`, sorted and
+/// without repeats.
+fn parse_task_spec(spec: &str) -> Result<Vec<usize>> {
+    let mut tasks = Vec::new();
+    for part in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let bad = || {
+            anyhow::anyhow!(
+                "--tasks: {part:?} in {spec:?}; allowed: task indices and ranges a-b (a <= b), \
+                 comma separated, as `haff plan CONFIG` lists them"
+            )
+        };
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b): (usize, usize) = (
+                    a.trim().parse().map_err(|_| bad())?,
+                    b.trim().parse().map_err(|_| bad())?,
+                );
+                if a > b {
+                    return Err(bad());
+                }
+                tasks.extend(a..=b);
+            }
+            None => tasks.push(part.parse().map_err(|_| bad())?),
+        }
+    }
+    if tasks.is_empty() {
+        anyhow::bail!("--tasks: {spec:?} names no task; allowed: indices and ranges a-b");
+    }
+    tasks.sort_unstable();
+    tasks.dedup();
+    Ok(tasks)
 }
 
 /// Parses a comma-separated list, naming the option on error.
@@ -318,7 +369,13 @@ fn describe(scene: &Scene) -> String {
     }
 }
 
-fn run(config: &Path, out: Option<&Path>, threads: Option<usize>, force: bool) -> Result<()> {
+fn run(
+    config: &Path,
+    out: Option<&Path>,
+    threads: Option<usize>,
+    force: bool,
+    options: &haff_scene::RunOptions,
+) -> Result<()> {
     let (scene, dir) = load_checked(config, out, threads)?;
     if threads == Some(0) {
         anyhow::bail!("--threads: 0 is not allowed; allowed: an integer >= 1");
@@ -330,14 +387,14 @@ fn run(config: &Path, out: Option<&Path>, threads: Option<usize>, force: bool) -
         }
         builder.build().context("cannot start the worker threads")?
     };
-    output::prepare_dir(&dir, force)?;
+    output::prepare_dir(&dir, force, options.resume)?;
     eprintln!("haff: {}: {}", config.display(), describe(&scene));
     eprintln!(
         "haff: writing to {} with {} thread(s)",
         dir.display(),
         pool.current_num_threads()
     );
-    pool.install(|| haff_scene::run_scene(&scene, &dir, &haff_scene::RunOptions::default()))?;
+    pool.install(|| haff_scene::run_scene(&scene, &dir, options))?;
     Ok(())
 }
 

@@ -37,15 +37,16 @@ pub fn holds_run_files(dir: &Path) -> bool {
 
 /// Creates `dir` if needed. If it holds run files of an earlier run, refuses unless `force`,
 /// in which case exactly those files (HDF5 files and the summary) are removed; anything else
-/// in the directory is left alone.
-pub fn prepare_dir(dir: &Path, force: bool) -> Result<()> {
+/// in the directory is left alone. With `resume` the earlier files stay: the run continues
+/// them (its manifest says which are complete).
+pub fn prepare_dir(dir: &Path, force: bool, resume: bool) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
         bail!(
             "output {}: exists and is not a directory; allowed: a directory path",
             dir.display()
         );
     }
-    let existing = run_files(dir);
+    let existing = if resume { Vec::new() } else { run_files(dir) };
     if !existing.is_empty() {
         if !force {
             let names: Vec<String> = existing
