@@ -186,6 +186,9 @@ struct SceneFile {
     dsmc: Option<DsmcScene>,
     #[serde(default)]
     output: OutputConfig,
+    /// `[sweep]` / `[[sweep]]`, read by [`crate::sweep::parse_sweep`].
+    #[serde(default)]
+    sweep: Option<toml::Value>,
 }
 
 fn default_seed() -> u64 {
@@ -207,6 +210,18 @@ pub struct Scene {
     pub body: SceneBody,
     /// Where and what to write.
     pub output: OutputConfig,
+    /// The sweep, if the scene has one: [`Scene::points`] expands it.
+    pub sweep: Option<crate::sweep::Sweep>,
+}
+
+/// One point of a scene: its output folder (relative to the scene's output directory; empty
+/// for a scene without a sweep) and the plain scene (no sweep) that runs it.
+#[derive(Clone, Debug)]
+pub struct ScenePoint {
+    /// Folder name ([`crate::sweep::SweepPoint::name`]), or empty without a sweep.
+    pub name: String,
+    /// The point as a plain scene: the engine table with the point's values.
+    pub scene: Scene,
 }
 
 /// The engine-specific part of a scene.
@@ -219,6 +234,53 @@ pub enum SceneBody {
 }
 
 impl Scene {
+    /// The scene's points: itself (folder `""`) without a sweep, else one per sweep point in
+    /// sweep order, each a plain scene with the point's values (validated when the scene was
+    /// loaded).
+    pub fn points(&self) -> Vec<ScenePoint> {
+        let Some(sweep) = &self.sweep else {
+            return vec![ScenePoint {
+                name: String::new(),
+                scene: self.clone(),
+            }];
+        };
+        let base = self.sweep_base();
+        // Validated at load: the expansion cannot fail here.
+        let points = sweep.points(&base).unwrap_or_default();
+        points
+            .iter()
+            .map(|p| {
+                let mut scene = self.clone();
+                scene.sweep = None;
+                scene.body = crate::sweep::apply_point(&self.body, p);
+                ScenePoint {
+                    name: p.name(),
+                    scene,
+                }
+            })
+            .collect()
+    }
+
+    /// The values a sweep product's absent keys take.
+    fn sweep_base(&self) -> crate::sweep::SweepBase {
+        match &self.body {
+            SceneBody::Md(md) => crate::sweep::SweepBase {
+                dim: md.dim,
+                n_particles: md.n_particles,
+                packing_fraction: Some(md.packing_fraction),
+                alpha: md.alpha.0.clone(),
+                trajectories: Some(md.trajectories),
+            },
+            SceneBody::Dsmc(d) => crate::sweep::SweepBase {
+                dim: d.dim,
+                n_particles: d.n_particles,
+                packing_fraction: None,
+                alpha: d.alpha.0.clone(),
+                trajectories: None,
+            },
+        }
+    }
+
     /// The scene's kind.
     pub fn kind(&self) -> SceneKind {
         match self.body {
@@ -730,14 +792,56 @@ pub fn parse_scene(path: &Path, text: &str) -> Result<Scene, ConfigError> {
         // The validator reported every other combination.
         _ => unreachable!("scene kind and tables were validated"),
     };
-    Ok(Scene {
+    let mut scene = Scene {
         source_path: path.to_path_buf(),
         source_text: text.to_string(),
         seed: file.seed,
         title: file.title,
         body,
         output: file.output,
-    })
+        sweep: None,
+    };
+    if let Some(value) = &file.sweep {
+        let engine = scene.kind().name();
+        let sweep = crate::sweep::parse_sweep(value, engine).map_err(|violations| {
+            ConfigError::Invalid {
+                path: path.to_path_buf(),
+                violations,
+            }
+        })?;
+        let points =
+            sweep
+                .points(&scene.sweep_base())
+                .map_err(|violations| ConfigError::Invalid {
+                    path: path.to_path_buf(),
+                    violations,
+                })?;
+        // Every point is checked as the plain scene it runs as; a violation names the point.
+        let mut v = Validator::default();
+        for point in &points {
+            let before = v.violations.len();
+            match crate::sweep::apply_point(&scene.body, point) {
+                SceneBody::Md(md) => v.check_md(&md),
+                SceneBody::Dsmc(dsmc) => v.check_dsmc(&dsmc),
+            }
+            for violation in &mut v.violations[before..] {
+                violation.key = format!(
+                    "sweep[{}] point {}: {}",
+                    point.product,
+                    point.name(),
+                    violation.key
+                );
+            }
+        }
+        if !v.violations.is_empty() {
+            return Err(ConfigError::Invalid {
+                path: path.to_path_buf(),
+                violations: v.violations,
+            });
+        }
+        scene.sweep = Some(sweep);
+    }
+    Ok(scene)
 }
 
 /// toml's messages open with "TOML parse error at line L, column C", then a source excerpt,

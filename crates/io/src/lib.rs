@@ -4,3 +4,4 @@
 
 pub mod config;
 pub mod h5md;
+pub mod sweep;

@@ -7,11 +7,13 @@
 
 pub mod dsmc_run;
 pub mod error;
+pub mod manifest;
 pub mod md_run;
 pub mod output;
 pub mod progress;
 pub mod resources;
 pub mod seeds;
+pub mod tasks;
 
 use std::path::Path;
 
