@@ -287,7 +287,7 @@ fn load_checked(
     if let Err(v) = check_output_writable(&dir) {
         problems.push(v);
     }
-    match resources::check_scene(&scene, resources::Machine::this(threads)) {
+    match haff_scene::check_points(&scene, resources::Machine::this(threads)) {
         Ok(report) => {
             if let Some(note) = report.memory_note() {
                 eprintln!("haff: warning: {}: {note}", config.display());
@@ -311,7 +311,8 @@ fn check(configs: &[PathBuf]) -> Result<()> {
         match load_checked(config, None, None) {
             Ok((scene, dir)) => {
                 // The estimates load_checked accepted, recomputed for the user to see.
-                let report = match resources::check_scene(&scene, resources::Machine::this(None)) {
+                let report = match haff_scene::check_points(&scene, resources::Machine::this(None))
+                {
                     Ok(report) => report,
                     Err(violations) => {
                         let err = haff_io::config::ConfigError::Invalid {
@@ -347,6 +348,19 @@ fn check(configs: &[PathBuf]) -> Result<()> {
 
 /// A one-line summary of a scene.
 fn describe(scene: &Scene) -> String {
+    if scene.sweep.is_some() {
+        let points = scene.points();
+        let tasks = haff_scene::tasks::task_list(scene).map_or(0, |t| t.len());
+        let names: Vec<&str> = points.iter().take(4).map(|p| p.name.as_str()).collect();
+        return format!(
+            "{} sweep: {} points ({}{}), {tasks} tasks, seed {}",
+            scene.kind().name(),
+            points.len(),
+            names.join(", "),
+            if points.len() > 4 { ", ..." } else { "" },
+            scene.seed
+        );
+    }
     match &scene.body {
         SceneBody::Md(md) => format!(
             "md scene: d = {}, N = {}, packing fraction {}, alpha {:?}, {} trajectories per alpha, seed {}",

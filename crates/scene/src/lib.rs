@@ -42,6 +42,57 @@ pub struct RunOptions {
     pub checkpoint_every: Option<std::time::Duration>,
 }
 
+/// Checks every resource bound of every point of a validated scene on `machine` (a scene
+/// without a sweep is its one point); a violation of a sweep point names the point. The
+/// report returned is the point with the largest memory estimate (trajectories of different
+/// points run at the same time, so that point times the worker threads bounds the run).
+pub fn check_points(
+    scene: &Scene,
+    machine: resources::Machine,
+) -> std::result::Result<resources::ResourceReport, Vec<haff_io::config::Violation>> {
+    let points = scene.points();
+    let mut violations = Vec::new();
+    let mut worst: Option<resources::ResourceReport> = None;
+    let mut tasks: u64 = 0;
+    for point in &points {
+        tasks = tasks.saturating_add(match &point.scene.body {
+            SceneBody::Md(md) => (md.alpha.0.len() as u64).saturating_mul(md.trajectories as u64),
+            SceneBody::Dsmc(dsmc) => dsmc.alpha.0.len() as u64,
+        });
+        match resources::check_scene(&point.scene, machine) {
+            Ok(report) => {
+                if worst
+                    .as_ref()
+                    .is_none_or(|w| report.memory_bytes > w.memory_bytes)
+                {
+                    worst = Some(report);
+                }
+            }
+            Err(list) => violations.extend(list.into_iter().map(|mut v| {
+                if !point.name.is_empty() {
+                    v.key = format!("point {}: {}", point.name, v.key);
+                }
+                v
+            })),
+        }
+    }
+    if points.len() > 1 && tasks > resources::MAX_FILES_PER_SCENE {
+        violations.push(haff_io::config::Violation {
+            key: "sweep".to_string(),
+            value: format!("{tasks} output files"),
+            allowed: format!(
+                "at most {} HDF5 files per scene (one per task): split the sweep into several \
+                 configs",
+                resources::MAX_FILES_PER_SCENE
+            ),
+        });
+    }
+    match (violations.is_empty(), worst) {
+        (true, Some(report)) => Ok(report),
+        _ => Err(violations),
+    }
+}
+
 /// Runs a scene into `out_dir` on the current rayon pool.
 pub fn run_scene(scene: &Scene, out_dir: &Path, options: &RunOptions) -> Result<()> {
     match &scene.body {

@@ -24,7 +24,9 @@ use crate::bail;
 use crate::error::{Context, Result};
 use glam::{DVec2, DVec3};
 use haff_dsmc::fit::mean_and_std_error;
-use haff_io::config::{MdScene, MsdParticles, QueueChoice, SamplingGrid, Scene};
+use haff_io::config::{
+    MdScene, MsdParticles, QueueChoice, SamplingGrid, Scene, SceneBody, ScenePoint,
+};
 use haff_io::h5md::{H5mdWriter, ObservableWriter, ParticleFields, ParticlesWriter, RunInfo};
 use haff_md::observables::{mean_square_displacement, CoarseGrid, VelocityMoments};
 use haff_md::{
@@ -35,11 +37,13 @@ use haff_theory::{nu0, Dim, HaffCooling};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
+use crate::manifest::{sha256_file, write_atomically, Manifest, TaskRecord};
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
+use crate::tasks::{select, task_list, TaskInfo};
 use crate::{RunOptions, CREATOR_VERSION};
 
 /// Progress units per trajectory (its run is reported in thousandths).
@@ -110,7 +114,7 @@ impl Outcome {
 
 /// The per-sample series of one trajectory that the HCS check needs (kept in memory: 7
 /// numbers per sample).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 struct Series {
     time: Vec<f64>,
     ln_temperature: Vec<f64>,
@@ -119,14 +123,16 @@ struct Series {
     homogeneity: Option<[Vec<f64>; 4]>,
 }
 
-/// What one trajectory reports for the summary.
-#[derive(Clone, Debug, Serialize)]
+/// What one trajectory reports for the summary (also kept, with its series, in the run's
+/// results folder, [`RESULTS_DIR`], so that a resumed run or another process can summarise
+/// a point without re-running its trajectories).
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct TrajectoryResult {
     alpha: f64,
     trajectory: usize,
     file: PathBuf,
     /// `completed`, `at_rest`, or the typed stop (see the module docs).
-    outcome: &'static str,
+    outcome: String,
     /// The diagnostic of a stop (null when completed).
     outcome_message: Option<String>,
     samples: usize,
@@ -152,8 +158,15 @@ struct TrajectoryResult {
     /// Velocity rescales during the run.
     rescales: u64,
     wall_seconds: f64,
-    #[serde(skip)]
+    /// The HCS series (in the results folder; left out of summary.json).
+    #[serde(default, skip_serializing_if = "Series::is_empty")]
     series: Series,
+}
+
+impl Series {
+    fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
 }
 
 /// The per-alpha summary.
@@ -172,7 +185,7 @@ struct AlphaSummary {
     max_density_rms_over_ideal: Option<f64>,
     max_flow_ratio_over_ideal: Option<f64>,
     /// Trajectories per outcome (`completed`, `at_rest`, typed stops).
-    outcomes: std::collections::BTreeMap<&'static str, usize>,
+    outcomes: std::collections::BTreeMap<String, usize>,
     /// Wall-clock seconds summed over the trajectories (each runs on one thread).
     cpu_seconds: f64,
     /// Whether the gas left the homogeneous cooling state by the rules of `haff-analyze`
@@ -220,97 +233,167 @@ pub fn run(scene: &Scene, md: &MdScene, out_dir: &Path, options: &RunOptions) ->
 
 fn run_dim<V: Vector>(
     scene: &Scene,
-    md: &MdScene,
+    _md: &MdScene,
     out_dir: &Path,
     options: &RunOptions,
 ) -> Result<()> {
-    let _ = options;
     let start = Instant::now();
-    let jobs: Vec<Job> = md
-        .alpha
-        .0
-        .iter()
-        .enumerate()
-        .flat_map(|(alpha_index, &alpha)| {
-            (0..md.trajectories).map(move |trajectory| Job {
-                alpha_index,
-                alpha,
-                trajectory,
-                seed: crate::seeds::trajectory_seed(
-                    scene.seed,
-                    &md_point_key(md, alpha),
-                    trajectory,
+    let points = scene.points();
+    let all_tasks = task_list(scene)?;
+    let selected = select(&all_tasks, options.tasks.as_deref())?;
+    let manifest = Manifest::load(out_dir)?;
+    // Tasks an earlier run finished (with `resume`): their results come from the results
+    // folder; anything not verified runs again.
+    let mut todo: Vec<TaskInfo> = Vec::new();
+    let mut skipped = 0usize;
+    for task in selected {
+        let complete = options.resume
+            && manifest
+                .as_ref()
+                .is_some_and(|m| m.is_complete(out_dir, &task));
+        if complete {
+            match load_result(out_dir, &task) {
+                Ok(_) => {
+                    skipped += 1;
+                    continue;
+                }
+                Err(err) => eprintln!(
+                    "haff: warning: task {} is in the manifest but its result record is \
+                     unusable ({err}); running it again",
+                    task.name
                 ),
-                file: PathBuf::from(format!(
-                    "alpha_{}_traj_{:03}.h5",
-                    haff_io::config::alpha_file_label(alpha),
-                    trajectory
-                )),
-            })
-        })
-        .collect();
-    let progress = Progress::new("md", jobs.len() as u64 * PROGRESS_UNITS);
+            }
+        }
+        todo.push(task);
+    }
+    if options.resume || options.tasks.is_some() {
+        eprintln!(
+            "haff: {} task(s) of {} selected: {skipped} already complete (verified), {} to run",
+            skipped + todo.len(),
+            all_tasks.len(),
+            todo.len()
+        );
+    }
+    for point in &points {
+        let dir = out_dir.join(&point.name);
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create the point folder {}", dir.display()))?;
+    }
+    let progress =
+        Progress::with_tasks("md", todo.len() as u64 * PROGRESS_UNITS, todo.len() as u64);
     let cancelled = AtomicBool::new(false);
-    let results: Vec<Result<TrajectoryResult>> = jobs
+    let results: Vec<Result<TrajectoryResult>> = todo
         .par_iter()
-        .map(|job| {
+        .map(|task| {
             if cancelled.load(Ordering::Relaxed) {
                 bail!("cancelled after an earlier trajectory failed");
             }
-            let result = match md.engine.queue {
-                QueueChoice::Fast => {
-                    run_trajectory::<V, FastQueue>(scene, md, job, out_dir, &progress)
-                }
-                QueueChoice::Reference => {
-                    run_trajectory::<V, ReferenceQueue>(scene, md, job, out_dir, &progress)
-                }
-            };
+            let result = run_task::<V>(&points[task.point_index].scene, task, out_dir, &progress);
             // A failure (not a typed stop, which is an outcome) ends the run: the others
             // need not finish.
             if result.is_err() {
                 cancelled.store(true, Ordering::Relaxed);
             }
-            result.with_context(|| format!("alpha = {}, trajectory {}", job.alpha, job.trajectory))
+            result.with_context(|| format!("task {} ({})", task.index, task.name))
         })
         .collect();
     progress.finish();
-    // The first error in job order (deterministic), after every job has ended and closed its file.
+    // The first error in task order (deterministic), after every task has ended.
     let results: Vec<TrajectoryResult> = results.into_iter().collect::<Result<_>>()?;
-    let summaries: Vec<AlphaSummary> = md
-        .alpha
-        .0
-        .iter()
-        .map(|&alpha| summarise(md, alpha, &results))
-        .collect();
-    print_summary(md, &summaries);
-    let summary = Summary {
-        kind: "md",
-        config: scene.source_path.display().to_string(),
-        dim: u32::from(md.dim),
-        n_particles: md.n_particles,
-        packing_fraction: md.packing_fraction,
-        seed: scene.seed,
-        wall_seconds: start.elapsed().as_secs_f64(),
-        alphas: summaries,
-        trajectories: &results,
-    };
-    let path = out_dir.join(SUMMARY_FILE);
-    std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")
-        .with_context(|| format!("cannot write {}", path.display()))?;
+
+    // Summaries of every point whose tasks are all finished, by this run or recorded ones
+    // (other processes of a cluster array may have finished some).
+    let manifest = Manifest::load(out_dir)?;
+    let mut rows: Vec<SweepRow> = Vec::new();
+    let mut plain_summaries = None;
+    for (point_index, point) in points.iter().enumerate() {
+        let SceneBody::Md(md) = &point.scene.body else {
+            continue;
+        };
+        let tasks: Vec<&TaskInfo> = all_tasks
+            .iter()
+            .filter(|t| t.point_index == point_index)
+            .collect();
+        let mut point_results = Vec::new();
+        for task in &tasks {
+            let fresh = todo
+                .iter()
+                .position(|t| t.index == task.index)
+                .map(|i| results[i].clone());
+            let result = match fresh {
+                Some(r) => Some(r),
+                None => manifest
+                    .as_ref()
+                    .filter(|m| m.is_complete(out_dir, task))
+                    .and_then(|_| load_result(out_dir, task).ok()),
+            };
+            if let Some(r) = result {
+                point_results.push(r);
+            }
+        }
+        if point_results.len() < tasks.len() {
+            rows.extend(
+                md.alpha
+                    .0
+                    .iter()
+                    .map(|&alpha| SweepRow::pending(point, md, alpha, &point_results)),
+            );
+            continue;
+        }
+        let summaries: Vec<AlphaSummary> = md
+            .alpha
+            .0
+            .iter()
+            .map(|&alpha| summarise(md, alpha, &point_results))
+            .collect();
+        rows.extend(summaries.iter().map(|s| SweepRow::of(point, md, s)));
+        let summary = Summary {
+            kind: "md",
+            config: scene.source_path.display().to_string(),
+            dim: u32::from(md.dim),
+            n_particles: md.n_particles,
+            packing_fraction: md.packing_fraction,
+            seed: scene.seed,
+            wall_seconds: start.elapsed().as_secs_f64(),
+            alphas: summaries.clone(),
+            trajectories: &point_results,
+        };
+        let path = out_dir.join(&point.name).join(SUMMARY_FILE);
+        write_atomically(
+            &path,
+            (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
+        )?;
+        if scene.sweep.is_none() {
+            plain_summaries = Some((md.clone(), summaries));
+        }
+    }
+    match (&plain_summaries, &scene.sweep) {
+        (Some((md, summaries)), None) => print_summary(md, summaries),
+        _ => {
+            print_sweep_table(&rows);
+            let path = out_dir.join(SWEEP_SUMMARY_FILE);
+            write_atomically(
+                &path,
+                (serde_json::to_string_pretty(&rows)? + "\n").as_bytes(),
+            )?;
+            eprintln!("haff: wrote {}", path.display());
+        }
+    }
     eprintln!(
-        "haff: wrote {} and {} HDF5 file(s)",
-        path.display(),
-        results.len()
+        "haff: {} task(s) run in {:.1} s into {} (manifest: {})",
+        results.len(),
+        start.elapsed().as_secs_f64(),
+        out_dir.display(),
+        out_dir.join(crate::manifest::MANIFEST_FILE).display()
     );
     // Typed stops fail the run; `at_rest` (the gas came to rest) is an end, not a failure.
     let stopped: Vec<String> = results
         .iter()
-        .filter(|r| !matches!(r.outcome, "completed" | "at_rest"))
+        .filter(|r| !matches!(r.outcome.as_str(), "completed" | "at_rest"))
         .map(|r| {
             format!(
-                "alpha = {}, trajectory {}: {}: {}",
-                r.alpha,
-                r.trajectory,
+                "{}: {}: {}",
+                r.file.display(),
                 r.outcome,
                 r.outcome_message.as_deref().unwrap_or("")
             )
@@ -326,6 +409,180 @@ fn run_dim<V: Vector>(
         );
     }
     Ok(())
+}
+
+/// Folder (in the output directory) of the per-task result records.
+pub const RESULTS_DIR: &str = ".haff-results";
+
+/// File name of a sweep's table of points.
+pub const SWEEP_SUMMARY_FILE: &str = "sweep_summary.json";
+
+fn result_path(out_dir: &Path, task: &TaskInfo) -> PathBuf {
+    out_dir
+        .join(RESULTS_DIR)
+        .join(format!("{}.json", task.name))
+}
+
+fn load_result(out_dir: &Path, task: &TaskInfo) -> Result<TrajectoryResult> {
+    let path = result_path(out_dir, task);
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a result record", path.display()))
+}
+
+/// Runs one task and records it: the result record, then the manifest entry (the file's
+/// checksum), so that a task is only ever marked complete after its file and record exist.
+fn run_task<V: Vector>(
+    scene: &Scene,
+    task: &TaskInfo,
+    out_dir: &Path,
+    progress: &Progress,
+) -> Result<TrajectoryResult> {
+    let SceneBody::Md(md) = &scene.body else {
+        bail!("task {}: not an MD point", task.name);
+    };
+    let job = Job {
+        alpha_index: task.alpha_index,
+        alpha: task.alpha,
+        trajectory: task.trajectory,
+        seed: task.seed,
+        file: task.file.clone(),
+    };
+    // A file of this task that is not verified complete (a run killed after writing it, or a
+    // file that no longer matches its checksum) is kept aside, never overwritten.
+    let file = out_dir.join(&task.file);
+    if file.exists() {
+        let aside = file.with_extension("h5.unverified");
+        std::fs::rename(&file, &aside)
+            .with_context(|| format!("cannot move the unverified {} aside", file.display()))?;
+        eprintln!(
+            "haff: warning: {} was not verified complete; kept as {} and the task runs again",
+            file.display(),
+            aside.display()
+        );
+    }
+    let started = Instant::now();
+    let result = match md.engine.queue {
+        QueueChoice::Fast => run_trajectory::<V, FastQueue>(scene, md, &job, out_dir, progress),
+        QueueChoice::Reference => {
+            run_trajectory::<V, ReferenceQueue>(scene, md, &job, out_dir, progress)
+        }
+    }?;
+    let record_path = result_path(out_dir, task);
+    if let Some(dir) = record_path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    write_atomically(&record_path, serde_json::to_string(&result)?.as_bytes())?;
+    let bytes = std::fs::metadata(&file)
+        .with_context(|| format!("cannot read {}", file.display()))?
+        .len();
+    Manifest::record(
+        out_dir,
+        &task.name,
+        TaskRecord {
+            file: task.file.to_string_lossy().into_owned(),
+            sha256: sha256_file(&file)?,
+            bytes,
+            outcome: result.outcome.clone(),
+            seed: task.seed.to_string(),
+            spec: task.spec.clone(),
+            collisions: result.collisions,
+            cpu_seconds: None,
+            wall_seconds: started.elapsed().as_secs_f64(),
+        },
+    )?;
+    progress.task_finished(result.collisions);
+    Ok(result)
+}
+
+/// One row of a sweep's table: a point and alpha.
+#[derive(Clone, Debug, Serialize)]
+struct SweepRow {
+    point: String,
+    dim: u32,
+    n_particles: usize,
+    packing_fraction: f64,
+    alpha: f64,
+    /// Trajectories the point runs, and how many have finished.
+    trajectories: usize,
+    finished: usize,
+    /// The per-alpha summary once every trajectory of the point finished.
+    summary: Option<AlphaSummary>,
+}
+
+impl SweepRow {
+    fn of(point: &ScenePoint, md: &MdScene, s: &AlphaSummary) -> SweepRow {
+        SweepRow {
+            point: point.name.clone(),
+            dim: u32::from(md.dim),
+            n_particles: md.n_particles,
+            packing_fraction: md.packing_fraction,
+            alpha: s.alpha,
+            trajectories: md.trajectories,
+            finished: s.trajectories,
+            summary: Some(s.clone()),
+        }
+    }
+
+    fn pending(
+        point: &ScenePoint,
+        md: &MdScene,
+        alpha: f64,
+        done: &[TrajectoryResult],
+    ) -> SweepRow {
+        SweepRow {
+            point: point.name.clone(),
+            dim: u32::from(md.dim),
+            n_particles: md.n_particles,
+            packing_fraction: md.packing_fraction,
+            alpha,
+            trajectories: md.trajectories,
+            finished: done.iter().filter(|r| r.alpha == alpha).count(),
+            summary: None,
+        }
+    }
+}
+
+/// The sweep's table: one line per point and alpha.
+fn print_sweep_table(rows: &[SweepRow]) {
+    println!(
+        "{:<24} {:>7} {:>9} {:>20} {:>10} {:>14} {:>9} {:>9}",
+        "point",
+        "alpha",
+        "traj",
+        "T/T_Haff at end",
+        "max|dev|",
+        "rho_rms/ideal",
+        "left HCS",
+        "cpu s"
+    );
+    for r in rows {
+        let Some(s) = &r.summary else {
+            println!(
+                "{:<24} {:>7.4} {:>4}/{:<4} (not all trajectories finished yet: `haff run --resume` runs the rest)",
+                r.point, r.alpha, r.finished, r.trajectories
+            );
+            continue;
+        };
+        let error_bar = s
+            .stderr_temperature_over_haff
+            .map_or("n/a".to_string(), |e| format!("{e:.5}"));
+        println!(
+            "{:<24} {:>7.4} {:>9} {:>11.5} +- {:<7} {:>9.2e} {:>14} {:>9} {:>9.1}",
+            r.point,
+            r.alpha,
+            s.trajectories,
+            s.mean_temperature_over_haff,
+            error_bar,
+            s.max_haff_deviation,
+            s.max_density_rms_over_ideal
+                .map_or("-".to_string(), |v| format!("{v:.2}")),
+            s.left_hcs.map_or("n/a", |l| if l { "yes" } else { "no" }),
+            s.cpu_seconds
+        );
+    }
+    println!("(D* per point: haff-analyze on the output folder; HCS warnings in each point's summary.json)");
 }
 
 /// The next sampling target and the end of the run, as engine stop conditions.
@@ -810,7 +1067,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         alpha: job.alpha,
         trajectory: job.trajectory,
         file: path,
-        outcome: outcome.name(),
+        outcome: outcome.name().to_string(),
         outcome_message: outcome.message().map(str::to_string),
         samples,
         collisions: sim.collisions(),
@@ -839,7 +1096,7 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
     let count = mine.len().max(1) as f64;
     let mut outcomes = std::collections::BTreeMap::new();
     for r in &mine {
-        *outcomes.entry(r.outcome).or_insert(0) += 1;
+        *outcomes.entry(r.outcome.clone()).or_insert(0) += 1;
     }
     let mut notes = Vec::new();
     let stderr = if se_ratio.is_finite() {
@@ -858,7 +1115,10 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
              (see non_finite_haff_ratios per trajectory)"
         ));
     }
-    if let Some((&name, _)) = outcomes.iter().find(|(&name, _)| name != "completed") {
+    if let Some((name, _)) = outcomes
+        .iter()
+        .find(|(name, _)| name.as_str() != "completed")
+    {
         notes.push(format!(
             "not every trajectory completed (first other outcome: {name}); the means include \
              the stopped ones up to their stop"
@@ -1055,7 +1315,7 @@ fn print_summary(md: &MdScene, summaries: &[AlphaSummary]) {
         let others: Vec<String> = s
             .outcomes
             .iter()
-            .filter(|(&name, _)| name != "completed")
+            .filter(|(name, _)| name.as_str() != "completed")
             .map(|(name, count)| format!("{count} {name}"))
             .collect();
         if !others.is_empty() {
@@ -1063,7 +1323,7 @@ fn print_summary(md: &MdScene, summaries: &[AlphaSummary]) {
                 "        not completed: {} of {} trajectories ({})",
                 s.outcomes
                     .iter()
-                    .filter(|(&name, _)| name != "completed")
+                    .filter(|(name, _)| name.as_str() != "completed")
                     .map(|(_, c)| c)
                     .sum::<usize>(),
                 s.trajectories,

@@ -5,27 +5,57 @@ use std::path::{Path, PathBuf};
 use crate::bail;
 use crate::error::{Context, Result};
 
-/// Files a run writes into its output directory: HDF5 (H5MD) files and the run summary.
+/// Files a run writes into its output directory and its point folders: HDF5 (H5MD) files,
+/// their checkpoints and unfinished files, the summaries and the manifest.
 fn is_run_file(path: &Path) -> bool {
     path.is_file()
-        && matches!(
+        && (matches!(
             path.extension().and_then(|e| e.to_str()),
-            Some("h5") | Some("h5md")
-        )
-        || path.file_name().and_then(|n| n.to_str()) == Some(SUMMARY_FILE)
+            Some("h5") | Some("h5md") | Some("ckpt") | Some("partial")
+        ) || matches!(
+            path.file_name().and_then(|n| n.to_str()),
+            Some(SUMMARY_FILE)
+                | Some(crate::manifest::MANIFEST_FILE)
+                | Some(crate::md_run::SWEEP_SUMMARY_FILE)
+        ))
 }
 
 /// Name of the run summary a run writes beside its HDF5 files.
 pub const SUMMARY_FILE: &str = "summary.json";
 
+/// Run files in `dir` and in its subfolders (a sweep's point folders), and the result
+/// records of the run's results folder.
 fn run_files(dir: &Path) -> Vec<PathBuf> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| is_run_file(p))
-        .collect();
+    fn scan(dir: &Path, depth: usize, files: &mut Vec<PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for path in entries.filter_map(|e| e.ok().map(|e| e.path())) {
+            let in_results =
+                path.file_name().and_then(|n| n.to_str()) == Some(crate::md_run::RESULTS_DIR);
+            if in_results {
+                collect_all(&path, files);
+            } else if path.is_dir() && depth > 0 {
+                scan(&path, depth - 1, files);
+            } else if is_run_file(&path) {
+                files.push(path);
+            }
+        }
+    }
+    fn collect_all(dir: &Path, files: &mut Vec<PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for path in entries.filter_map(|e| e.ok().map(|e| e.path())) {
+            if path.is_dir() {
+                collect_all(&path, files);
+            } else {
+                files.push(path);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    scan(dir, 1, &mut files);
     files.sort();
     files
 }
