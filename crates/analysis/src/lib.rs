@@ -38,6 +38,7 @@ pub mod report;
 pub mod sine;
 pub mod slope;
 pub mod stats;
+pub mod sweep;
 
 pub use analysis::{analyse, Report, Settings, TargetError, SCHEMA};
 pub use error::{AnalysisError, Result};

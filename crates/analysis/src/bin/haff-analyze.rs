@@ -10,7 +10,7 @@ use clap::{Parser, ValueEnum};
 use haff_analysis::analysis::{Settings, TargetError};
 use haff_analysis::homogeneity::HomogeneityRule;
 use haff_analysis::plateau::PlateauRule;
-use haff_analysis::report;
+use haff_analysis::{report, sweep};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum Format {
@@ -27,6 +27,12 @@ enum Format {
 /// grouped by alpha (the trajectories of one scene); DSMC files by method and alpha. Files of
 /// different kinds, dimensions or scenes cannot be mixed. CPU times are taken from the
 /// summary.json beside the files.
+///
+/// A sweep's output folder (OUT/manifest.json and one subfolder per sweep point, no *.h5 of
+/// its own) is analysed point by point: one row per (point, alpha) with D* = D/D0_E (E 46),
+/// its standard error, the dilute first-Sonine D*(alpha) (E 31), their ratio, the homogeneity
+/// verdicts, the trajectories and the CPU seconds (from the manifest, else summary.json). A
+/// point that cannot be analysed is reported as a failed row.
 #[derive(Debug, Parser)]
 #[command(name = "haff-analyze", version)]
 struct Args {
@@ -101,6 +107,53 @@ fn main() -> std::process::ExitCode {
     }
 }
 
+/// Writes the output to the file or standard output.
+fn emit(args: &Args, text: &str) -> Result<()> {
+    match &args.output {
+        Some(path) => std::fs::write(path, text)
+            .with_context(|| format!("cannot write {}", path.display()))?,
+        None => {
+            let mut out = std::io::stdout().lock();
+            // A closed pipe (e.g. `| head`) is not an error worth reporting.
+            if let Err(e) = out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+                if e.kind() != std::io::ErrorKind::BrokenPipe {
+                    return Err(e).context("cannot write to standard output");
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The per-point analysis of a sweep folder. Exits non-zero if any point failed (after
+/// writing the report, which holds the failed rows).
+fn run_sweep(dir: &std::path::Path, settings: &Settings, args: &Args) -> Result<()> {
+    let report = sweep::analyse_sweep(dir, settings)?;
+    let text = match args.format {
+        Format::Table => sweep::to_table(&report),
+        Format::Json => sweep::to_json(&report).context("cannot format the report as JSON")?,
+        Format::Csv => sweep::to_csv(&report),
+    };
+    emit(args, &text)?;
+    if matches!(args.format, Format::Json | Format::Csv) || args.output.is_some() {
+        for row in &report.rows {
+            for n in &row.notes {
+                match row.alpha {
+                    Some(a) => eprintln!("haff-analyze: {} alpha = {a}: {n}", row.point),
+                    None => eprintln!("haff-analyze: {}: {n}", row.point),
+                }
+            }
+        }
+    }
+    if report.failed_points > 0 {
+        anyhow::bail!(
+            "{} of the sweep's point(s) could not be analysed (rows with status failed)",
+            report.failed_points
+        );
+    }
+    Ok(())
+}
+
 fn run() -> Result<()> {
     let args = Args::parse();
     let settings = Settings {
@@ -120,25 +173,18 @@ fn run() -> Result<()> {
         sine_snr: args.sine_snr,
         target_error: args.target_error.as_deref().map(parse_target).transpose()?,
     };
+    if let [dir] = args.inputs.as_slice() {
+        if sweep::is_sweep_dir(dir) {
+            return run_sweep(dir, &settings, &args);
+        }
+    }
     let report = haff_analysis::analyse_paths(&args.inputs, &settings)?;
     let text = match args.format {
         Format::Table => report::to_table(&report),
         Format::Json => report::to_json(&report).context("cannot format the report as JSON")?,
         Format::Csv => report::to_csv(&report),
     };
-    match &args.output {
-        Some(path) => std::fs::write(path, text)
-            .with_context(|| format!("cannot write {}", path.display()))?,
-        None => {
-            let mut out = std::io::stdout().lock();
-            // A closed pipe (e.g. `| head`) is not an error worth reporting.
-            if let Err(e) = out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
-                if e.kind() != std::io::ErrorKind::BrokenPipe {
-                    return Err(e).context("cannot write to standard output");
-                }
-            }
-        }
-    }
+    emit(&args, &text)?;
     if matches!(args.format, Format::Json | Format::Csv) || args.output.is_some() {
         for g in &report.groups {
             if let Some(v) = &g.hcs {
