@@ -21,6 +21,13 @@ and the check of its own theory curves against the theory values the JSON carrie
 - md_haff.png               MD T(t)/T_Haff(t) against t nu0(0) (Haff's law (E 9), (E 14))
 - md_homogeneity.png        MD density-rms and flow-energy ratios to their ideal-gas values
 - cost_error.png            standard error of D* against CPU cost, with the 1/sqrt(cost) law
+- dstar_phi.png             from a sweep's JSON (haff-analyze on a sweep folder, schema
+                            "haff-analyze-sweep/1"): D*/D*(alpha) against the packing fraction
+                            per alpha, disks and spheres panels, D* = D/D0_E (E 46), D*(alpha)
+                            the dilute first Sonine (E 31); the Enskog line (= 1); open markers:
+                            point flagged inhomogeneous or without a plateau. At alpha = 1 the
+                            published elastic D/D_E of ELASTIC_D_OVER_DE are drawn where that
+                            table holds values (see its comment).
 
 Needs numpy, h5py and matplotlib (scripts/requirements.txt); uses the Agg backend. Exits
 non-zero if an input is not an analysis JSON or if its theory values disagree with the
@@ -41,6 +48,21 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 SCHEMA = "haff-analyze/2"
+SWEEP_SCHEMA = "haff-analyze-sweep/1"
+
+# Published elastic hard-disk / hard-sphere self-diffusion, D/D_E (D_E: Enskog's D0/g_e), as
+# (packing fraction, D/D_E) per dimension, for the alpha = 1 comparison of dstar_phi.
+# Source meant: B. J. Alder, D. M. Gass and T. E. Wainwright, "Studies in molecular dynamics.
+# VIII. The transport coefficients for a hard-sphere fluid", J. Chem. Phys. 53, 3813 (1970),
+# their D/D_E for spheres (and disks). The exact tabulated numbers were not available when this
+# figure was written (no copy of the table could be consulted); rather than transcribe values
+# from memory, the table is left empty and the figure says so. Fill it from AGW's table
+# (citing table and row) to draw the points; see docs/dstar_alpha_phi.md.
+ELASTIC_D_OVER_DE = {
+    2: [],
+    3: [],
+}
+ELASTIC_SOURCE = "Alder, Gass & Wainwright, J. Chem. Phys. 53, 3813 (1970)"
 # Relative tolerance of the theory check (the formulas are the same closed expressions).
 THEORY_RTOL = 1e-9
 
@@ -90,8 +112,10 @@ def fail(message):
 
 
 def load(paths):
-    """Returns a list of (path, group index, group) over all inputs."""
+    """Returns (groups, sweeps): a list of (path, group index, group) over the plain analysis
+    inputs, and a list of (path, report) of the sweep inputs."""
     groups = []
+    sweeps = []
     seen = set()
     for path in paths:
         if os.path.abspath(path) in seen:
@@ -103,11 +127,103 @@ def load(paths):
                 report = json.load(f)
         except (OSError, json.JSONDecodeError) as e:
             fail(f"{path}: cannot read an analysis JSON: {e}")
+        if isinstance(report, dict) and report.get("schema") == SWEEP_SCHEMA:
+            sweeps.append((os.path.abspath(path), report))
+            continue
         if not isinstance(report, dict) or report.get("schema") != SCHEMA:
-            fail(f"{path}: not a haff-analyze JSON (schema {report.get('schema') if isinstance(report, dict) else None!r}, expected {SCHEMA!r})")
+            fail(f"{path}: not a haff-analyze JSON (schema {report.get('schema') if isinstance(report, dict) else None!r}, expected {SCHEMA!r} or {SWEEP_SCHEMA!r})")
         for i, g in enumerate(report.get("groups", [])):
             groups.append((os.path.abspath(path), i, g))
-    return groups
+    return groups, sweeps
+
+
+def check_sweep_theory(sweeps):
+    """Compares the script's first-Sonine D*(alpha) (E 31) with each sweep row's value."""
+    worst, checked = 0.0, 0
+    for path, report in sweeps:
+        for i, row in enumerate(report.get("rows", [])):
+            if row.get("theory_d_star") is None:
+                continue
+            mine = float(d_star_first_sonine(row["alpha"], row["dim"]))
+            rel = abs(mine / row["theory_d_star"] - 1.0)
+            worst = max(worst, rel)
+            checked += 1
+            if rel > THEORY_RTOL:
+                fail(f"{path}: rows[{i}] ({row['point']}, alpha {row['alpha']}): theory_d_star = "
+                     f"{row['theory_d_star']!r} in the JSON, {mine!r} from (E 31) here")
+    return checked, worst
+
+
+def alphas_at(sel, n):
+    """The sorted alphas of the rows of N = n."""
+    return sorted({r["alpha"] for _, _, r in sel if r["n_particles"] == n})
+
+
+def fig_dstar_phi(sweeps):
+    """D*(phi)/D*(alpha) per alpha, disks and spheres panels, against the Enskog line."""
+    rows = [(path, i, r) for path, report in sweeps for i, r in enumerate(report.get("rows", []))]
+    measured = [(p, i, r) for p, i, r in rows if r.get("status") == "measured" and r.get("ratio") is not None and math.isfinite(r["ratio"])]
+    if not measured:
+        return None, "no sweep input with measured rows (haff-analyze on a sweep folder, --format json)"
+    dims = sorted({r["dim"] for _, _, r in measured})
+    fig, axes = plt.subplots(1, len(dims), figsize=(6.0 * len(dims), 4.6), squeeze=False)
+    series, notes = [], []
+    alphas = sorted({r["alpha"] for _, _, r in measured})
+    colours = {a: plt.cm.viridis(k / max(1, len(alphas) - 1)) for k, a in enumerate(alphas)}
+    for ax, dim in zip(axes[0], dims):
+        sel = [(p, i, r) for p, i, r in measured if r["dim"] == dim]
+        sizes = sorted({r["n_particles"] for _, _, r in sel})
+        # The N with most rows is the study's main one; others are finite-size checks.
+        main_n = max(sizes, key=lambda n: sum(1 for _, _, r in sel if r["n_particles"] == n))
+        shapes = iter(["s", "^", "v", "D", "P", "X"])
+        marker_of = {n: ("o" if n == main_n else next(shapes, "x")) for n in sizes}
+        for n in sizes:
+            for a in alphas:
+                pts = sorted([(r["packing_fraction"], p, i, r) for p, i, r in sel
+                              if r["n_particles"] == n and r["alpha"] == a], key=lambda t: t[0])
+                if not pts:
+                    continue
+                x = np.array([t[0] for t in pts])
+                y = np.array([t[3]["ratio"] for t in pts])
+                e = np.array([t[3]["ratio_std_error"] or 0.0 for t in pts])
+                clear = np.array([bool(t[3].get("homogeneous")) and bool(t[3].get("plateau_found")) for t in pts])
+                c = colours[a]
+                m = marker_of[n]
+                # One legend entry per alpha (main N) and one per finite-size N (same colours).
+                if n == main_n:
+                    label = f"alpha = {a:g}"
+                else:
+                    label = f"N = {n} (colours as alpha)" if a == alphas_at(sel, n)[0] else None
+                ax.errorbar(x, y, yerr=e, fmt="none", ecolor=c, capsize=2, lw=0.8)
+                ax.plot(x, y, "-" if n == main_n else ":", color=c, lw=0.8)
+                ax.plot(x[clear], y[clear], m, color=c, ms=6 if n == main_n else 5, label=label)
+                ax.plot(x[~clear], y[~clear], m, mfc="none", mec=c, ms=6 if n == main_n else 5)
+                series.append({"dim": dim, "n_particles": n, "alpha": a, "packing_fraction": x.tolist(),
+                               "ratio": y.tolist(), "ratio_std_error": e.tolist(), "clear": clear.tolist(),
+                               "source": {"source": "sweep", "json": pts[0][1],
+                                          "rows": [t[2] for t in pts],
+                                          "fields": {"x": "packing_fraction", "y": "ratio",
+                                                     "err": "ratio_std_error"}}})
+        ax.axhline(1.0, color="k", lw=1.0, ls="--", label="Enskog: D = D0_E D*(alpha)")
+        ref_pts = ELASTIC_D_OVER_DE.get(dim, [])
+        if ref_pts:
+            ax.plot([p for p, _ in ref_pts], [v for _, v in ref_pts], "k*", ms=9,
+                    label=f"elastic D/D_E, {ELASTIC_SOURCE}")
+        else:
+            notes.append(f"d = {dim}: no tabulated elastic D/D_E in ELASTIC_D_OVER_DE; not drawn")
+            ax.text(0.98, 0.02, "elastic D/D_E of AGW (1970): not drawn, no table at hand",
+                    transform=ax.transAxes, ha="right", va="bottom", fontsize=7)
+        ax.set_xscale("log")
+        ax.set_xlabel("packing fraction phi")
+        ax.set_ylabel("D* / D*(alpha)   [D* = D/D0_E (E 46); D*(alpha): (E 31)]")
+        ax.set_title(f"{'disks' if dim == 2 else 'spheres'} (d = {dim}), N = {main_n}; open: flagged or no plateau",
+                     fontsize=9)
+        ax.legend(fontsize=7)
+    unmeasured = [r for _, _, r in rows if r.get("status") != "measured"]
+    if unmeasured:
+        notes.append(f"{len(unmeasured)} row(s) not measured or failed: "
+                     + ", ".join(f"{r['point']} alpha {r.get('alpha')}" for r in unmeasured))
+    return (fig, series, notes), None
 
 
 def check_theory(groups):
@@ -434,12 +550,15 @@ def main():
                              "the first input holding it; the paper's are 0.6,0.7,0.8,0.9,0.99)")
     args = parser.parse_args()
 
-    groups = load(args.inputs)
+    groups, sweeps = load(args.inputs)
     try:
         fig2_alphas = None if args.fig2_alpha is None else [float(a) for a in args.fig2_alpha.split(",")]
     except ValueError:
         fail(f"--fig2-alpha {args.fig2_alpha}: allowed: comma-separated numbers, e.g. 0.6,0.7,0.8,0.9,0.99")
     theory_check = check_theory(groups)
+    sweep_checked, sweep_worst = check_sweep_theory(sweeps)
+    theory_check["checked"] += sweep_checked
+    theory_check["max_relative_difference"] = max(theory_check["max_relative_difference"], sweep_worst)
     os.makedirs(args.out, exist_ok=True)
 
     makers = {
@@ -455,6 +574,10 @@ def main():
         "md_homogeneity": lambda: fig_md_homogeneity(groups),
         "cost_error": lambda: fig_cost(groups),
     }
+    # The sweep figure is made (or skipped with its reason) only when a sweep JSON is given:
+    # plain analysis inputs never hold it.
+    if sweeps:
+        makers["dstar_phi"] = lambda: fig_dstar_phi(sweeps)
     plotted = {"inputs": [os.path.abspath(p) for p in args.inputs], "theory_check": theory_check,
                "figures": {}, "skipped": {}}
     for name, make in makers.items():
