@@ -10,12 +10,14 @@ use std::fs::{File, OpenOptions};
 use std::io::{Read, Write};
 use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::bail;
-use crate::error::{Context, Result};
+use crate::error::{Context, Result, SceneError};
 use crate::tasks::TaskInfo;
 
 /// The manifest's file name in the output directory.
@@ -95,14 +97,74 @@ impl Manifest {
     /// Adds (or replaces) the record of `name` in `out_dir`'s manifest: under the lock, the
     /// manifest is re-read, updated and replaced atomically.
     pub fn record(out_dir: &Path, name: &str, record: TaskRecord) -> Result<()> {
+        Manifest::record_many(out_dir, vec![(name.to_string(), record)])
+    }
+
+    /// Adds (or replaces) several records at once, under one lock and one rewrite.
+    pub fn record_many(out_dir: &Path, records: Vec<(String, TaskRecord)>) -> Result<()> {
+        if records.is_empty() {
+            return Ok(());
+        }
         let _lock = DirLock::acquire(out_dir)?;
         let mut manifest = Manifest::load(out_dir)?.unwrap_or_else(|| Manifest {
             format: MANIFEST_FORMAT.to_string(),
             tasks: BTreeMap::new(),
         });
-        manifest.tasks.insert(name.to_string(), record);
+        manifest.tasks.extend(records);
         let text = serde_json::to_string_pretty(&manifest)? + "\n";
         write_atomically(&out_dir.join(MANIFEST_FILE), text.as_bytes())
+    }
+}
+
+/// Shortest interval between two manifest rewrites of one run: a sweep of many short tasks
+/// would otherwise rewrite a manifest of every task after each one (quadratic in the tasks).
+pub const MANIFEST_FLUSH_INTERVAL: Duration = Duration::from_secs(2);
+
+/// Collects the records of a run's finished tasks and writes them to the manifest at most
+/// every [`MANIFEST_FLUSH_INTERVAL`] and at [`ManifestRecorder::flush`]. A task killed
+/// between its record and the next flush is still known complete: its result record (written
+/// atomically beside the file, with the file's checksum) is what `--resume` verifies; the
+/// resumed run adds it to the manifest.
+pub struct ManifestRecorder {
+    out_dir: PathBuf,
+    pending: Mutex<(Vec<(String, TaskRecord)>, Instant)>,
+}
+
+impl ManifestRecorder {
+    /// A recorder for `out_dir`'s manifest.
+    pub fn new(out_dir: &Path) -> ManifestRecorder {
+        ManifestRecorder {
+            out_dir: out_dir.to_path_buf(),
+            pending: Mutex::new((Vec::new(), Instant::now())),
+        }
+    }
+
+    /// Adds a record; rewrites the manifest if the last rewrite is old enough.
+    pub fn record(&self, name: &str, record: TaskRecord) -> Result<()> {
+        let batch = {
+            let mut guard = self.pending.lock().map_err(|_| {
+                SceneError::Message("the manifest recorder's lock is poisoned".into())
+            })?;
+            guard.0.push((name.to_string(), record));
+            if guard.1.elapsed() < MANIFEST_FLUSH_INTERVAL {
+                return Ok(());
+            }
+            guard.1 = Instant::now();
+            std::mem::take(&mut guard.0)
+        };
+        Manifest::record_many(&self.out_dir, batch)
+    }
+
+    /// Writes every pending record.
+    pub fn flush(&self) -> Result<()> {
+        let batch = {
+            let mut guard = self.pending.lock().map_err(|_| {
+                SceneError::Message("the manifest recorder's lock is poisoned".into())
+            })?;
+            guard.1 = Instant::now();
+            std::mem::take(&mut guard.0)
+        };
+        Manifest::record_many(&self.out_dir, batch)
     }
 }
 

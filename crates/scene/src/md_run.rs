@@ -39,7 +39,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::manifest::{sha256_file, write_atomically, Manifest, TaskRecord};
+use crate::manifest::{sha256_file, write_atomically, Manifest, ManifestRecorder, TaskRecord};
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
@@ -242,26 +242,25 @@ fn run_dim<V: Vector>(
     let all_tasks = task_list(scene)?;
     let selected = select(&all_tasks, options.tasks.as_deref())?;
     let manifest = Manifest::load(out_dir)?;
-    // Tasks an earlier run finished (with `resume`): their results come from the results
-    // folder; anything not verified runs again.
+    let recorder = ManifestRecorder::new(out_dir);
+    // Tasks an earlier run finished (with `resume`): verified by their result records (the
+    // file's checksum and the task's spec); anything not verified runs again.
     let mut todo: Vec<TaskInfo> = Vec::new();
     let mut skipped = 0usize;
     for task in selected {
-        let complete = options.resume
-            && manifest
-                .as_ref()
-                .is_some_and(|m| m.is_complete(out_dir, &task));
-        if complete {
-            match load_result(out_dir, &task) {
-                Ok(_) => {
+        if options.resume {
+            match verified_result(out_dir, &task) {
+                Ok(Some(record)) => {
                     skipped += 1;
+                    let known = manifest.as_ref().and_then(|m| m.tasks.get(&task.name));
+                    if known != Some(&record.record) {
+                        // Finished but not yet in the manifest (killed before its flush).
+                        recorder.record(&task.name, record.record)?;
+                    }
                     continue;
                 }
-                Err(err) => eprintln!(
-                    "haff: warning: task {} is in the manifest but its result record is \
-                     unusable ({err}); running it again",
-                    task.name
-                ),
+                Ok(None) => {}
+                Err(err) => eprintln!("haff: warning: task {}: {err}; running it again", task.name),
             }
         }
         todo.push(task);
@@ -288,7 +287,13 @@ fn run_dim<V: Vector>(
             if cancelled.load(Ordering::Relaxed) {
                 bail!("cancelled after an earlier trajectory failed");
             }
-            let result = run_task::<V>(&points[task.point_index].scene, task, out_dir, &progress);
+            let result = run_task::<V>(
+                &points[task.point_index].scene,
+                task,
+                out_dir,
+                &progress,
+                &recorder,
+            );
             // A failure (not a typed stop, which is an outcome) ends the run: the others
             // need not finish.
             if result.is_err() {
@@ -298,12 +303,15 @@ fn run_dim<V: Vector>(
         })
         .collect();
     progress.finish();
+    recorder.flush()?;
     // The first error in task order (deterministic), after every task has ended.
     let results: Vec<TrajectoryResult> = results.into_iter().collect::<Result<_>>()?;
 
     // Summaries of every point whose tasks are all finished, by this run or recorded ones
-    // (other processes of a cluster array may have finished some).
-    let manifest = Manifest::load(out_dir)?;
+    // (other processes of a cluster array may have finished some): their result records,
+    // for files that exist with the recorded size (checksums were verified when tasks were
+    // skipped; re-hashing every file of a large sweep at every end would cost more than
+    // the tasks).
     let mut rows: Vec<SweepRow> = Vec::new();
     let mut plain_summaries = None;
     for (point_index, point) in points.iter().enumerate() {
@@ -322,10 +330,14 @@ fn run_dim<V: Vector>(
                 .map(|i| results[i].clone());
             let result = match fresh {
                 Some(r) => Some(r),
-                None => manifest
-                    .as_ref()
-                    .filter(|m| m.is_complete(out_dir, task))
-                    .and_then(|_| load_result(out_dir, task).ok()),
+                None => load_record(out_dir, task)
+                    .ok()
+                    .filter(|r| {
+                        r.record.spec == task.spec
+                            && std::fs::metadata(out_dir.join(&task.file))
+                                .is_ok_and(|m| m.len() == r.record.bytes)
+                    })
+                    .map(|r| r.result),
             };
             if let Some(r) = result {
                 point_results.push(r);
@@ -423,12 +435,47 @@ fn result_path(out_dir: &Path, task: &TaskInfo) -> PathBuf {
         .join(format!("{}.json", task.name))
 }
 
-fn load_result(out_dir: &Path, task: &TaskInfo) -> Result<TrajectoryResult> {
+/// A finished task's record: the manifest entry (with the file's checksum) and the result.
+#[derive(Serialize, Deserialize)]
+struct ResultRecord {
+    record: TaskRecord,
+    result: TrajectoryResult,
+}
+
+fn load_record(out_dir: &Path, task: &TaskInfo) -> Result<ResultRecord> {
     let path = result_path(out_dir, task);
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read {}", path.display()))?;
     serde_json::from_str(&text)
         .with_context(|| format!("{} is not a result record", path.display()))
+}
+
+/// The record of `task` if it finished: a result record with the task's spec whose file
+/// exists and matches the recorded checksum. `None` when the task has no record (never
+/// finished); an error says why an existing record does not verify.
+fn verified_result(out_dir: &Path, task: &TaskInfo) -> Result<Option<ResultRecord>> {
+    if !result_path(out_dir, task).exists() {
+        return Ok(None);
+    }
+    let record = load_record(out_dir, task)?;
+    if record.record.spec != task.spec {
+        bail!(
+            "its result record is of another spec ({}, now {}): the config changed what the \
+             task runs",
+            record.record.spec,
+            task.spec
+        );
+    }
+    let file = out_dir.join(&task.file);
+    let sum = sha256_file(&file)?;
+    if sum != record.record.sha256 {
+        bail!(
+            "{} does not match its recorded checksum (sha256 {sum}, recorded {})",
+            file.display(),
+            record.record.sha256
+        );
+    }
+    Ok(Some(record))
 }
 
 /// Runs one task and records it: the result record, then the manifest entry (the file's
@@ -438,6 +485,7 @@ fn run_task<V: Vector>(
     task: &TaskInfo,
     out_dir: &Path,
     progress: &Progress,
+    recorder: &ManifestRecorder,
 ) -> Result<TrajectoryResult> {
     let SceneBody::Md(md) = &scene.body else {
         bail!("task {}: not an MD point", task.name);
@@ -469,29 +517,31 @@ fn run_task<V: Vector>(
             run_trajectory::<V, ReferenceQueue>(scene, md, &job, out_dir, progress)
         }
     }?;
+    let bytes = std::fs::metadata(&file)
+        .with_context(|| format!("cannot read {}", file.display()))?
+        .len();
+    let record = TaskRecord {
+        file: task.file.to_string_lossy().into_owned(),
+        sha256: sha256_file(&file)?,
+        bytes,
+        outcome: result.outcome.clone(),
+        seed: task.seed.to_string(),
+        spec: task.spec.clone(),
+        collisions: result.collisions,
+        cpu_seconds: None,
+        wall_seconds: started.elapsed().as_secs_f64(),
+    };
     let record_path = result_path(out_dir, task);
     if let Some(dir) = record_path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    write_atomically(&record_path, serde_json::to_string(&result)?.as_bytes())?;
-    let bytes = std::fs::metadata(&file)
-        .with_context(|| format!("cannot read {}", file.display()))?
-        .len();
-    Manifest::record(
-        out_dir,
-        &task.name,
-        TaskRecord {
-            file: task.file.to_string_lossy().into_owned(),
-            sha256: sha256_file(&file)?,
-            bytes,
-            outcome: result.outcome.clone(),
-            seed: task.seed.to_string(),
-            spec: task.spec.clone(),
-            collisions: result.collisions,
-            cpu_seconds: None,
-            wall_seconds: started.elapsed().as_secs_f64(),
-        },
-    )?;
+    let full = ResultRecord {
+        record: record.clone(),
+        result,
+    };
+    write_atomically(&record_path, serde_json::to_string(&full)?.as_bytes())?;
+    recorder.record(&task.name, record)?;
+    let result = full.result;
     progress.task_finished(result.collisions);
     Ok(result)
 }
