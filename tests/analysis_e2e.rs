@@ -87,7 +87,7 @@ fn haff_run(dir: &Path, name: &str, config: &str) -> PathBuf {
 }
 
 const MD: &str = r#"
-format_version = 1
+format_version = 2
 kind = "md"
 seed = 2024
 [md]
@@ -96,9 +96,9 @@ n_particles = 1000
 packing_fraction = 0.001
 alpha = [0.8, 1.0]
 trajectories = 6
-equilibration_collisions_per_particle = 5
-run = { collisions_per_particle = 25 }
-sampling = { every_tau = 0.1 }
+equilibration_collisions_per_particle = 10
+run = { collisions_per_particle = 50 }
+sampling = { every_collisions_per_particle = 0.2 }
 [md.observables]
 temperature = true
 collisions = true
@@ -108,7 +108,7 @@ coarse_grid = 4
 "#;
 
 const DSMC_MSD: &str = r#"
-format_version = 1
+format_version = 2
 kind = "dsmc"
 seed = 31
 [dsmc]
@@ -117,13 +117,13 @@ method = "msd"
 alpha = [0.8, 1.0]
 n_particles = 20000
 replicas = 10
-run = { collisions_per_particle = 15 }
+run = { tau = 15 }
 sampling = { every_tau = 0.1 }
 fit_from_tau = 5
 "#;
 
 const DSMC_SINE: &str = r#"
-format_version = 1
+format_version = 2
 kind = "dsmc"
 seed = 32
 [dsmc]
@@ -132,7 +132,7 @@ method = "sine"
 alpha = 0.8
 n_particles = 200000
 replicas = 10
-run = { collisions_per_particle = 30 }
+run = { tau = 30 }
 sampling = { every_tau = 0.5 }
 fit_from_tau = 5
 sine = { length_mfp = 30, layers = 30, amplitude = 0.5 }

@@ -76,6 +76,35 @@ fn toml_files(dir: &str) -> Vec<PathBuf> {
     files
 }
 
+/// A format_version 1 file is read with its keys translated to their version 2 meaning, and
+/// `haff check` says so, key by key; a version 2 file gets no such note.
+#[test]
+fn version_1_configs_are_read_with_notes() {
+    let out = haff(&["check", "tests/configs/good/md_version_1.toml"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    for note in [
+        "note: version 1 config: md.run.collisions_per_particle = 5 read as \
+         md.run.collisions_per_particle = 10 (version 2 counts both partners of each collision)",
+        "note: version 1 config: md.equilibration_collisions_per_particle = 2 read as \
+         md.equilibration_collisions_per_particle = 4",
+        "note: version 1 config: md.sampling.every_tau = 0.5 read as \
+         md.sampling.every_collisions_per_particle = 1",
+    ] {
+        assert!(stderr.contains(note), "missing {note:?} in:\n{stderr}");
+    }
+    let out = haff(&["check", "tests/configs/good/dsmc_version_1.toml"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("dsmc.run.collisions_per_particle = 8 read as dsmc.run.tau = 8"),
+        "{stderr}"
+    );
+    let out = haff(&["check", "tests/configs/good/md_minimal.toml"]);
+    assert!(out.status.success());
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("note:"));
+}
+
 #[test]
 fn good_configs_validate() {
     let mut files = toml_files("tests/configs/good");
@@ -330,7 +359,8 @@ fn run_refuses_to_replace_an_earlier_output() {
 }
 
 /// The check's sample bound is the runner's count: for a run in collisions per particle
-/// sampled in the same measure the MD runner takes exactly `1 + run / every_tau` samples (the
+/// sampled in the same measure the MD runner takes exactly
+/// `1 + run / every_collisions_per_particle` samples (the
 /// start and every grid point, the last one at the end), and the check says `<=` that.
 #[test]
 fn check_states_the_samples_an_md_run_takes() {
@@ -344,7 +374,7 @@ fn check_states_the_samples_an_md_run_takes() {
         String::from_utf8_lossy(&check.stderr)
     );
     let stdout = String::from_utf8_lossy(&check.stdout);
-    // md_minimal: 5 collisions per particle, the default grid every 0.1.
+    // md_minimal: 10 collisions per particle, the default grid every 0.2.
     let expected = 1 + 50;
     assert!(
         stdout.contains(&format!("resources: <= {expected} samples per trajectory")),
@@ -430,16 +460,16 @@ fn memory_estimate_bounds_the_measured_peak() {
     let scenes = [
         (
             "md.toml",
-            r#"format_version = 1
+            r#"format_version = 2
 kind = "md"
 [md]
 dim = 3
 n_particles = 200000
 packing_fraction = 0.01
 alpha = 0.9
-equilibration_collisions_per_particle = 0.1
-run = { collisions_per_particle = 0.1 }
-sampling = { every_tau = 0.05 }
+equilibration_collisions_per_particle = 0.2
+run = { collisions_per_particle = 0.2 }
+sampling = { every_collisions_per_particle = 0.1 }
 observables = { msd = "all", a2 = true, homogeneity = true, coarse_grid = 32 }
 [output.trajectory]
 every_samples = 1
@@ -448,7 +478,7 @@ velocity = true
         ),
         (
             "dsmc.toml",
-            r#"format_version = 1
+            r#"format_version = 2
 kind = "dsmc"
 [dsmc]
 dim = 3
@@ -457,7 +487,7 @@ alpha = 0.8
 n_particles = 500000
 replicas = 500
 fit_from_tau = 0.2
-run = { collisions_per_particle = 0.5 }
+run = { tau = 0.5 }
 sampling = { every_tau = 0.01 }
 sine = { layers = 500 }
 "#,
@@ -491,16 +521,13 @@ sine = { layers = 500 }
     }
 }
 
-/// splitmix64: a small deterministic generator for the end-to-end fuzz cases.
+/// SplitMix64 (the one implementation, in haff-numerics, re-exported by haff-dsmc): a small
+/// deterministic generator for the end-to-end fuzz cases.
 struct SplitMix(u64);
 
 impl SplitMix {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        haff_dsmc::rng::splitmix64(&mut self.0)
     }
 
     fn below(&mut self, n: usize) -> usize {

@@ -15,7 +15,7 @@ use common::{h5_files, run_ok};
 use haff_io::h5md::H5mdReader;
 
 const MSD: &str = r#"
-format_version = 1
+format_version = 2
 kind = "dsmc"
 seed = 11
 [dsmc]
@@ -24,13 +24,13 @@ method = "msd"
 alpha = [0.9, 1.0]
 n_particles = 6000
 replicas = 4
-run = { collisions_per_particle = 6 }
+run = { tau = 6 }
 sampling = { every_tau = 0.25 }
 fit_from_tau = 2
 "#;
 
 const SINE: &str = r#"
-format_version = 1
+format_version = 2
 kind = "dsmc"
 seed = 12
 [dsmc]
@@ -40,7 +40,7 @@ alpha = 0.8
 n_particles = 8000
 replicas = 2
 bath = "maxwellian"
-run = { collisions_per_particle = 6 }
+run = { tau = 6 }
 sampling = { every_tau = 0.5 }
 fit_from_tau = 1
 sine = { length_mfp = 20, layers = 10, amplitude = 0.5 }
@@ -151,7 +151,7 @@ fn a_run_below_1e_330_keeps_every_output_finite() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path();
     let config = r#"
-format_version = 1
+format_version = 2
 kind = "dsmc"
 seed = 21
 [dsmc]
@@ -160,7 +160,7 @@ method = "msd"
 alpha = 0.01
 n_particles = 3000
 replicas = 4
-run = { collisions_per_particle = 1100 }
+run = { tau = 1100 }
 sampling = { every_tau = 20 }
 fit_from_tau = 600
 "#;
@@ -211,7 +211,7 @@ fn impossible_runs_are_refused_before_any_output() {
     let dir = tmp.path();
     let base = |alpha: &str, run: &str, sampling: &str| {
         format!(
-            "format_version = 1\nkind = \"dsmc\"\n[dsmc]\ndim = 3\nmethod = \"msd\"\n\
+            "format_version = 2\nkind = \"dsmc\"\n[dsmc]\ndim = 3\nmethod = \"msd\"\n\
              alpha = {alpha}\nn_particles = 100\nreplicas = 2\nrun = {run}\n\
              sampling = {sampling}\nfit_from_tau = 1\n"
         )
@@ -219,20 +219,12 @@ fn impossible_runs_are_refused_before_any_output() {
     for (name, text, expected) in [
         (
             "cold",
-            base(
-                "[0.5, 0.01]",
-                "{ collisions_per_particle = 2000 }",
-                "{ every_tau = 100 }",
-            ),
+            base("[0.5, 0.01]", "{ tau = 2000 }", "{ every_tau = 100 }"),
             "dsmc.run.collisions_per_particle = 2000",
         ),
         (
             "fine",
-            base(
-                "0.5",
-                "{ collisions_per_particle = 5 }",
-                "{ every_tau = 1e-300 }",
-            ),
+            base("0.5", "{ tau = 5 }", "{ every_tau = 1e-300 }"),
             "dsmc.sampling.every_tau = 1e-300",
         ),
     ] {
@@ -260,7 +252,7 @@ fn one_replica_reports_no_standard_error_instead_of_nan() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path();
     let config = r#"
-format_version = 1
+format_version = 2
 kind = "dsmc"
 seed = 3
 [dsmc]
@@ -269,7 +261,7 @@ method = "msd"
 alpha = 0.5
 n_particles = 500
 replicas = 1
-run = { collisions_per_particle = 4 }
+run = { tau = 4 }
 sampling = { every_tau = 0.5 }
 fit_from_tau = 1
 "#;

@@ -16,7 +16,7 @@ use common::{h5_files, haff, run_ok};
 use haff_io::h5md::H5mdReader;
 
 const SCENE: &str = r#"
-format_version = 1
+format_version = 2
 kind = "md"
 seed = 21
 [md]
@@ -25,9 +25,9 @@ n_particles = 600
 packing_fraction = 0.05
 alpha = [0.8, 1.0]
 trajectories = 3
-equilibration_collisions_per_particle = 3
-run = { collisions_per_particle = 4 }
-sampling = { every_tau = 0.5 }
+equilibration_collisions_per_particle = 6
+run = { collisions_per_particle = 8 }
+sampling = { every_collisions_per_particle = 1 }
 observables = { msd = "all", a2 = true }
 "#;
 
@@ -113,7 +113,8 @@ fn md_runs_are_reproducible_for_any_thread_count() {
         let c = reader
             .observable("collisions_per_particle")
             .expect("collisions");
-        assert!((c.value.last().expect("samples") - 4.0).abs() < 1e-9);
+        // run = 8 collisions per particle (2 x binary collisions / N), reached exactly.
+        assert!((c.value.last().expect("samples") - 8.0).abs() < 1e-9);
     }
 
     // Another seed, other trajectories.
@@ -162,7 +163,7 @@ fn force_replaces_an_earlier_run() {
 fn cooling_below_the_float_range_keeps_outputs_finite_and_correct() {
     let dir = tempfile::tempdir().expect("tempdir");
     let scene = r#"
-format_version = 1
+format_version = 2
 kind = "md"
 seed = 5
 [md]
@@ -171,9 +172,9 @@ n_particles = 100
 packing_fraction = 1e-3
 alpha = 0.5
 trajectories = 2
-equilibration_collisions_per_particle = 5
-run = { collisions_per_particle = 1000 }
-sampling = { every_tau = 2 }
+equilibration_collisions_per_particle = 10
+run = { collisions_per_particle = 2000 }
+sampling = { every_collisions_per_particle = 4 }
 "#;
     std::fs::write(dir.path().join("cold.toml"), scene).expect("write scene");
     let stdout = run_ok(dir.path(), &["run", "cold.toml", "--out", "out"]);
@@ -216,9 +217,11 @@ sampling = { every_tau = 2 }
         }
         let (tau_end, counted) = (*tau.value.last().expect("tau"), *c.value.last().expect("c"));
         assert!(tau.value.iter().all(|x| x.is_finite()));
+        // (E 36): tau is half the collisions each particle suffers (dilute limit, where the
+        // Enskog frequency is the counted one); collisions per particle count both partners.
         assert!(
-            (tau_end / counted - 1.0).abs() < 0.05,
-            "tau (E 36) = {tau_end} against {counted} collisions per particle"
+            (2.0 * tau_end / counted - 1.0).abs() < 0.05,
+            "tau (E 36) = {tau_end} against {counted} collisions per particle (2 tau expected)"
         );
     }
 }
@@ -226,7 +229,7 @@ sampling = { every_tau = 2 }
 /// Dense, strongly inelastic disks: without protection they collapse within a few collisions
 /// per particle.
 const COLLAPSING: &str = r#"
-format_version = 1
+format_version = 2
 kind = "md"
 seed = 9
 [md]
@@ -235,9 +238,9 @@ n_particles = 1000
 packing_fraction = 0.25
 alpha = 0.1
 trajectories = 2
-equilibration_collisions_per_particle = 2
-run = { collisions_per_particle = 50 }
-sampling = { every_tau = 0.05 }
+equilibration_collisions_per_particle = 4
+run = { collisions_per_particle = 100 }
+sampling = { every_collisions_per_particle = 0.1 }
 "#;
 
 /// Dense, strongly inelastic disks collapse: each trajectory ends `inelastic_collapse`, its
@@ -286,8 +289,10 @@ fn inelastic_collapse_is_a_typed_stop_that_keeps_the_data() {
 #[test]
 fn the_tc_model_lets_the_collapsing_scene_complete() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let scene =
-        COLLAPSING.replace("every_tau = 0.05", "every_tau = 1") + "[md.engine]\ntc = 1e-3\n";
+    let scene = COLLAPSING.replace(
+        "every_collisions_per_particle = 0.1",
+        "every_collisions_per_particle = 2",
+    ) + "[md.engine]\ntc = 1e-3\n";
     std::fs::write(dir.path().join("tc.toml"), scene).expect("write scene");
     run_ok(dir.path(), &["run", "tc.toml", "--out", "out"]);
     for file in h5_files(&dir.path().join("out")) {

@@ -689,7 +689,12 @@ fn analyse_md(alpha: f64, all: &[MdTrajectory], settings: &Settings) -> Result<G
 
     // Error against cost. The cost of excluded (stopped) runs is not counted: the points
     // are over the members used.
-    let eq = first.equilibration_collisions_per_particle * first.n_particles as f64;
+    // Binary collisions of the equilibration: the file's value is collisions per particle,
+    // 2 x binary collisions / N.
+    let eq = haff_theory::binary_collisions(
+        first.equilibration_collisions_per_particle,
+        first.n_particles as usize,
+    );
     let cpu: std::result::Result<Vec<f64>, String> = trajs
         .iter()
         .map(|t| {

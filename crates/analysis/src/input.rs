@@ -23,9 +23,10 @@
 //!   "no_progress", "resource_bound", "float_range", or "at_rest", with `outcome_message`; the
 //!   file then holds the samples up to the stop). Files written before the attribute existed have none: their outcome is
 //!   [`Outcome::Unknown`], reported in the group's notes, not an error.
-//! - `summary.json` beside the files, if present, for the CPU cost: per MD trajectory
-//!   `wall_seconds` (CPU seconds of a single-threaded job), per DSMC alpha `cpu_seconds` (never
-//!   its `wall_seconds`, which is not CPU time). When the CPU time is not known, the reason is
+//! - `summary.json` beside the files, if present, for the CPU cost: per MD trajectory and per
+//!   DSMC alpha `cpu_seconds` (real CPU time: the trajectory's thread, the DSMC process over
+//!   the alpha's run), never `wall_seconds`, which is not CPU time (summaries written before
+//!   the MD trajectories recorded `cpu_seconds` have none: their cost is counted in collisions). When the CPU time is not known, the reason is
 //!   kept ([`MdTrajectory::cpu_seconds`]) and the cost is counted in collisions.
 
 use std::collections::BTreeMap;
@@ -581,10 +582,11 @@ fn read_md(reader: &H5mdReader) -> Result<MdTrajectory> {
     })
 }
 
-/// The reduced time (E 36), `tau = (1/2) int_0^t g_e nu0(T(t')) dt'`, by the trapezoid rule
-/// in `sqrt(T)` over the samples, with nu0 of (E 35) times the contact value g_e, as the MD
-/// writer records `observables/tau`. `sqrt(T) = exp(ln T / 2)`, so a temperature below the
-/// f64 range still counts. Dimensionless.
+/// The reduced time (E 36), `tau = (1/2) int_0^t g_e nu0(T(t')) dt'`, with nu0 of (E 35) times
+/// the contact value g_e, integrated over the samples exactly as the MD writer records
+/// `observables/tau`: [`haff_theory::sqrt_temperature_integral`] between two samples (exact
+/// when T follows a Haff law (E 9) in between), from `ln T`, so a temperature below the f64
+/// range still counts. Dimensionless.
 pub fn reduced_time(
     time: &[f64],
     ln_temperature: &[f64],
@@ -597,9 +599,13 @@ pub fn reduced_time(
     let mut acc = 0.0;
     for i in 0..time.len() {
         if i > 0 {
-            let root_a = (0.5 * ln_temperature[i - 1]).exp();
-            let root_b = (0.5 * ln_temperature[i]).exp();
-            acc += 0.5 * half_nu_unit * (root_a + root_b) * (time[i] - time[i - 1]);
+            acc += half_nu_unit
+                * haff_theory::sqrt_temperature_integral(
+                    time[i - 1],
+                    ln_temperature[i - 1],
+                    time[i],
+                    ln_temperature[i],
+                );
         }
         tau.push(acc);
     }
@@ -852,7 +858,7 @@ pub fn load(paths: &[PathBuf]) -> Result<Inputs> {
             Kind::Md => {
                 let mut t = read_md(&reader)?;
                 let summary = summary_beside(file, &mut summaries);
-                t.cpu_seconds = summary_seconds(summary, "trajectories", file, "wall_seconds");
+                t.cpu_seconds = summary_seconds(summary, "trajectories", file, "cpu_seconds");
                 md.push(t);
             }
             Kind::Dsmc => {

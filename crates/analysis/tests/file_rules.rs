@@ -314,12 +314,12 @@ fn reduced_time_without_tau_is_that_of_the_md_writer() {
     let tau_end = r["groups"][0]["d_star"]["window"]["tau_end"]
         .as_f64()
         .unwrap();
-    // The trapezoid rule in t over sqrt(T) = 1/(1 + zeta0 t/2) errs per interval, relative, by
-    // f''/f h^2/12 = (zeta* dtau)^2/6 to leading order (h = dx/(1+x) = zeta* dtau on a grid equal
-    // in tau), always upwards; a factor 2 covers the higher orders. A factor g_e = 1.43 (the
-    // Boltzmann frequency of the old fallback) would be 30 % off.
-    let dtau = 20.0 / 400.0;
-    let bound = 2.0 * (zeta_star(0.8, Dim::Two) * dtau).powi(2) / 6.0;
+    // The writer's quadrature (haff_theory::sqrt_temperature_integral) is exact for a Haff law
+    // between samples, as this noise-free T is: what is left is round-off, a few ulps per
+    // interval over 400 positive terms (400 x 4 x 1.1e-16 < 2e-13; 1e-12 leaves room for the
+    // t(tau) conversion of the grid). The trapezoid rule errs by (zeta* dtau)^2/6 ~ 1e-5 per
+    // interval here, and a factor g_e = 1.43 (the Boltzmann frequency of an old fallback) by 30 %.
+    let bound = 1e-12;
     eprintln!(
         "tau at the end {tau_end}, relative error {:.2e}, bound {bound:.2e}",
         tau_end / 20.0 - 1.0

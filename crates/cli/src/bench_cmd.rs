@@ -14,7 +14,7 @@ pub struct MdBenchArgs {
     pub ns: Vec<usize>,
     /// Restitution coefficients.
     pub alphas: Vec<f64>,
-    /// Timed collisions per particle per case.
+    /// Timed collisions per particle per case (2 x binary collisions / N).
     pub collisions_per_particle: f64,
     /// Cell side override (sigma).
     pub cell_side: Option<f64>,
@@ -22,7 +22,7 @@ pub struct MdBenchArgs {
     pub tc: f64,
     /// Elastic threshold (real velocity units; 0 = off).
     pub elastic_threshold: f64,
-    /// Elastic warm-up per case, collisions per particle.
+    /// Elastic warm-up per case, collisions per particle (2 x binary collisions / N).
     pub warmup: f64,
 }
 
@@ -105,7 +105,8 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
         for &phi in &args.phis {
             for &n in &args.ns {
                 for &alpha in &args.alphas {
-                    let collisions = (args.collisions_per_particle * n as f64) as u64;
+                    let collisions =
+                        haff_theory::binary_collisions(args.collisions_per_particle, n) as u64;
                     // Each case's own peak: a cumulative peak would mix in earlier, larger cases.
                     let own_peak = reset_peak_rss();
                     let options = BenchOptions {
@@ -113,7 +114,8 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
                         queue: QueueKind::Fast,
                         tc: args.tc,
                         elastic_threshold: args.elastic_threshold,
-                        warmup: Some(args.warmup),
+                        // The engine's warm-up counts binary collisions / N.
+                        warmup: Some(0.5 * args.warmup),
                     };
                     match run_case_with(dim, n, phi, alpha, collisions, options) {
                         Ok(r) => println!(

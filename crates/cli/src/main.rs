@@ -111,8 +111,9 @@ enum BenchEngine {
         /// Restitution coefficients, comma separated.
         #[arg(long, default_value = "1,0.9")]
         alpha: String,
-        /// Collisions per particle timed in each case.
-        #[arg(long, default_value_t = 20.0)]
+        /// Collisions per particle (2 x binary collisions / N, each collision counts for both
+        /// partners) timed in each case.
+        #[arg(long, default_value_t = 40.0)]
         collisions_per_particle: f64,
         /// Cell side override (sigma); default: the engine's rule.
         #[arg(long)]
@@ -123,8 +124,8 @@ enum BenchEngine {
         /// Elastic threshold (real velocity units sqrt(T(0)/m); 0 = off).
         #[arg(long, default_value_t = 0.0)]
         elastic_threshold: f64,
-        /// Elastic warm-up before timing, collisions per particle.
-        #[arg(long, default_value_t = haff_md::bench::WARMUP_COLLISIONS_PER_PARTICLE)]
+        /// Elastic warm-up before timing, collisions per particle (2 x binary collisions / N).
+        #[arg(long, default_value_t = 2.0 * haff_md::bench::WARMUP_COLLISIONS_PER_PARTICLE)]
         warmup: f64,
     },
     /// DSMC tagged particles, on 1 and 2 threads, d = 2 and 3.
@@ -282,6 +283,10 @@ fn load_checked(
     threads: Option<usize>,
 ) -> Result<(Scene, PathBuf)> {
     let scene = load_scene(config)?;
+    // How the file was read (version 1 keys translated to their version 2 meaning).
+    for note in &scene.notes {
+        eprintln!("haff: {}: note: {note}", config.display());
+    }
     let dir = scene.output_dir(out);
     let mut problems = Vec::new();
     if let Err(v) = check_output_writable(&dir) {

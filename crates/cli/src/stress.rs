@@ -161,7 +161,7 @@ struct MdCase {
     tc: f64,
     elastic_threshold: f64,
     start: Start,
-    /// Run length, collisions per particle (total / N) after the start.
+    /// Run length after the start, collisions per particle (2 x binary collisions / N).
     collisions_per_particle: f64,
     require: Require,
     budget: Duration,
@@ -202,7 +202,8 @@ pub struct CaseReport {
     pub outcome: Outcome,
     /// Binary collisions carried out (MD) or suffered by the tagged particles (DSMC).
     pub collisions: u64,
-    /// Collisions per particle reached.
+    /// Collisions per particle reached: MD 2 x binary collisions / N, DSMC the tagged
+    /// particles' collisions / tagged particles.
     pub collisions_per_particle: f64,
     /// `ln T` at the end (T in units of T(0)).
     pub ln_temperature: Option<f64>,
@@ -326,7 +327,7 @@ fn md_cases(quick: bool) -> Vec<MdCase> {
         tc: 0.0,
         elastic_threshold: 0.0,
         start: Start::Protocol(5.0),
-        collisions_per_particle: 20.0,
+        collisions_per_particle: 40.0,
         require: if alpha == 1.0 {
             Require::Complete
         } else {
@@ -360,7 +361,7 @@ fn md_cases(quick: bool) -> Vec<MdCase> {
                 phi,
                 0.9,
             );
-            c.collisions_per_particle = if phi < 1e-4 { 2.0 } else { 20.0 };
+            c.collisions_per_particle = if phi < 1e-4 { 4.0 } else { 40.0 };
             if phi <= 0.1 {
                 c.require = Require::Complete;
             }
@@ -375,11 +376,11 @@ fn md_cases(quick: bool) -> Vec<MdCase> {
         for &n in ns {
             let mut c = base(format!("d={d} alpha=0.5 phi=0.01 N={n}"), dim, n, 0.01, 0.5);
             c.collisions_per_particle = if n >= 1_000_000 {
-                2.0
+                4.0
             } else if n <= 10 {
-                1000.0
+                2000.0
             } else {
-                20.0
+                40.0
             };
             cases.push(c);
         }
@@ -393,7 +394,7 @@ fn md_cases(quick: bool) -> Vec<MdCase> {
             1e-3,
             0.5,
         );
-        c.collisions_per_particle = if dim == Dim::Two { 1000.0 } else { 1500.0 };
+        c.collisions_per_particle = if dim == Dim::Two { 2000.0 } else { 3000.0 };
         c.require = Require::CompleteBelow1e300;
         cases.push(c);
         // Starts with pairs exactly at contact and grazing pairs.
@@ -423,7 +424,7 @@ fn md_cases(quick: bool) -> Vec<MdCase> {
                 phi,
                 alpha,
             );
-            c.collisions_per_particle = 50.0;
+            c.collisions_per_particle = 100.0;
             cases.push(c.clone());
             c.name = format!("{name} tc=1e-3");
             c.tc = 1e-3;
@@ -443,13 +444,13 @@ fn md_cases(quick: bool) -> Vec<MdCase> {
         0.05,
     );
     c.start = Start::ThreeInALine;
-    c.collisions_per_particle = 1e5;
+    c.collisions_per_particle = 2e5;
     cases.push(c.clone());
     c.name = "d=2 alpha=0.05 three in a line tc=1e-3".to_string();
     c.tc = 1e-3;
     // With the TC model the three keep colliding through the periodic box and T falls by
     // ~ e^-5 per collision per particle: 100 of them stay within the float range.
-    c.collisions_per_particle = 100.0;
+    c.collisions_per_particle = 200.0;
     c.require = Require::Complete;
     cases.push(c);
     cases
@@ -647,7 +648,7 @@ fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
     };
     let mut checker = Checker::default();
     checker.check(&sim, case.alpha);
-    let target = (case.collisions_per_particle * case.n as f64).round() as u64;
+    let target = haff_theory::binary_collisions(case.collisions_per_particle, case.n) as u64;
     let chunk = (target / CHECKS_PER_CASE).max(1);
     let mut outcome = Outcome::Completed;
     let mut observer = StressObserver::default();
@@ -720,7 +721,7 @@ fn md_case<V: Vector>(case: &MdCase, started: Instant) -> CaseReport {
     }
     report.outcome = outcome;
     report.collisions = sim.collisions();
-    report.collisions_per_particle = sim.collisions_per_particle();
+    report.collisions_per_particle = haff_theory::collisions_per_particle(sim.collisions(), case.n);
     report.ln_temperature = Some(ln_t).filter(|x| x.is_finite());
     report.worst = checker.worst;
     report.failures = checker.failures;

@@ -3,6 +3,9 @@
 use haff_theory::{msd_reduced, sine_decay_rate, Dim};
 
 use crate::error::DsmcError;
+use haff_numerics::stats::fit_line;
+/// The replica statistics (one implementation, in `haff-numerics`).
+pub use haff_numerics::stats::{mean_and_std_error, std_error};
 
 /// Fewest samples a fit window must hold.
 pub const MIN_FIT_POINTS: usize = 3;
@@ -19,17 +22,10 @@ pub struct Estimate {
     pub replicas: Vec<f64>,
 }
 
-/// Ordinary least-squares slope of `y` against `x` (at least two distinct `x`).
-pub fn least_squares_slope(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len() as f64;
-    let mx = x.iter().sum::<f64>() / n;
-    let my = y.iter().sum::<f64>() / n;
-    let (mut sxy, mut sxx) = (0.0, 0.0);
-    for (&a, &b) in x.iter().zip(y) {
-        sxy += (a - mx) * (b - my);
-        sxx += (a - mx) * (a - mx);
-    }
-    sxy / sxx
+/// Ordinary least-squares slope of `y` against `x` (units of y / units of x); `NaN` without
+/// two distinct `x` (the fit window guarantees them).
+fn least_squares_slope(x: &[f64], y: &[f64]) -> f64 {
+    fit_line(x, y).map_or(f64::NAN, |fit| fit.slope)
 }
 
 /// Indices of the samples with `tau >= fit_from_tau` (a relative tolerance of 1e-9 keeps a
@@ -86,34 +82,9 @@ pub fn d_star_from_sine(
 pub const NO_STD_ERROR: &str =
     "one replica: no spread between independent replicas to estimate an error from (use replicas >= 2)";
 
-/// Standard error `std / sqrt(R)` of the mean of replica values (sample standard deviation,
-/// `R - 1` in the denominator); `None` for fewer than two values.
-pub fn std_error(values: &[f64]) -> Option<f64> {
-    (values.len() >= 2).then(|| mean_and_std_error(values).1)
-}
-
-/// Mean and standard error `std / sqrt(R)` of replica values (`NaN` error for `R < 2`; see
-/// [`std_error`] for the form without `NaN`).
-pub fn mean_and_std_error(values: &[f64]) -> (f64, f64) {
-    let r = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / r;
-    if values.len() < 2 {
-        return (mean, f64::NAN);
-    }
-    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (r - 1.0);
-    (mean, (var / r).sqrt())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn slope_of_a_line_is_exact() {
-        let x = [0.0, 1.0, 2.0, 5.0];
-        let y: Vec<f64> = x.iter().map(|v| 3.0 * v - 2.0).collect();
-        assert!((least_squares_slope(&x, &y) - 3.0).abs() < 1e-14);
-    }
 
     #[test]
     fn d_star_inverts_the_theory() {
@@ -139,15 +110,5 @@ mod tests {
             d_star_from_sine(&tau, &bad, &w, k, Dim::Two, "replica 3"),
             Err(DsmcError::NonPositiveAmplitude { .. })
         ));
-    }
-
-    #[test]
-    fn standard_error() {
-        let (m, e) = mean_and_std_error(&[1.0, 2.0, 3.0, 4.0]);
-        assert_eq!(m, 2.5);
-        assert!((e - (5.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-15);
-        assert!(mean_and_std_error(&[1.0]).1.is_nan());
-        assert_eq!(std_error(&[1.0]), None);
-        assert_eq!(std_error(&[1.0, 2.0, 3.0, 4.0]), Some(e));
     }
 }

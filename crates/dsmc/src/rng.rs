@@ -13,16 +13,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 /// The generator of one particle block.
 pub type BlockRng = Xoshiro256PlusPlus;
 
-/// SplitMix64 step: advances `state` by the golden-ratio increment and returns the mixed value
-/// (Steele, Lea & Flood 2014). Used only to derive seeds.
-#[inline]
-pub fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+/// SplitMix64 step (Steele, Lea & Flood 2014), the one implementation in `haff-numerics`.
+/// Used only to derive seeds.
+pub use haff_numerics::seeding::splitmix64_next as splitmix64;
 
 /// The generator of block `block` of the run with master seed `seed` and restitution index
 /// `alpha_index`: the three keys are folded through SplitMix64 (each fold mixes the previous

@@ -3,13 +3,27 @@
 //!
 //! # Units
 //! haff works in reduced units: particle diameter `sigma = 1`, mass `m = 1`, initial
-//! temperature `T(0) = 1` (`k_B = 1`). Times in an MD config are in `sigma sqrt(m / T(0))`;
-//! "collisions per particle" is counted as the paper counts it: total collisions / N, which in
-//! the dilute limit equals the reduced time `tau` of (E 36).
+//! temperature `T(0) = 1` (`k_B = 1`). Times are in `sigma sqrt(m / T(0))`.
+//!
+//! # One meaning per word (format_version 2; docs/config.md has the table of every key)
+//! - `collisions_per_particle`: the mean number of collisions each particle suffered. In MD
+//!   `2 x (binary collisions) / N` (each collision counts for both partners); in DSMC the
+//!   tagged particles' collisions / tagged particles, an output only. Dilute limit:
+//!   `collisions_per_particle = 2 tau`.
+//! - `tau`: the reduced time of (E 36), `tau = (1/2) int nu(t') dt'`, in every engine. DSMC runs
+//!   and samples in it (`run.tau`, `sampling.every_tau`); MD measures it.
+//! - MD runs are given in `run.collisions_per_particle` or `run.time` and sampled on
+//!   `sampling.every_collisions_per_particle`, `every_time` or `log_points`.
+//!
+//! Version 1 files still load: MD's `run.collisions_per_particle`,
+//! `equilibration_collisions_per_particle`, `sampling.every_tau` (and `log_first_time` of a run
+//! in collisions) counted binary collisions / N and are doubled into the version 2 keys; DSMC's
+//! `run.collisions_per_particle` meant `tau` and becomes `run.tau`. Each translation is a line
+//! of [`Scene::notes`], which `haff check` and `haff run` print.
 //!
 //! # Layout of a scene file
 //! ```toml
-//! format_version = 1          # required; this reader knows version 1
+//! format_version = 2          # required; this reader knows versions 1 and 2
 //! kind = "md"                 # "md" or "dsmc"; the table of that name must be present
 //! seed = 20000876             # optional, default 1
 //! title = "free text"         # optional
@@ -31,23 +45,15 @@ use haff_theory::Dim;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::Deserialize;
 
-/// The config format this reader understands.
-pub const FORMAT_VERSION: u32 = 1;
+/// The config format this reader validates against; version 1 files are still read, their
+/// keys translated (module docs).
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The oldest config format still read.
+pub const OLDEST_FORMAT_VERSION: u32 = 1;
 
 /// Default seed when a scene does not set one.
 pub const DEFAULT_SEED: u64 = 1;
-
-/// The MD engine's limits, validated here so that `haff check` reports them with key paths:
-/// the largest packing fraction per dimension (0.70 disks, 0.50 spheres) and the smallest box
-/// side (three cells of side >= sigma per axis).
-pub use haff_md::params::{max_packing_fraction, MIN_BOX_SIDE};
-
-/// Side of the cubic (square) periodic box holding `n` particles of diameter 1 at packing
-/// fraction `phi`: `L^d = n v_d (1/2)^d / phi` (physics.md, Notation).
-pub fn md_box_side(dim: Dim, n: usize, phi: f64) -> f64 {
-    let d = dim.as_f64();
-    (n as f64 * dim.unit_ball_volume() * 0.5f64.powf(d) / phi).powf(1.0 / d)
-}
 
 /// The label of a restitution coefficient in output file names (`alpha_0.7000.h5`,
 /// `alpha_0.7000_traj_000.h5`): 4 decimals, as the runners format it; `-0` gets the label of
@@ -207,6 +213,11 @@ pub struct Scene {
     pub body: SceneBody,
     /// Where and what to write.
     pub output: OutputConfig,
+    /// The `format_version` of the file (1 or 2); the values above are in version 2's meaning.
+    pub format_version: u32,
+    /// Remarks on how the file was read, one line each: every version 1 key whose value was
+    /// translated to its version 2 meaning. `haff check` and `haff run` print them.
+    pub notes: Vec<String>,
 }
 
 /// The engine-specific part of a scene.
@@ -278,37 +289,51 @@ impl<'de> Deserialize<'de> for AlphaList {
     }
 }
 
-/// How long a run lasts after equilibration: exactly one of the two keys.
+/// How long a run lasts after equilibration: exactly one key. MD: `collisions_per_particle`
+/// or `time`; DSMC: `tau` or `time`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RunLength {
-    /// Run length in collisions per particle (total collisions / N, i.e. `tau` of (E 36)).
+    /// MD run length in collisions per particle: `2 x (binary collisions) / N`, the mean number
+    /// of collisions each particle suffers (dimensionless). Not a DSMC run length from version
+    /// 2 (there it is an output; version 1 DSMC files meant `tau` by it).
     pub collisions_per_particle: Option<f64>,
-    /// Run length in time, units `sigma sqrt(m/T(0))`.
+    /// DSMC run length in `tau` of (E 36) (dimensionless). Not an MD run length (MD measures
+    /// `tau`).
+    pub tau: Option<f64>,
+    /// Run length in time, units `sigma sqrt(m/T(0))` (both engines).
     pub time: Option<f64>,
 }
 
-/// When observables are sampled: exactly one grid. Default: every 0.1 collisions per particle.
+/// When observables are sampled: at most one grid. Defaults: MD every 0.2 collisions per
+/// particle ([`DEFAULT_EVERY_COLLISIONS_PER_PARTICLE`]), DSMC every 0.1 tau
+/// ([`DEFAULT_EVERY_TAU`]).
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Sampling {
-    /// A uniform grid in `tau` (collisions per particle), this far apart.
+    /// MD: a uniform grid in collisions per particle (`2 x binary collisions / N`), this far
+    /// apart.
+    pub every_collisions_per_particle: Option<f64>,
+    /// DSMC: a uniform grid in `tau` of (E 36), this far apart (version 1 MD files: binary
+    /// collisions / N, translated to `every_collisions_per_particle`).
     pub every_tau: Option<f64>,
     /// A uniform grid in time, this far apart (units `sigma sqrt(m/T(0))`).
     pub every_time: Option<f64>,
     /// This many log-spaced sampling points from `log_first_time` to the end of the run,
-    /// spaced in the run's own measure: in time if the run length is a `time`, in collisions
-    /// per particle if it is `collisions_per_particle`.
+    /// spaced in the run's own measure: time if the run length is a `time`, else collisions
+    /// per particle (MD) or `tau` (DSMC).
     pub log_points: Option<u32>,
-    /// First point of the log grid, in the run's own measure (time, or collisions per
-    /// particle); default 0.01 of the run length.
+    /// First point of the log grid, in the run's own measure (time, collisions per particle
+    /// or tau); default 0.01 of the run length.
     pub log_first_time: Option<f64>,
 }
 
 /// The resolved sampling grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SamplingGrid {
-    /// Uniform in `tau`.
+    /// MD: uniform in collisions per particle (`2 x binary collisions / N`).
+    EveryCollisionsPerParticle(f64),
+    /// DSMC: uniform in `tau` of (E 36).
     EveryTau(f64),
     /// Uniform in time.
     EveryTime(f64),
@@ -321,21 +346,50 @@ pub enum SamplingGrid {
     },
 }
 
-/// Default sampling interval in `tau`.
+/// Default DSMC sampling interval in `tau` of (E 36).
 pub const DEFAULT_EVERY_TAU: f64 = 0.1;
 
+/// Default MD sampling interval in collisions per particle: 0.2, i.e. 0.1 binary collisions
+/// per particle, the version 1 default (`every_tau = 0.1` counted binary collisions / N).
+pub const DEFAULT_EVERY_COLLISIONS_PER_PARTICLE: f64 = 0.2;
+
 impl Sampling {
-    /// The grid this table selects (call after validation).
-    pub fn grid(&self) -> SamplingGrid {
-        match (self.every_tau, self.every_time, self.log_points) {
-            (_, Some(dt), _) => SamplingGrid::EveryTime(dt),
-            (_, _, Some(points)) => SamplingGrid::Log {
+    /// The grid this table selects, `default` when it sets none (call after validation, which
+    /// leaves at most one grid key).
+    fn grid_or(&self, default: SamplingGrid) -> SamplingGrid {
+        match (
+            self.every_collisions_per_particle,
+            self.every_tau,
+            self.every_time,
+            self.log_points,
+        ) {
+            (_, _, Some(dt), _) => SamplingGrid::EveryTime(dt),
+            (_, _, _, Some(points)) => SamplingGrid::Log {
                 points,
                 first_time: self.log_first_time,
             },
-            (Some(dtau), _, _) => SamplingGrid::EveryTau(dtau),
-            (None, None, None) => SamplingGrid::EveryTau(DEFAULT_EVERY_TAU),
+            (Some(dc), _, _, _) => SamplingGrid::EveryCollisionsPerParticle(dc),
+            (None, Some(dtau), _, _) => SamplingGrid::EveryTau(dtau),
+            (None, None, None, None) => default,
         }
+    }
+
+    /// True if the table sets no grid (the engine's default applies).
+    pub fn is_default(&self) -> bool {
+        self.every_collisions_per_particle.is_none()
+            && self.every_tau.is_none()
+            && self.every_time.is_none()
+            && self.log_points.is_none()
+    }
+}
+
+impl MdScene {
+    /// The MD sampling grid (default every [`DEFAULT_EVERY_COLLISIONS_PER_PARTICLE`]).
+    pub fn sampling_grid(&self) -> SamplingGrid {
+        self.sampling
+            .grid_or(SamplingGrid::EveryCollisionsPerParticle(
+                DEFAULT_EVERY_COLLISIONS_PER_PARTICLE,
+            ))
     }
 }
 
@@ -348,7 +402,9 @@ pub struct MdScene {
     pub dim: Dim,
     /// Number of particles, `N >= 2`.
     pub n_particles: usize,
-    /// Packing (solid) fraction `phi = n v_d (sigma/2)^d`, in `(0, max_packing_fraction(dim)]`.
+    /// Packing (solid) fraction `phi = n v_d (sigma/2)^d`, in `(0, close packing)`; the MD
+    /// engine accepts up to `haff_md::params::max_packing_fraction(dim)` (0.70 disks, 0.50
+    /// spheres), checked by the scene layer.
     pub packing_fraction: f64,
     /// Restitution coefficient(s), each in `[0, 1]` (0: the normal relative velocity is lost
     /// completely; 1: elastic); the scene runs once per value. Values must differ in the 4
@@ -357,8 +413,10 @@ pub struct MdScene {
     /// Independent trajectories per alpha (default 1).
     #[serde(default = "one")]
     pub trajectories: usize,
-    /// Elastic run before alpha is switched on, in collisions per particle (default 20): the
-    /// paper's "elastic until the velocity distribution is Maxwellian".
+    /// Elastic run before alpha is switched on, in collisions per particle
+    /// (`2 x binary collisions / N`; default 40, i.e. the version 1 default of 20 binary
+    /// collisions per particle): the paper's "elastic until the velocity distribution is
+    /// Maxwellian".
     #[serde(default = "default_equilibration")]
     pub equilibration_collisions_per_particle: f64,
     /// Run length after equilibration.
@@ -389,7 +447,8 @@ pub struct MdObservables {
     /// Total momentum, d components (default false).
     #[serde(default)]
     pub momentum: bool,
-    /// Collisions per particle counted (total / N) and `tau` from (E 36) (default true).
+    /// Collisions per particle counted (`2 x binary collisions / N`) and `tau` from (E 36)
+    /// (default true).
     #[serde(default = "yes")]
     pub collisions: bool,
     /// Mean-square displacement: of `"all"` particles, of `"tagged"` ones, or `"none"` (default).
@@ -482,8 +541,11 @@ fn one() -> usize {
     1
 }
 
+/// Default MD equilibration, collisions per particle (`2 x binary collisions / N`).
+pub const DEFAULT_EQUILIBRATION_COLLISIONS_PER_PARTICLE: f64 = 40.0;
+
 fn default_equilibration() -> f64 {
-    20.0
+    DEFAULT_EQUILIBRATION_COLLISIONS_PER_PARTICLE
 }
 
 /// `[dsmc] method`.
@@ -574,6 +636,12 @@ pub enum DsmcScheme {
 }
 
 impl DsmcScene {
+    /// The DSMC sampling grid (default every [`DEFAULT_EVERY_TAU`] in tau).
+    pub fn sampling_grid(&self) -> SamplingGrid {
+        self.sampling
+            .grid_or(SamplingGrid::EveryTau(DEFAULT_EVERY_TAU))
+    }
+
     /// The stepped scheme's time step (its default if not set); `None` for the exact scheme.
     pub fn stepped_time_step(&self) -> Option<f64> {
         match self.scheme {
@@ -724,12 +792,26 @@ pub fn parse_scene(path: &Path, text: &str) -> Result<Scene, ConfigError> {
             violations: v.violations,
         });
     }
-    let body = match (file.kind, file.md, file.dsmc) {
+    let mut body = match (file.kind, file.md, file.dsmc) {
         (SceneKind::Md, Some(md), None) => SceneBody::Md(md),
         (SceneKind::Dsmc, None, Some(dsmc)) => SceneBody::Dsmc(dsmc),
         // The validator reported every other combination.
         _ => unreachable!("scene kind and tables were validated"),
     };
+    let mut notes = Vec::new();
+    if file.format_version == 1 {
+        let equilibration_given = text
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|t| {
+                t.get("md")?
+                    .as_table()?
+                    .get("equilibration_collisions_per_particle")
+                    .cloned()
+            })
+            .is_some();
+        translate_version_1(&mut body, equilibration_given, &mut notes);
+    }
     Ok(Scene {
         source_path: path.to_path_buf(),
         source_text: text.to_string(),
@@ -737,7 +819,82 @@ pub fn parse_scene(path: &Path, text: &str) -> Result<Scene, ConfigError> {
         title: file.title,
         body,
         output: file.output,
+        format_version: file.format_version,
+        notes,
     })
+}
+
+/// Rewrites a validated version 1 scene into the version 2 meanings (module docs), one note
+/// per translated value. MD: binary collisions / N -> collisions per particle (x 2) for the run
+/// length, the equilibration (given or the version 1 default of 20), the `every_tau` grid and
+/// a log grid's first point of a run in collisions. DSMC: `run.collisions_per_particle` -> `run.tau`.
+fn translate_version_1(body: &mut SceneBody, equilibration_given: bool, notes: &mut Vec<String>) {
+    const WHY: &str = "version 2 counts both partners of each collision";
+    let doubled = |notes: &mut Vec<String>, from: &str, to: &str, value: &mut f64| {
+        let old = *value;
+        *value = 2.0 * old;
+        notes.push(format!(
+            "version 1 config: {from} = {} read as {to} = {} ({WHY})",
+            format_number(old),
+            format_number(*value)
+        ));
+    };
+    match body {
+        SceneBody::Md(md) => {
+            let run_in_collisions = md.run.collisions_per_particle.is_some();
+            if let Some(c) = md.run.collisions_per_particle.as_mut() {
+                doubled(
+                    notes,
+                    "md.run.collisions_per_particle",
+                    "md.run.collisions_per_particle",
+                    c,
+                );
+            }
+            if equilibration_given {
+                doubled(
+                    notes,
+                    "md.equilibration_collisions_per_particle",
+                    "md.equilibration_collisions_per_particle",
+                    &mut md.equilibration_collisions_per_particle,
+                );
+            } else {
+                // Version 1's default was 20 binary collisions per particle: the same physics
+                // as version 2's default of 40.
+                md.equilibration_collisions_per_particle =
+                    DEFAULT_EQUILIBRATION_COLLISIONS_PER_PARTICLE;
+            }
+            if let Some(mut dtau) = md.sampling.every_tau.take() {
+                doubled(
+                    notes,
+                    "md.sampling.every_tau",
+                    "md.sampling.every_collisions_per_particle",
+                    &mut dtau,
+                );
+                md.sampling.every_collisions_per_particle = Some(dtau);
+            }
+            if run_in_collisions {
+                if let Some(first) = md.sampling.log_first_time.as_mut() {
+                    doubled(
+                        notes,
+                        "md.sampling.log_first_time",
+                        "md.sampling.log_first_time (collisions per particle)",
+                        first,
+                    );
+                }
+            }
+        }
+        SceneBody::Dsmc(dsmc) => {
+            if let Some(tau) = dsmc.run.collisions_per_particle.take() {
+                dsmc.run.tau = Some(tau);
+                notes.push(format!(
+                    "version 1 config: dsmc.run.collisions_per_particle = {} read as dsmc.run.tau \
+                     = {} (it meant tau of (E 36); version 2 calls it run.tau)",
+                    format_number(tau),
+                    format_number(tau)
+                ));
+            }
+        }
+    }
 }
 
 /// toml's messages open with "TOML parse error at line L, column C", then a source excerpt,
@@ -818,6 +975,64 @@ fn is_excerpt_line(line: &str) -> bool {
 #[derive(Default)]
 struct Validator {
     violations: Vec<Violation>,
+    /// The file's format_version (set before any table is checked).
+    version: u32,
+}
+
+/// The run-length and sampling keys an engine accepts in a format version, and why the others
+/// are refused.
+struct EngineKeys {
+    /// The two run-length keys (exactly one must be given).
+    run: [&'static str; 2],
+    /// The uniform sampling grids besides `every_time` (one key).
+    grid: &'static str,
+}
+
+impl EngineKeys {
+    fn of(kind: SceneKind, version: u32) -> EngineKeys {
+        match (kind, version) {
+            (_, 1) => EngineKeys {
+                run: ["collisions_per_particle", "time"],
+                grid: "every_tau",
+            },
+            (SceneKind::Md, _) => EngineKeys {
+                run: ["collisions_per_particle", "time"],
+                grid: "every_collisions_per_particle",
+            },
+            (SceneKind::Dsmc, _) => EngineKeys {
+                run: ["tau", "time"],
+                grid: "every_tau",
+            },
+        }
+    }
+}
+
+/// Why a key is not accepted by `table` in format `version`, and what to use instead.
+fn refused_key_reason(table: &str, key: &str, version: u32) -> String {
+    match (table, key, version) {
+        (_, "tau" | "every_collisions_per_particle", 1) => {
+            format!("not in format_version 1 (set format_version = 2 to use {key}; docs/config.md)")
+        }
+        ("md", "tau", _) => "not in MD: MD runs are given in collisions_per_particle \
+             (2 x binary collisions / N) or time; tau of (E 36) is measured by MD, not a \
+             stop condition"
+            .to_string(),
+        ("md", "every_tau", _) => "not in MD from format_version 2: use \
+             every_collisions_per_particle (2 x binary collisions / N; version 1's every_tau \
+             counted binary collisions / N, so every_tau = x there is \
+             every_collisions_per_particle = 2x), every_time or log_points; tau of (E 36) is \
+             measured by MD, not a sampling clock"
+            .to_string(),
+        ("dsmc", "collisions_per_particle", _) => "not in DSMC from format_version 2: use \
+             run.tau (version 1's dsmc.run.collisions_per_particle meant tau of (E 36)) or \
+             run.time; collisions per particle is a DSMC output \
+             (observables/tagged_collisions_per_particle)"
+            .to_string(),
+        ("dsmc", "every_collisions_per_particle", _) => "not in DSMC: use every_tau (tau of \
+             (E 36)), every_time or log_points; collisions per particle is a DSMC output"
+            .to_string(),
+        _ => format!("not in {table}"),
+    }
 }
 
 impl Validator {
@@ -838,13 +1053,19 @@ impl Validator {
     }
 
     fn check_file(&mut self, file: &SceneFile) {
-        if file.format_version != FORMAT_VERSION {
+        if !(OLDEST_FORMAT_VERSION..=FORMAT_VERSION).contains(&file.format_version) {
             self.reject(
                 "format_version",
                 file.format_version,
-                &format!("{FORMAT_VERSION} (the version this haff reads)"),
+                &format!(
+                    "{OLDEST_FORMAT_VERSION} or {FORMAT_VERSION} (the versions this haff reads; \
+                     {FORMAT_VERSION} is current)"
+                ),
             );
+            // The keys' meanings depend on the version: nothing more can be checked.
+            return;
         }
+        self.version = file.format_version;
         match file.kind {
             SceneKind::Md => {
                 if file.dsmc.is_some() {
@@ -938,52 +1159,78 @@ impl Validator {
         }
     }
 
-    fn check_run(&mut self, table: &str, run: &RunLength) {
-        match (run.collisions_per_particle, run.time) {
-            (Some(c), None) => self.positive_range(
-                &format!("{table}.run.collisions_per_particle"),
-                c,
-                None,
-                "a finite number > 0",
-            ),
-            (None, Some(t)) => {
-                self.positive_range(&format!("{table}.run.time"), t, None, "a finite number > 0")
+    fn check_run(&mut self, kind: SceneKind, run: &RunLength) {
+        let table = kind.name();
+        let keys = EngineKeys::of(kind, self.version);
+        let given = [
+            ("collisions_per_particle", run.collisions_per_particle),
+            ("tau", run.tau),
+            ("time", run.time),
+        ];
+        let mut chosen = 0;
+        for (key, value) in given {
+            let Some(value) = value else { continue };
+            if keys.run.contains(&key) {
+                chosen += 1;
+                self.positive_range(
+                    &format!("{table}.run.{key}"),
+                    value,
+                    None,
+                    "a finite number > 0",
+                );
+            } else {
+                self.reject(
+                    format!("{table}.run.{key}"),
+                    format_number(value),
+                    &refused_key_reason(table, key, self.version),
+                );
             }
-            (None, None) => self.reject(
-                format!("{table}.run"),
-                "(neither key)",
-                "exactly one of collisions_per_particle or time",
-            ),
-            (Some(_), Some(_)) => self.reject(
-                format!("{table}.run"),
-                "(both keys)",
-                "exactly one of collisions_per_particle or time",
-            ),
+        }
+        let allowed = format!("exactly one of {} or {}", keys.run[0], keys.run[1]);
+        match chosen {
+            1 => {}
+            0 if given.iter().all(|(_, v)| v.is_none()) => {
+                self.reject(format!("{table}.run"), "(neither key)", &allowed)
+            }
+            0 => {}
+            _ => self.reject(format!("{table}.run"), "(both keys)", &allowed),
         }
     }
 
-    fn check_sampling(&mut self, table: &str, s: &Sampling) {
-        let chosen = [
-            s.every_tau.is_some(),
-            s.every_time.is_some(),
-            s.log_points.is_some(),
-        ]
-        .iter()
-        .filter(|&&b| b)
-        .count();
+    fn check_sampling(&mut self, kind: SceneKind, s: &Sampling) {
+        let table = kind.name();
+        let keys = EngineKeys::of(kind, self.version);
+        let uniform = [
+            (
+                "every_collisions_per_particle",
+                s.every_collisions_per_particle,
+            ),
+            ("every_tau", s.every_tau),
+        ];
+        let mut chosen = usize::from(s.every_time.is_some()) + usize::from(s.log_points.is_some());
+        for (key, value) in uniform {
+            let Some(value) = value else { continue };
+            if key == keys.grid {
+                chosen += 1;
+                self.positive_range(
+                    &format!("{table}.sampling.{key}"),
+                    value,
+                    None,
+                    "a finite number > 0",
+                );
+            } else {
+                self.reject(
+                    format!("{table}.sampling.{key}"),
+                    format_number(value),
+                    &refused_key_reason(table, key, self.version),
+                );
+            }
+        }
         if chosen > 1 {
             self.reject(
                 format!("{table}.sampling"),
                 "(several grids)",
-                "at most one of every_tau, every_time, log_points",
-            );
-        }
-        if let Some(x) = s.every_tau {
-            self.positive_range(
-                &format!("{table}.sampling.every_tau"),
-                x,
-                None,
-                "a finite number > 0",
+                &format!("at most one of {}, every_time, log_points", keys.grid),
             );
         }
         if let Some(x) = s.every_time {
@@ -1017,30 +1264,20 @@ impl Validator {
 
     fn check_md(&mut self, md: &MdScene) {
         self.check_particles("md.n_particles", md.n_particles, 2);
-        let phi_max = max_packing_fraction(md.dim);
-        self.positive_range(
-            "md.packing_fraction",
-            md.packing_fraction,
-            Some(phi_max),
-            &format!(
-                "0 < phi <= {phi_max} for dim = {} (close packing is {:.4})",
-                u32::from(md.dim),
-                md.dim.close_packing_fraction()
-            ),
-        );
+        // The geometric bound only; the MD engine's own limits (largest packing fraction of its
+        // lattice start, smallest box) are checked by the scene layer
+        // (haff_scene::resources::check_scene), which `haff check` and `haff run` both call.
+        let close = md.dim.close_packing_fraction();
         let phi = md.packing_fraction;
-        if (2..=MAX_PARTICLES).contains(&md.n_particles) && phi > 0.0 && phi <= phi_max {
-            let side = md_box_side(md.dim, md.n_particles, phi);
-            if side < MIN_BOX_SIDE {
-                self.reject(
-                    "md.n_particles",
-                    md.n_particles,
-                    &format!(
-                        "enough particles for a periodic box side >= {MIN_BOX_SIDE} sigma at \
-                         packing fraction {phi} (this gives {side:.3} sigma)"
-                    ),
-                );
-            }
+        if !(phi.is_finite() && phi > 0.0 && phi < close) {
+            self.reject(
+                "md.packing_fraction",
+                format_number(phi),
+                &format!(
+                    "0 < phi < {close:.4} for dim = {} (close packing)",
+                    u32::from(md.dim)
+                ),
+            );
         }
         self.check_alpha("md", &md.alpha);
         if md.trajectories == 0 {
@@ -1054,8 +1291,8 @@ impl Validator {
                 "a finite number >= 0",
             );
         }
-        self.check_run("md", &md.run);
-        self.check_sampling("md", &md.sampling);
+        self.check_run(SceneKind::Md, &md.run);
+        self.check_sampling(SceneKind::Md, &md.sampling);
         let obs = &md.observables;
         match (obs.msd, obs.tagged) {
             (MsdParticles::Tagged, None) => self.reject(
@@ -1107,15 +1344,12 @@ impl Validator {
             );
         }
         if let Some(r) = eng.rescale_below {
-            let min = haff_md::params::MIN_RESCALE_BELOW;
-            if !(r >= min && r < 1.0) {
+            // The engine's smallest value is checked by the scene layer (check_scene).
+            if !(r > 0.0 && r < 1.0) {
                 self.reject(
                     "md.engine.rescale_below",
                     format_number(r),
-                    &format!(
-                        "{min:e} <= rescale_below < 1 (one rescale may change the velocity \
-                         scale by at most 1e6)"
-                    ),
+                    "0 < rescale_below < 1",
                 );
             }
         }
@@ -1145,14 +1379,19 @@ impl Validator {
                 &format!("1 <= replicas <= n_particles ({})", dsmc.n_particles),
             );
         }
-        self.check_run("dsmc", &dsmc.run);
-        self.check_sampling("dsmc", &dsmc.sampling);
-        // A run given in time is converted to tau with the engine's units by `haff check`'s
-        // resource check (crates/cli/src/resources.rs), which also counts the fit window.
+        self.check_run(SceneKind::Dsmc, &dsmc.run);
+        self.check_sampling(SceneKind::Dsmc, &dsmc.sampling);
+        // A run given in time is converted to tau with the engine's units by the scene layer's
+        // resource check (crates/scene/src/resources.rs), which also counts the fit window.
         let fit = dsmc.fit_from_tau;
-        let run_tau = dsmc.run.collisions_per_particle.unwrap_or(f64::INFINITY);
+        // The run in tau: `run.tau` (version 2) or `run.collisions_per_particle` (version 1).
+        let given_tau = match self.version {
+            1 => dsmc.run.collisions_per_particle,
+            _ => dsmc.run.tau,
+        };
+        let run_tau = given_tau.unwrap_or(f64::INFINITY);
         if !(fit.is_finite() && fit >= 0.0 && fit < run_tau) {
-            let allowed = match dsmc.run.collisions_per_particle {
+            let allowed = match given_tau {
                 Some(c) => format!(
                     "0 <= fit_from_tau < the run length in tau ({})",
                     format_number(c)
@@ -1263,7 +1502,7 @@ mod tests {
     }
 
     const MD: &str = r#"
-format_version = 1
+format_version = 2
 kind = "md"
 [md]
 dim = 2
@@ -1282,11 +1521,13 @@ run = { collisions_per_particle = 5 }
         };
         assert_eq!(md.alpha.0, vec![0.9]);
         assert_eq!(md.trajectories, 1);
-        assert_eq!(md.equilibration_collisions_per_particle, 20.0);
+        assert_eq!(md.equilibration_collisions_per_particle, 40.0);
         assert_eq!(
-            md.sampling.grid(),
-            SamplingGrid::EveryTau(DEFAULT_EVERY_TAU)
+            md.sampling_grid(),
+            SamplingGrid::EveryCollisionsPerParticle(DEFAULT_EVERY_COLLISIONS_PER_PARTICLE)
         );
+        assert_eq!(scene.format_version, 2);
+        assert!(scene.notes.is_empty());
         assert_eq!(scene.output_dir(None), Path::new("runs/test"));
         assert_eq!(
             scene.output_dir(Some(Path::new("elsewhere"))),
@@ -1330,7 +1571,7 @@ run = { collisions_per_particle = 5 }
     fn syntax_errors_get_a_reason_and_the_key_of_their_line() {
         // toml reports no reason for a file ending inside an inline table (found by the fuzz
         // test): the message must still say what is wrong, and where.
-        let text = "format_version = 1\nkind = \"md\"\n[md]\nrun = { time =";
+        let text = "format_version = 2\nkind = \"md\"\n[md]\nrun = { time =";
         let Err(ConfigError::Parse { key, message, .. }) = parse(text) else {
             panic!("expected a parse error")
         };
@@ -1404,6 +1645,141 @@ run = { collisions_per_particle = 5 }
         let good = dir.path().join("good.toml");
         std::fs::write(&good, MD).expect("write");
         assert!(load_scene(&good).is_ok());
+    }
+
+    const DSMC: &str = r#"
+format_version = 2
+kind = "dsmc"
+[dsmc]
+dim = 3
+method = "msd"
+alpha = 0.9
+run = { tau = 20 }
+"#;
+
+    /// Version 1 files keep their physics: MD's binary-collision counts are doubled into
+    /// collisions per particle, DSMC's `run.collisions_per_particle` (which meant tau) becomes
+    /// `run.tau`, and every translation is a note. The paper's fig4 run of "40" (version 1)
+    /// is 80 collisions per particle.
+    #[test]
+    fn version_1_files_are_translated_with_notes() {
+        let v1 = MD
+            .replace("format_version = 2", "format_version = 1")
+            .replace(
+                "collisions_per_particle = 5",
+                "collisions_per_particle = 40",
+            )
+            + "equilibration_collisions_per_particle = 20\nsampling = { every_tau = 0.1 }\n";
+        let scene = parse(&v1).expect("a valid version 1 file");
+        let SceneBody::Md(md) = &scene.body else {
+            panic!("md")
+        };
+        assert_eq!(scene.format_version, 1);
+        assert_eq!(md.run.collisions_per_particle, Some(80.0));
+        assert_eq!(md.equilibration_collisions_per_particle, 40.0);
+        assert_eq!(md.sampling.every_tau, None);
+        assert_eq!(
+            md.sampling_grid(),
+            SamplingGrid::EveryCollisionsPerParticle(0.2)
+        );
+        assert_eq!(scene.notes.len(), 3, "{:?}", scene.notes);
+        assert_eq!(
+            scene.notes[0],
+            "version 1 config: md.run.collisions_per_particle = 40 read as \
+             md.run.collisions_per_particle = 80 (version 2 counts both partners of each \
+             collision)"
+        );
+        assert!(scene.notes[2].contains(
+            "md.sampling.every_tau = 0.1 read as md.sampling.every_collisions_per_particle = 0.2"
+        ));
+        // The version 1 default equilibration (20 binary collisions / N) is version 2's 40.
+        let scene = parse(&MD.replace("format_version = 2", "format_version = 1")).expect("v1");
+        let SceneBody::Md(md) = &scene.body else {
+            panic!("md")
+        };
+        assert_eq!(md.equilibration_collisions_per_particle, 40.0);
+        assert_eq!(md.run.collisions_per_particle, Some(10.0));
+        // A log grid's first point of a run in collisions is in collisions too.
+        let log = MD.replace("format_version = 2", "format_version = 1")
+            + "sampling = { log_points = 10, log_first_time = 0.5 }\n";
+        let SceneBody::Md(md) = parse(&log).expect("v1").body else {
+            panic!("md")
+        };
+        assert_eq!(md.sampling.log_first_time, Some(1.0));
+        // DSMC: the key that meant tau.
+        let v1 = DSMC
+            .replace("format_version = 2", "format_version = 1")
+            .replace(
+                "run = { tau = 20 }",
+                "run = { collisions_per_particle = 20 }\nfit_from_tau = 4",
+            );
+        let scene = parse(&v1).expect("a valid version 1 DSMC file");
+        let SceneBody::Dsmc(dsmc) = &scene.body else {
+            panic!("dsmc")
+        };
+        assert_eq!(dsmc.run.tau, Some(20.0));
+        assert_eq!(dsmc.run.collisions_per_particle, None);
+        assert_eq!(
+            dsmc.sampling_grid(),
+            SamplingGrid::EveryTau(DEFAULT_EVERY_TAU)
+        );
+        assert_eq!(scene.notes.len(), 1);
+        assert!(scene.notes[0]
+            .contains("dsmc.run.collisions_per_particle = 20 read as dsmc.run.tau = 20"));
+        // A version 2 file is read as written, without notes.
+        let scene = parse(DSMC).expect("v2");
+        assert!(scene.notes.is_empty());
+    }
+
+    /// Version 2 refuses the keys whose meaning changed, naming the key and what to use.
+    #[test]
+    fn version_2_refuses_keys_of_the_other_engine() {
+        let refused = |text: &str| -> Vec<Violation> {
+            match parse(text) {
+                Err(ConfigError::Invalid { violations, .. }) => violations,
+                other => panic!("expected invalid, got {other:?}"),
+            }
+        };
+        let v = refused(&DSMC.replace(
+            "run = { tau = 20 }",
+            "run = { collisions_per_particle = 20 }",
+        ));
+        assert_eq!(v[0].key, "dsmc.run.collisions_per_particle");
+        assert!(v[0].allowed.contains("use run.tau"), "{}", v[0].allowed);
+        assert_eq!(v.len(), 1, "{v:?}");
+        let v = refused(&(MD.to_string() + "sampling = { every_tau = 0.1 }\n"));
+        assert_eq!(v[0].key, "md.sampling.every_tau");
+        assert!(
+            v[0].allowed.contains("use every_collisions_per_particle"),
+            "{}",
+            v[0].allowed
+        );
+        let v = refused(&MD.replace("collisions_per_particle = 5", "tau = 5"));
+        assert_eq!(v[0].key, "md.run.tau");
+        assert!(
+            v[0].allowed.contains("collisions_per_particle"),
+            "{}",
+            v[0].allowed
+        );
+        let v =
+            refused(&(DSMC.to_string() + "sampling = { every_collisions_per_particle = 0.1 }\n"));
+        assert_eq!(v[0].key, "dsmc.sampling.every_collisions_per_particle");
+        assert!(v[0].allowed.contains("use every_tau"), "{}", v[0].allowed);
+        // Version 2 keys in a version 1 file.
+        let v = refused(&DSMC.replace("format_version = 2", "format_version = 1"));
+        assert_eq!(v[0].key, "dsmc.run.tau");
+        assert!(
+            v[0].allowed.contains("format_version = 2"),
+            "{}",
+            v[0].allowed
+        );
+        // Version 3 and later are refused.
+        let v = refused(&MD.replace("format_version = 2", "format_version = 3"));
+        assert_eq!(v[0].key, "format_version");
+        assert_eq!(
+            v[0].allowed,
+            "1 or 2 (the versions this haff reads; 2 is current)"
+        );
     }
 
     #[test]

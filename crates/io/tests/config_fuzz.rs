@@ -330,12 +330,11 @@ fn check_one(text: &str) -> Result<Verdict, TestCaseError> {
             let _ = scene.output.author_name();
             match &scene.body {
                 SceneBody::Md(md) => {
-                    let _ = md.sampling.grid();
-                    let _ =
-                        haff_io::config::md_box_side(md.dim, md.n_particles, md.packing_fraction);
+                    let _ = md.sampling_grid();
+                    let _ = md.dim.box_side(md.n_particles, md.packing_fraction, 1.0);
                 }
                 SceneBody::Dsmc(dsmc) => {
-                    let _ = dsmc.sampling.grid();
+                    let _ = dsmc.sampling_grid();
                     let step = dsmc.stepped_time_step();
                     prop_assert!(
                         step.is_none_or(|s| s > 0.0 && s <= 1.0),

@@ -215,7 +215,7 @@ impl MdParams {
     pub fn geometry_for(&self, dim: Dim) -> Result<Geometry, MdError> {
         self.validate(dim)?;
         let d = dim.as_usize();
-        let side = crate::vector::box_side_dim(dim, self.n_particles, self.packing_fraction, SIGMA);
+        let side = dim.box_side(self.n_particles, self.packing_fraction, SIGMA);
         if side.is_nan() || side < MIN_BOX_SIDE {
             // Smallest N with L >= 3 sigma: N >= 3^d n.
             let density = dim.number_density(self.packing_fraction, SIGMA);

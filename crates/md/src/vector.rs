@@ -100,6 +100,19 @@ pub trait Vector:
     fn random_gaussian<R: Rng + ?Sized>(rng: &mut R) -> Self;
     /// Vector uniformly distributed in the unit cube `[0, 1)^d`.
     fn random_uniform<R: Rng + ?Sized>(rng: &mut R) -> Self;
+    /// The minimum-image separation of `self` (a difference of two positions) in a cubic
+    /// periodic box of side `side`: each component shifted by a whole number of sides into
+    /// `[-side/2, side/2]` (length units of `side`). The one minimum-image convention of the
+    /// engine and its checks.
+    #[inline]
+    fn minimum_image(self, side: f64) -> Self {
+        let mut r = self;
+        for k in 0..Self::D {
+            let x = r.get(k);
+            r.set(k, x - side * (x / side).round());
+        }
+        r
+    }
     /// Unit vector uniformly distributed on the sphere `S^(d-1)` (normalised Gaussian).
     fn random_unit<R: Rng + ?Sized>(rng: &mut R) -> Self {
         loop {
@@ -431,22 +444,16 @@ impl Vector for DVec3 {
     }
 }
 
-/// Side `L` of the periodic box holding `n` particles of diameter `sigma`
-/// at packing fraction `phi`: `L^d = N v_d (sigma/2)^d / phi` (physics.md,
-/// Notation), i.e. `L = (N / n)^(1/d)` with the number density `n` of
-/// [`Dim::number_density`]. Units: `sigma` in length, `L` in length.
+/// Side `L` of the periodic box holding `n` particles of diameter `sigma` at packing fraction
+/// `phi`: [`Dim::box_side`] (the one formula, `L^d = N v_d (sigma/2)^d / phi`). Units: `sigma`
+/// in length, `L` in length.
 pub fn box_side<V: Vector>(n_particles: usize, packing_fraction: f64, sigma: f64) -> f64 {
-    box_side_dim(V::DIM, n_particles, packing_fraction, sigma)
+    V::DIM.box_side(n_particles, packing_fraction, sigma)
 }
 
-/// [`box_side`] for a dimension known at run time.
+/// [`box_side`] for a dimension known at run time: [`Dim::box_side`].
 pub fn box_side_dim(dim: Dim, n_particles: usize, packing_fraction: f64, sigma: f64) -> f64 {
-    let density = dim.number_density(packing_fraction, sigma);
-    let volume = n_particles as f64 / density;
-    match dim {
-        Dim::Two => volume.sqrt(),
-        Dim::Three => volume.cbrt(),
-    }
+    dim.box_side(n_particles, packing_fraction, sigma)
 }
 
 #[cfg(test)]
@@ -459,12 +466,7 @@ mod tests {
         let mut best = f64::INFINITY;
         for (a, &p) in sites.iter().enumerate() {
             for &q in &sites[a + 1..] {
-                let mut r = p - q;
-                for k in 0..V::D {
-                    let x = r.get(k);
-                    r.set(k, x - side * (x / side).round());
-                }
-                best = best.min(r.length_squared().sqrt());
+                best = best.min((p - q).minimum_image(side).length_squared().sqrt());
             }
         }
         best

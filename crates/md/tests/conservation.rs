@@ -16,11 +16,7 @@ fn brute_force_overlap<V: Vector>(sim: &Simulation<V>) -> f64 {
     let mut worst = f64::NEG_INFINITY;
     for a in 0..pos.len() {
         for b in a + 1..pos.len() {
-            let mut r = pos[a] - pos[b];
-            for k in 0..V::D {
-                let x = r.get(k);
-                r.set(k, x - l * (x / l).round());
-            }
+            let r = (pos[a] - pos[b]).minimum_image(l);
             worst = worst.max(1.0 - r.length_squared().sqrt());
         }
     }

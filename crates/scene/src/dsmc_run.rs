@@ -5,13 +5,18 @@
 //! (default, no time step) or the stepped variant with the configured `time_step`.
 //!
 //! Before any work, the run length is checked against the lowest temperature the engine
-//! represents ([`haff_dsmc::check_run_tau`], the error names `dsmc.run.collisions_per_particle`
-//! or `dsmc.run.time`) and the sample count against [`MAX_SAMPLES_PER_RUN`] (computed by
+//! represents ([`haff_dsmc::check_run_tau`], the error names `dsmc.run.tau` or `dsmc.run.time`) and the sample count against [`MAX_SAMPLES_PER_RUN`] (computed by
 //! arithmetic, before any vector is built; the error names the sampling key). The files hold
 //! `ln_temperature` and `ln_temperature_bath` (exact natural logarithms of `T/T(0)`) beside
 //! `temperature` and `temperature_bath`, which underflow to 0 below `T ~ 2e-308`. No file or
 //! summary holds a NaN or an infinity: a value that does not exist (the standard error of one
 //! replica) is left out with a `*_unavailable` note saying why.
+//!
+//! `cpu_seconds` (per alpha and for the batch) is the process's CPU time over that run, all
+//! threads (`CLOCK_PROCESS_CPUTIME_ID`: the particle blocks run on every thread);
+//! `wall_seconds` is wall time. Collisions per particle is an output here:
+//! `observables/tagged_collisions_per_particle`, the tagged particles' collisions / tagged
+//! particles.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -25,6 +30,7 @@ use haff_dsmc::{
 };
 use haff_io::config::{BathDistribution, DsmcMethod, DsmcScene, SamplingGrid, Scene};
 use haff_io::h5md::{H5mdWriter, ObservableWriter, RunInfo};
+use haff_numerics::cpu_time::process_cpu_seconds as cpu_seconds;
 use haff_theory::{
     c_star, d_star, zeta_star, DStarForm, HaffCooling,
     CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVERGED_SPHERES,
@@ -80,7 +86,7 @@ pub fn run(scene: &Scene, dsmc: &DsmcScene, out_dir: &Path, options: &RunOptions
         Some((b, a)) => ("cpu_seconds", json!(b - a)),
         None => (
             "cpu_seconds_unavailable",
-            json!("/proc/self/stat is not readable on this system"),
+            json!("the process CPU clock (CLOCK_PROCESS_CPUTIME_ID) is not available"),
         ),
     };
     summary[key] = value;
@@ -306,10 +312,10 @@ fn bath_kind(bath: BathDistribution) -> BathKind {
 /// context) if the bath would cool below the lowest temperature the engine represents
 /// ([`check_run_tau`]), or if the end is not a finite time.
 pub fn run_end(dsmc: &DsmcScene, haff: &HaffCooling) -> Result<(f64, f64)> {
-    let (key, value, t_end, tau_end) = match (dsmc.run.collisions_per_particle, dsmc.run.time) {
-        (Some(tau), _) => ("dsmc.run.collisions_per_particle", tau, haff.time(tau), tau),
+    let (key, value, t_end, tau_end) = match (dsmc.run.tau, dsmc.run.time) {
+        (Some(tau), _) => ("dsmc.run.tau", tau, haff.time(tau), tau),
         (None, Some(t)) => ("dsmc.run.time", t, t, haff.tau(t)),
-        (None, None) => bail!("dsmc.run: neither collisions_per_particle nor time"),
+        (None, None) => bail!("dsmc.run: neither tau nor time (validation should have caught it)"),
     };
     check_run_tau(haff, tau_end).with_context(|| format!("{key} = {value:?}"))?;
     if !(t_end.is_finite() && t_end > 0.0 && tau_end.is_finite()) {
@@ -326,6 +332,10 @@ pub fn run_end(dsmc: &DsmcScene, haff: &HaffCooling) -> Result<(f64, f64)> {
 /// count is not finite or above [`MAX_SAMPLES_PER_RUN`].
 fn sample_count(grid: SamplingGrid, t_end: f64, tau_end: f64) -> Result<u64> {
     let (key, value, valid, points) = match grid {
+        SamplingGrid::EveryCollisionsPerParticle(dc) => bail!(
+            "dsmc.sampling.every_collisions_per_particle = {dc:?}: allowed: not in DSMC (use \
+             every_tau; validation should have caught it)"
+        ),
         SamplingGrid::EveryTau(dtau) => (
             "dsmc.sampling.every_tau",
             format!("{dtau:?}"),
@@ -363,7 +373,7 @@ fn sample_count(grid: SamplingGrid, t_end: f64, tau_end: f64) -> Result<u64> {
 /// ([`sample_count`]): a grid of more than [`MAX_SAMPLES_PER_RUN`] samples is an error naming
 /// its key, and no vector larger than that is ever built. The log grid is spaced in the run's
 /// own measure, as in MD: in `tau` (`log_first_time` in tau) when `run_in_tau` (a run given as
-/// `collisions_per_particle`), else in time.
+/// `tau`), else in time.
 pub fn sample_times(
     grid: SamplingGrid,
     haff: &HaffCooling,
@@ -379,6 +389,8 @@ pub fn sample_times(
             .map(|k| haff.time(k as f64 * dtau))
             .collect::<Vec<_>>(),
         SamplingGrid::EveryTime(dt) => (0..=m).map(|k| k as f64 * dt).collect(),
+        // Refused by sample_count above.
+        SamplingGrid::EveryCollisionsPerParticle(_) => Vec::new(),
         SamplingGrid::Log { points, first_time } => {
             let (end, measure) = if run_in_tau {
                 (tau_end, "tau")
@@ -442,11 +454,11 @@ pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, index: usize, alpha: f64) -> 
     let haff = units.haff(alpha);
     let (t_end, tau_end) = run_end(dsmc, &haff)?;
     let times = sample_times(
-        dsmc.sampling.grid(),
+        dsmc.sampling_grid(),
         &haff,
         t_end,
         tau_end,
-        dsmc.run.collisions_per_particle.is_some(),
+        dsmc.run.tau.is_some(),
     )?;
     let method = match dsmc.method {
         DsmcMethod::Msd => Method::Msd,
@@ -694,19 +706,6 @@ fn write_parameters(
     Ok(())
 }
 
-/// CPU time of this process (all threads) in seconds, from `/proc/self/stat` (utime + stime, in
-/// clock ticks of 1/100 s, the Linux `USER_HZ`); `None` where that file is not readable.
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // The command name (field 2) may contain spaces: fields are counted after its ')'.
-    let rest = stat.rsplit_once(')')?.1;
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    // After ')': field 3 is at index 0, so utime (14) and stime (15) are at 11 and 12.
-    let utime: f64 = fields.get(11)?.parse().ok()?;
-    let stime: f64 = fields.get(12)?.parse().ok()?;
-    Some((utime + stime) / 100.0)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -715,7 +714,7 @@ mod tests {
 
     fn scene(run: &str, sampling: &str) -> DsmcScene {
         let text = format!(
-            "format_version = 1\nkind = \"dsmc\"\n[dsmc]\ndim = 3\nmethod = \"msd\"\n\
+            "format_version = 2\nkind = \"dsmc\"\n[dsmc]\ndim = 3\nmethod = \"msd\"\n\
              alpha = 0.01\nn_particles = 100\nreplicas = 2\nrun = {run}\n\
              sampling = {sampling}\nfit_from_tau = 0\n"
         );
@@ -783,10 +782,7 @@ mod tests {
     fn run_lengths_beyond_the_lowest_temperature_are_refused() {
         let haff = Units::new(Dim::Three).haff(0.01);
         for (run, key) in [
-            (
-                "{ collisions_per_particle = 2000 }",
-                "dsmc.run.collisions_per_particle = 2000",
-            ),
+            ("{ tau = 2000 }", "dsmc.run.tau = 2000"),
             ("{ time = 1e300 }", "dsmc.run.time = 1e300"),
         ] {
             let err = run_end(&scene(run, "{ every_tau = 100 }"), &haff).expect_err("too cold");
@@ -802,14 +798,13 @@ mod tests {
             );
         }
         // T(tau = 1000) = e^-691 ~ 1e-300 is inside the range.
-        let (t, tau) = run_end(&scene("{ collisions_per_particle = 1000 }", "{}"), &haff)
-            .expect("representable");
+        let (t, tau) = run_end(&scene("{ tau = 1000 }", "{}"), &haff).expect("representable");
         assert_eq!(tau, 1000.0);
         assert!(t.is_finite() && t > 1e149, "{t}");
     }
 
     /// The log grid is spaced in the run's own measure (as in MD and the config docs): a run
-    /// given in collisions per particle gets its samples log-spaced in tau, from
+    /// given in tau gets its samples log-spaced in tau, from
     /// `log_first_time` in tau; a run given in time, in time.
     #[test]
     fn log_grid_is_spaced_in_the_runs_measure() {

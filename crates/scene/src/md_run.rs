@@ -31,7 +31,10 @@ use haff_md::{
     EventQueue, FastQueue, MdError, MdParams, NoObserver, ReferenceQueue, Simulation, Stop,
     StopReason, Vector, DEFAULT_RESCALE_BELOW,
 };
-use haff_theory::{nu0, Dim, HaffCooling};
+use haff_numerics::cpu_time::thread_cpu_seconds;
+use haff_theory::{
+    binary_collisions, collisions_per_particle, nu0, sqrt_temperature_integral, Dim, HaffCooling,
+};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
@@ -130,7 +133,9 @@ struct TrajectoryResult {
     /// The diagnostic of a stop (null when completed).
     outcome_message: Option<String>,
     samples: usize,
+    /// Binary collisions after equilibration.
     collisions: u64,
+    /// Collisions per particle, `2 x collisions / N`.
     collisions_per_particle: f64,
     real_time: f64,
     /// t nu0(0) at the end (nu0 of (E 35) at T(0) = 1, Boltzmann).
@@ -151,6 +156,10 @@ struct TrajectoryResult {
     max_flow_ratio_over_ideal: Option<f64>,
     /// Velocity rescales during the run.
     rescales: u64,
+    /// CPU seconds of the trajectory's thread (`CLOCK_THREAD_CPUTIME_ID`; the trajectory runs
+    /// on one thread), equilibration and file writing included; null if the clock is missing.
+    cpu_seconds: Option<f64>,
+    /// Wall-clock seconds of the trajectory.
     wall_seconds: f64,
     #[serde(skip)]
     series: Series,
@@ -173,8 +182,11 @@ struct AlphaSummary {
     max_flow_ratio_over_ideal: Option<f64>,
     /// Trajectories per outcome (`completed`, `at_rest`, typed stops).
     outcomes: std::collections::BTreeMap<&'static str, usize>,
-    /// Wall-clock seconds summed over the trajectories (each runs on one thread).
-    cpu_seconds: f64,
+    /// CPU seconds summed over the trajectories (each one's thread CPU time); null if a
+    /// trajectory's CPU clock was not available (see `notes`).
+    cpu_seconds: Option<f64>,
+    /// Wall-clock seconds summed over the trajectories.
+    wall_seconds: f64,
     /// Whether the gas left the homogeneous cooling state by the rules of `haff-analyze`
     /// (`haff_analysis::hcs`); null when that could not be tested (see `hcs_warnings`).
     left_hcs: Option<bool>,
@@ -375,12 +387,15 @@ impl Mark {
 /// The k-th sampling mark (k >= 1; k = 0 is the start), or None past the grid's last point.
 fn sampling_mark(grid: SamplingGrid, k: u64, n: usize, end: Mark) -> Option<Mark> {
     match grid {
-        SamplingGrid::EveryTau(dtau) => {
-            Some(Mark::Collisions((k as f64 * dtau * n as f64).round() as u64))
+        SamplingGrid::EveryCollisionsPerParticle(dc) => {
+            Some(Mark::Collisions(binary_collisions(k as f64 * dc, n) as u64))
         }
+        // Refused for MD by the config validator (and by `run_trajectory`): tau is measured.
+        SamplingGrid::EveryTau(_) => None,
         SamplingGrid::EveryTime(dt) => Some(Mark::Time(k as f64 * dt)),
         SamplingGrid::Log { points, first_time } => {
-            // Log-spaced in the run's own measure: time, or collisions per particle.
+            // Log-spaced in the run's own measure: time, or collisions per particle (the marks
+            // are binary collisions, so a first point in collisions per particle is halved).
             if k > points as u64 {
                 return None;
             }
@@ -390,7 +405,7 @@ fn sampling_mark(grid: SamplingGrid, k: u64, n: usize, end: Mark) -> Option<Mark
             };
             let first = match first_time {
                 Some(f) if is_time => f.min(total),
-                Some(f) => (f * n as f64).min(total),
+                Some(f) => binary_collisions(f, n).min(total),
                 None => total * 0.01,
             };
             let x = if points <= 1 {
@@ -411,7 +426,7 @@ fn sampling_mark(grid: SamplingGrid, k: u64, n: usize, end: Mark) -> Option<Mark
 /// none left. Marks do not decrease with `k`, so "reached" is true up to some index and false
 /// after: uniform grids find the first unreached index by an exponential then a binary search
 /// (from an estimate of the index at the current count or time), so a grid far finer than the
-/// dynamics (e.g. `every_tau = 1e-300`, where astronomically many marks round to the same
+/// dynamics (e.g. `every_collisions_per_particle = 1e-300`, where astronomically many marks round to the same
 /// collision count) costs a few dozen evaluations instead of a loop without end. The log grid
 /// has at most `log_points` marks and is stepped through.
 fn next_mark<V: Vector, Q: EventQueue>(
@@ -423,7 +438,10 @@ fn next_mark<V: Vector, Q: EventQueue>(
 ) -> Option<(u64, Mark)> {
     let unreached = |k: u64| sampling_mark(grid, k, n, end).filter(|m| !m.reached(sim));
     let estimate = match grid {
-        SamplingGrid::EveryTau(dtau) => sim.collisions() as f64 / (dtau * n as f64),
+        SamplingGrid::EveryCollisionsPerParticle(dc) => {
+            sim.collisions() as f64 / (0.5 * dc * n as f64)
+        }
+        SamplingGrid::EveryTau(_) => return None,
         SamplingGrid::EveryTime(dt) => sim.real_time() / dt,
         SamplingGrid::Log { .. } => {
             let mut k = after + 1;
@@ -487,6 +505,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     progress: &Progress,
 ) -> Result<TrajectoryResult> {
     let started = Instant::now();
+    let started_cpu = thread_cpu_seconds();
     let seed = job.seed;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let params = MdParams {
@@ -499,7 +518,9 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         rescale_below: md.engine.rescale_below.unwrap_or(DEFAULT_RESCALE_BELOW),
     };
     let mut sim = Simulation::<V, Q>::new(&params, &mut rng)?;
-    sim.equilibrate(md.equilibration_collisions_per_particle)?;
+    // The engine's `equilibrate` takes binary collisions / N; the config gives collisions per
+    // particle (2 x binary collisions / N).
+    sim.equilibrate(0.5 * md.equilibration_collisions_per_particle)?;
     sim.set_alpha(job.alpha)?;
 
     let n = sim.n();
@@ -563,7 +584,10 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
             .transpose()?,
         collisions: if obs.collisions {
             Some((
-                writer.add_scalar_observable("collisions_per_particle", Some("1"))?,
+                writer.add_scalar_observable(
+                    "collisions_per_particle",
+                    Some("1 (2 x binary collisions / N)"),
+                )?,
                 writer.add_scalar_observable(
                     "tau",
                     Some("1 (E 36) with g_e nu0, Haff-exact quadrature between samples"),
@@ -628,14 +652,17 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     let mut frame_buffers = (Vec::<f64>::new(), Vec::<i32>::new(), Vec::<f64>::new());
 
     let end = match (md.run.collisions_per_particle, md.run.time) {
-        (Some(c), _) => Mark::Collisions((c * n as f64).round() as u64),
+        (Some(c), _) => Mark::Collisions(binary_collisions(c, n) as u64),
         (None, Some(t)) => Mark::Time(t),
         (None, None) => bail!("md.run: no run length (validation should have caught it)"),
     };
-    let grid_kind = md.sampling.grid();
+    let grid_kind = md.sampling_grid();
+    if let SamplingGrid::EveryTau(_) = grid_kind {
+        bail!("md.sampling.every_tau: not an MD sampling grid (validation should have caught it)");
+    }
 
     // (E 36) tau = (1/2) int nu(T(t')) dt' with the Enskog collision frequency g_e nu0 (E 35)
-    // at the measured T(t), integrated over the samples by `sqrt_t_integral` (exact when T
+    // at the measured T(t), integrated over the samples by `sqrt_temperature_integral` (exact when T
     // follows a Haff law between two samples); in the dilute limit it equals the counted
     // collisions per particle.
     let half_nu_at_unit_t = 0.5 * contact_value * nu0(density, 1.0, 1.0, 1.0, dim);
@@ -657,7 +684,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         // Take sample k at the current state.
         let t = sim.real_time();
         let ln_temperature = sim.ln_temperature();
-        tau_e36 += half_nu_at_unit_t * sqrt_t_integral(last.0, last.1, t, ln_temperature);
+        tau_e36 += half_nu_at_unit_t * sqrt_temperature_integral(last.0, last.1, t, ln_temperature);
         last = (t, ln_temperature);
         // T / T_Haff from the logarithms: exact where both underflow.
         let ratio = (ln_temperature - haff.ln_temperature(t)).exp();
@@ -684,7 +711,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
             sample.observable(w, &comps[..V::D])?;
         }
         if let Some((c, tau)) = writers.collisions.as_mut() {
-            sample.scalar(c, sim.collisions_per_particle())?;
+            sample.scalar(c, collisions_per_particle(sim.collisions(), n))?;
             sample.scalar(tau, tau_e36)?;
         }
         if let Some(w) = writers.msd.as_mut() {
@@ -771,7 +798,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
                     "the sampling grid asks for more than {MAX_SAMPLES_PER_RUN} samples in one \
                      trajectory (md.sampling); stopped at the limit, at {:.4} collisions per \
                      particle; use a coarser grid",
-                    sim.collisions_per_particle()
+                    collisions_per_particle(sim.collisions(), n)
                 ),
             };
             break;
@@ -814,7 +841,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         outcome_message: outcome.message().map(str::to_string),
         samples,
         collisions: sim.collisions(),
-        collisions_per_particle: sim.collisions_per_particle(),
+        collisions_per_particle: collisions_per_particle(sim.collisions(), n),
         real_time: t,
         reduced_time: t * nu0_initial,
         temperature: sim.temperature(),
@@ -825,6 +852,9 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         max_density_rms_over_ideal: max_density,
         max_flow_ratio_over_ideal: max_flow,
         rescales: sim.event_counts().rescales,
+        cpu_seconds: thread_cpu_seconds()
+            .zip(started_cpu)
+            .map(|(end, start)| end - start),
         wall_seconds: started.elapsed().as_secs_f64(),
         series,
     })
@@ -864,6 +894,14 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
              the stopped ones up to their stop"
         ));
     }
+    let cpu_seconds = mine.iter().map(|r| r.cpu_seconds).sum::<Option<f64>>();
+    if cpu_seconds.is_none() {
+        notes.push(
+            "cpu_seconds is null: the thread CPU clock (CLOCK_THREAD_CPUTIME_ID) was not \
+             available for every trajectory"
+                .to_string(),
+        );
+    }
     let (left_hcs, hcs_warnings) = assess_hcs(md, alpha, &mine);
     AlphaSummary {
         alpha,
@@ -882,29 +920,12 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
         max_density_rms_over_ideal: max_opt(|r| r.max_density_rms_over_ideal),
         max_flow_ratio_over_ideal: max_opt(|r| r.max_flow_ratio_over_ideal),
         outcomes,
-        cpu_seconds: mine.iter().map(|r| r.wall_seconds).sum(),
+        cpu_seconds,
+        wall_seconds: mine.iter().map(|r| r.wall_seconds).sum(),
         left_hcs,
         hcs_warnings,
         notes,
     }
-}
-
-/// `int sqrt(T) dt` from `t1` to `t2` given `ln T` at both ends (T in units of T(0), time in
-/// `sigma sqrt(m/T(0))`), assuming Haff's form `sqrt(T) = 1/(a + b t)` in between (E 9): then
-/// `1/sqrt(T)` is linear in `t` and the integral is
-/// `(t2 - t1) ln(f1/f2) / (1/f2 - 1/f1)`, `f = sqrt(T)`: exact for any Haff law, where the
-/// trapezoid rule overestimates by 4.6 % when T falls by e^1.5 between samples. Written with
-/// `x = (ln T1 - ln T2)/2` as `(t2 - t1) x f2 / (-expm1(-x))`, which needs no `T` itself (valid
-/// down to `T ~ 1e-616`); the trapezoid where `x` is at round-off level, or where an end is
-/// `T = 0` (every particle at rest).
-fn sqrt_t_integral(t1: f64, ln_t1: f64, t2: f64, ln_t2: f64) -> f64 {
-    let dt = t2 - t1;
-    let (f1, f2) = ((0.5 * ln_t1).exp(), (0.5 * ln_t2).exp());
-    let x = 0.5 * (ln_t1 - ln_t2);
-    if !(x.is_finite()) || x.abs() < 1e-9 {
-        return 0.5 * (f1 + f2) * dt;
-    }
-    dt * x * f2 / -(-x).exp_m1()
 }
 
 /// The HCS check of one alpha with the rules of `haff-analyze` (`haff_analysis::hcs`), on the
@@ -1050,7 +1071,7 @@ fn print_summary(md: &MdScene, summaries: &[AlphaSummary]) {
             s.max_haff_deviation,
             opt(s.max_density_rms_over_ideal),
             opt(s.max_flow_ratio_over_ideal),
-            s.cpu_seconds
+            s.cpu_seconds.unwrap_or(f64::NAN)
         );
         let others: Vec<String> = s
             .outcomes
@@ -1084,36 +1105,10 @@ fn print_summary(md: &MdScene, summaries: &[AlphaSummary]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use haff_theory::HaffCooling;
 
-    /// The quadrature is exact for Haff's law (E 9) over any interval, where `T` falls by
-    /// factors the trapezoid rule gets wrong, and below the float range of `T`.
-    #[test]
-    fn sqrt_t_integral_is_exact_for_haff() {
-        let h = HaffCooling::new(0.5, Dim::Two, 0.1, 1.0, 1.0, 1.0, 1.0);
-        for (t1, t2) in [
-            (0.0, 1e-3),
-            (0.0, 10.0),
-            (3.0, 400.0),
-            (h.time(500.0), h.time(502.0)),
-        ] {
-            // tau(t) = (1/2) int nu0 sqrt(T) dt, so int sqrt(T) dt = 2 (tau2 - tau1) / nu0(1).
-            let exact = 2.0 * (h.tau(t2) - h.tau(t1)) / h.nu0_initial;
-            let got = sqrt_t_integral(t1, h.ln_temperature(t1), t2, h.ln_temperature(t2));
-            assert!(
-                (got / exact - 1.0).abs() < 1e-11,
-                "[{t1}, {t2}]: {got} vs {exact}"
-            );
-        }
-        // Equal temperatures: the plain product.
-        assert_eq!(sqrt_t_integral(1.0, -2.0, 3.0, -2.0), 2.0 * (-1.0f64).exp());
-        // At rest at the end: finite.
-        assert!(sqrt_t_integral(1.0, -2.0, 3.0, f64::NEG_INFINITY).is_finite());
-    }
-
-    /// A grid far finer than the dynamics (every_tau = 1e-300: astronomically many marks
-    /// round to the same collision count) finds its next mark at once; the old loop stepped
-    /// through the marks one by one, for ever.
+    /// A grid far finer than the dynamics (every_collisions_per_particle = 2e-300:
+    /// astronomically many marks round to the same collision count) finds its next mark at
+    /// once; the old loop stepped through the marks one by one, for ever.
     #[test]
     fn next_mark_skips_marks_that_round_to_the_present() {
         let params = MdParams {
@@ -1129,10 +1124,10 @@ mod tests {
         // Marks finer than one collision (5000 of them per collision here) or than the
         // time between collisions, but with representable indices.
         for (grid, k0) in [
-            (SamplingGrid::EveryTau(1e-6), 0),
-            (SamplingGrid::EveryTau(1e-6), 7),
+            (SamplingGrid::EveryCollisionsPerParticle(2e-6), 0),
+            (SamplingGrid::EveryCollisionsPerParticle(2e-6), 7),
             (SamplingGrid::EveryTime(1e-9), 0),
-            (SamplingGrid::EveryTau(0.5), 0),
+            (SamplingGrid::EveryCollisionsPerParticle(1.0), 0),
             (SamplingGrid::EveryTime(0.01), 3),
         ] {
             let (k, mark) = next_mark(grid, k0, 200, end, &sim).expect("a mark ahead");
@@ -1144,10 +1139,10 @@ mod tests {
                 assert!(before.reached(&sim), "{grid:?}: mark {} not reached", k - 1);
             }
         }
-        // every_tau = 1e-300: the next mark's index (2.5e300) is beyond u64, so no mark lies
+        // every_collisions_per_particle = 2e-300: the next mark's index (2.5e300) is beyond u64, so no mark lies
         // ahead and the run goes to its end (the config check refuses such grids first).
         for grid in [
-            SamplingGrid::EveryTau(1e-300),
+            SamplingGrid::EveryCollisionsPerParticle(2e-300),
             SamplingGrid::EveryTime(1e-300),
         ] {
             assert!(next_mark(grid, 0, 200, end, &sim).is_none(), "{grid:?}");

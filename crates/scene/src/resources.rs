@@ -10,6 +10,11 @@
 //! Every count is computed by arithmetic first; a sampling grid is built only once its length
 //! is known to be within [`MAX_SAMPLES_PER_RUN`] (a grid of `every_tau = 1e-300` would not fit
 //! in memory, and building it is what made the DSMC runner panic).
+//!
+//! The MD engine's own limits are checked here too, not in the config validator (`haff-io`
+//! knows no engine): the largest packing fraction of its lattice start
+//! ([`haff_md::params::max_packing_fraction`]), the smallest box ([`MIN_BOX_SIDE`]) and the
+//! smallest `rescale_below` ([`MIN_RESCALE_BELOW`]).
 
 use std::mem::size_of;
 
@@ -20,9 +25,9 @@ use haff_io::config::{
     SamplingGrid, Scene, SceneBody, Violation,
 };
 use haff_io::h5md::observable_chunk_rows;
-use haff_md::params::MAX_CELLS;
+use haff_md::params::{max_packing_fraction, MAX_CELLS, MIN_BOX_SIDE, MIN_RESCALE_BELOW};
 use haff_md::{MdError, MdParams};
-use haff_theory::{Dim, HaffCooling};
+use haff_theory::{binary_collisions, Dim, HaffCooling};
 
 use crate::dsmc_run::{run_end, sample_times};
 
@@ -272,26 +277,32 @@ fn violation(key: impl Into<String>, value: impl std::fmt::Display, allowed: Str
 
 /// The key and value of the run length a scene gives (validation has made it exactly one).
 fn run_key(table: &str, run: &RunLength) -> (String, String) {
-    match (run.collisions_per_particle, run.time) {
-        (Some(c), _) => (
+    match (run.collisions_per_particle, run.tau, run.time) {
+        (Some(c), _, _) => (
             format!("{table}.run.collisions_per_particle"),
             format_number(c),
         ),
-        (None, Some(t)) => (format!("{table}.run.time"), format_number(t)),
-        (None, None) => (format!("{table}.run"), "(missing)".to_string()),
+        (None, Some(tau), _) => (format!("{table}.run.tau"), format_number(tau)),
+        (None, None, Some(t)) => (format!("{table}.run.time"), format_number(t)),
+        (None, None, None) => (format!("{table}.run"), "(missing)".to_string()),
     }
 }
 
-/// The key and value of the sampling grid a scene uses (its default if none is set).
-fn grid_key(table: &str, sampling: &Sampling) -> (String, String) {
-    match sampling.grid() {
-        SamplingGrid::EveryTau(dtau) if sampling.every_tau.is_none() => (
-            format!("{table}.sampling.every_tau"),
-            format!("(default {})", format_number(dtau)),
-        ),
-        SamplingGrid::EveryTau(dtau) => {
-            (format!("{table}.sampling.every_tau"), format_number(dtau))
+/// The key and value of the sampling grid `grid` a scene uses (its default if none is set).
+fn grid_key(table: &str, sampling: &Sampling, grid: SamplingGrid) -> (String, String) {
+    let value = |x: f64| {
+        if sampling.is_default() {
+            format!("(default {})", format_number(x))
+        } else {
+            format_number(x)
         }
+    };
+    match grid {
+        SamplingGrid::EveryCollisionsPerParticle(dc) => (
+            format!("{table}.sampling.every_collisions_per_particle"),
+            value(dc),
+        ),
+        SamplingGrid::EveryTau(dtau) => (format!("{table}.sampling.every_tau"), value(dtau)),
         SamplingGrid::EveryTime(dt) => (format!("{table}.sampling.every_time"), format_number(dt)),
         SamplingGrid::Log { points, .. } => {
             (format!("{table}.sampling.log_points"), points.to_string())
@@ -328,25 +339,74 @@ fn md_vector_bytes(dim: Dim) -> u64 {
 /// run and the grid use different measures, so that Haff's law converted between them.
 ///
 /// The conversion is the MD runner's bookkeeping: Haff's law (E 9) with the Enskog collision
-/// frequency `g_e nu0` (E 35) at the scene's number density, and "collisions per particle" =
-/// `tau` of (E 36) (exact in the dilute limit; the runner counts real collisions).
+/// frequency `g_e nu0` (E 35) at the scene's number density, and collisions per particle =
+/// `2 tau` of (E 36) (each collision counts for both partners; exact in the dilute limit, the
+/// runner counts real collisions).
 fn md_samples(md: &MdScene, alpha: f64) -> (f64, bool) {
     let haff = md_haff(md, alpha);
     let (collisions, time) = (md.run.collisions_per_particle, md.run.time);
-    match md.sampling.grid() {
+    match md.sampling_grid() {
         // k = 0 and the marks k = 1..=points (the last one at the end of the run).
         SamplingGrid::Log { points, .. } => (f64::from(points) + 1.0, false),
-        SamplingGrid::EveryTau(dtau) => match (collisions, time) {
-            (Some(c), _) => (uniform_grid_samples(c, dtau), false),
-            (None, Some(t)) => (uniform_grid_samples(haff.tau(t), dtau), true),
+        SamplingGrid::EveryCollisionsPerParticle(dc) => match (collisions, time) {
+            (Some(c), _) => (uniform_grid_samples(c, dc), false),
+            (None, Some(t)) => (uniform_grid_samples(2.0 * haff.tau(t), dc), true),
             (None, None) => (1.0, false),
         },
         SamplingGrid::EveryTime(dt) => match (collisions, time) {
             (_, Some(t)) => (uniform_grid_samples(t, dt), false),
-            (Some(c), None) => (uniform_grid_samples(haff.time(c), dt), true),
+            (Some(c), None) => (uniform_grid_samples(haff.time(0.5 * c), dt), true),
             (None, None) => (1.0, false),
         },
+        // Not an MD grid (refused by the config validator): nothing to count.
+        SamplingGrid::EveryTau(_) => (1.0, false),
     }
+}
+
+/// The MD engine's limits that the config validator leaves to the scene layer (module docs),
+/// with the messages `haff check` has always given: the largest packing fraction of the
+/// engine's lattice start, the smallest `rescale_below`, and the smallest box.
+fn md_engine_limits(md: &MdScene) -> Vec<Violation> {
+    let mut problems = Vec::new();
+    let phi = md.packing_fraction;
+    let phi_max = max_packing_fraction(md.dim);
+    if phi > phi_max {
+        problems.push(violation(
+            "md.packing_fraction",
+            format_number(phi),
+            format!(
+                "0 < phi <= {phi_max} for dim = {} (close packing is {:.4}; the MD engine's \
+                 lattice start needs room)",
+                u32::from(md.dim),
+                md.dim.close_packing_fraction()
+            ),
+        ));
+    } else {
+        let side = md.dim.box_side(md.n_particles, phi, 1.0);
+        if side < MIN_BOX_SIDE {
+            problems.push(violation(
+                "md.n_particles",
+                md.n_particles,
+                format!(
+                    "enough particles for a periodic box side >= {MIN_BOX_SIDE} sigma at \
+                     packing fraction {phi} (this gives {side:.3} sigma)"
+                ),
+            ));
+        }
+    }
+    if let Some(r) = md.engine.rescale_below {
+        if r < MIN_RESCALE_BELOW {
+            problems.push(violation(
+                "md.engine.rescale_below",
+                format_number(r),
+                format!(
+                    "{MIN_RESCALE_BELOW:e} <= rescale_below < 1 (one rescale may change the \
+                     velocity scale by at most 1e6)"
+                ),
+            ));
+        }
+    }
+    problems
 }
 
 /// Haff's law (E 9) of an MD scene at `alpha`, with the Enskog collision frequency `g_e nu0`
@@ -458,6 +518,11 @@ fn check_md(
     md: &MdScene,
     machine: Machine,
 ) -> Result<ResourceReport, Vec<Violation>> {
+    // The engine's limits first: the estimates below assume a scene the engine accepts.
+    let limits = md_engine_limits(md);
+    if !limits.is_empty() {
+        return Err(limits);
+    }
     let mut problems = Vec::new();
     let alphas = md.alpha.0.len();
     if alphas > MAX_ALPHA_VALUES {
@@ -493,7 +558,7 @@ fn check_md(
         from_haff |= converted;
     }
     if !within_sample_bound(samples) {
-        let (key, value) = grid_key("md", &md.sampling);
+        let (key, value) = grid_key("md", &md.sampling, md.sampling_grid());
         let run = match (md.run.collisions_per_particle, md.run.time) {
             (Some(c), _) => format!("{} collisions per particle", format_number(c)),
             (_, Some(t)) => format!("time {}", format_number(t)),
@@ -518,17 +583,19 @@ fn check_md(
         ));
     }
 
-    // Collisions: the run (converted from a time with Haff's law, as the samples are) and
-    // the elastic equilibration.
-    let n = md.n_particles as f64;
+    // Binary collisions: the run (converted from a time with Haff's law, as the samples are:
+    // 2 tau collisions per particle) and the elastic equilibration.
     let mut collisions = 0.0_f64;
     for &alpha in md.alpha.0.iter().take(MAX_ALPHA_VALUES) {
         let run = match (md.run.collisions_per_particle, md.run.time) {
             (Some(c), _) => c,
-            (None, Some(t)) => md_haff(md, alpha).tau(t),
+            (None, Some(t)) => 2.0 * md_haff(md, alpha).tau(t),
             (None, None) => 0.0,
         };
-        let total = (run + md.equilibration_collisions_per_particle) * n;
+        let total = binary_collisions(
+            run + md.equilibration_collisions_per_particle,
+            md.n_particles,
+        );
         if total.is_nan() || total > collisions {
             collisions = total;
         }
@@ -627,6 +694,8 @@ fn dsmc_samples_upper_bound(grid: SamplingGrid, t_end: f64, tau_end: f64) -> f64
     match grid {
         SamplingGrid::EveryTau(dtau) => uniform_grid_samples(tau_end, dtau) + 1.0,
         SamplingGrid::EveryTime(dt) => uniform_grid_samples(t_end, dt) + 1.0,
+        // Not a DSMC grid (refused by the config validator).
+        SamplingGrid::EveryCollisionsPerParticle(_) => 1.0,
         // t = 0, the points, and the end if the last point fell short of it.
         SamplingGrid::Log { points, .. } => f64::from(points) + 2.0,
     }
@@ -670,10 +739,10 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
             ),
         ));
     }
-    let grid = dsmc.sampling.grid();
-    let (grid_key, grid_value) = grid_key("dsmc", &dsmc.sampling);
-    let run_text = match (dsmc.run.collisions_per_particle, dsmc.run.time) {
-        (Some(c), _) => format!("{} collisions per particle", format_number(c)),
+    let grid = dsmc.sampling_grid();
+    let (grid_key, grid_value) = grid_key("dsmc", &dsmc.sampling, grid);
+    let run_text = match (dsmc.run.tau, dsmc.run.time) {
+        (Some(tau), _) => format!("tau {}", format_number(tau)),
         (_, Some(t)) => format!("time {}", format_number(t)),
         _ => "the run".to_string(),
     };
@@ -731,13 +800,7 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
             continue;
         }
         // Within the bound: the runner's own grid can be built.
-        let times = match sample_times(
-            grid,
-            &haff,
-            t_end,
-            tau_end,
-            dsmc.run.collisions_per_particle.is_some(),
-        ) {
+        let times = match sample_times(grid, &haff, t_end, tau_end, dsmc.run.tau.is_some()) {
             Ok(times) => times,
             Err(e) => {
                 if !grid_reported {
@@ -876,14 +939,14 @@ mod tests {
 
     fn md(extra: &str) -> Scene {
         scene(&format!(
-            "format_version = 1\nkind = \"md\"\n[md]\ndim = 2\nn_particles = 1000\n\
+            "format_version = 2\nkind = \"md\"\n[md]\ndim = 2\nn_particles = 1000\n\
              packing_fraction = 0.05\nalpha = [0.5, 0.9]\n{extra}\n"
         ))
     }
 
     fn dsmc(extra: &str) -> Scene {
         scene(&format!(
-            "format_version = 1\nkind = \"dsmc\"\n[dsmc]\ndim = 3\nmethod = \"msd\"\n\
+            "format_version = 2\nkind = \"dsmc\"\n[dsmc]\ndim = 3\nmethod = \"msd\"\n\
              n_particles = 1000\nreplicas = 4\nfit_from_tau = 1\n{extra}\n"
         ))
     }
@@ -961,16 +1024,16 @@ mod tests {
             assert!(problems[0]
                 .allowed
                 .contains("at most 1000000 samples per alpha"));
+            // MD samples in collisions per particle where DSMC samples in tau.
             let m = md(&format!(
-                "run = {{ collisions_per_particle = 5 }}\n{sampling}"
+                "run = {{ collisions_per_particle = 5 }}\n{}",
+                sampling.replace("every_tau", "every_collisions_per_particle")
             ));
             let problems = check_scene(&m, BIG_MACHINE).expect_err(sampling);
             assert!(problems[0].key.starts_with("md.sampling."), "{problems:?}");
         }
         // At the bound itself the grid is accepted.
-        let s = dsmc(
-            "alpha = 0.8\nrun = { collisions_per_particle = 10 }\nsampling = { every_tau = 2e-5 }",
-        );
+        let s = dsmc("alpha = 0.8\nrun = { tau = 10 }\nsampling = { every_tau = 2e-5 }");
         let report = check_scene(&s, BIG_MACHINE).expect("within the bound");
         assert!(report.samples <= MAX_SAMPLES_PER_RUN, "{report:?}");
     }
@@ -1020,7 +1083,7 @@ mod tests {
             let engine =
                 cell_side.map_or(String::new(), |s| format!("engine = {{ cell_side = {s} }}"));
             let s = scene(&format!(
-                "format_version = 1\nkind = \"md\"\n[md]\ndim = {dim_text}\nn_particles = 2000\n\
+                "format_version = 2\nkind = \"md\"\n[md]\ndim = {dim_text}\nn_particles = 2000\n\
                  packing_fraction = 0.02\nalpha = 0.9\nrun = {{ collisions_per_particle = 1 }}\n{engine}\n"
             ));
             let SceneBody::Md(m) = &s.body else {
@@ -1057,7 +1120,7 @@ mod tests {
     #[test]
     fn too_many_cells_are_named_under_the_key_that_caused_them() {
         let m = scene(
-            "format_version = 1\nkind = \"md\"\n[md]\ndim = 2\nn_particles = 1000000\n\
+            "format_version = 2\nkind = \"md\"\n[md]\ndim = 2\nn_particles = 1000000\n\
              packing_fraction = 0.001\nalpha = 0.9\nrun = { collisions_per_particle = 1 }\n\
              engine = { cell_side = 1 }\n",
         );
@@ -1132,7 +1195,7 @@ mod tests {
 
     #[test]
     fn summary_states_estimates_and_bounds() {
-        let m = md("run = { time = 20 }\nsampling = { every_tau = 0.5 }");
+        let m = md("run = { time = 20 }\nsampling = { every_collisions_per_particle = 1 }");
         let line = check_scene(&m, BIG_MACHINE).expect("fits").summary();
         assert!(line.starts_with("resources: <= "), "{line}");
         assert!(line.contains("estimated from Haff's law"), "{line}");
@@ -1140,5 +1203,45 @@ mod tests {
         assert!(line.contains("bound 819.2 GiB = 80% of 1.0 TiB"), "{line}");
         assert_eq!(format_bytes(1536), "1.5 KiB");
         assert_eq!(format_bytes(5 << 40), "5.0 TiB");
+    }
+
+    /// The MD engine's limits, which the config validator (haff-io, no engine) leaves to this
+    /// check, keep their messages: the lattice start's largest packing fraction, the smallest
+    /// box and the smallest rescale_below. A packing fraction between the engine's limit and
+    /// close packing passes the config validator and is refused here.
+    #[test]
+    fn md_engine_limits_are_checked_here_with_their_messages() {
+        let base = |dim: u32, n: usize, phi: f64, extra: &str| {
+            scene(&format!(
+                "format_version = 2\nkind = \"md\"\n[md]\ndim = {dim}\nn_particles = {n}\n\
+                 packing_fraction = {phi}\nalpha = 0.9\nrun = {{ collisions_per_particle = 1 }}\n{extra}\n"
+            ))
+        };
+        let refused = |s: &Scene| check_scene(s, BIG_MACHINE).expect_err("refused");
+        let p = refused(&base(2, 1000, 0.75, ""));
+        assert_eq!(p[0].key, "md.packing_fraction");
+        assert!(
+            p[0].allowed.starts_with("0 < phi <= 0.7 for dim = 2"),
+            "{p:?}"
+        );
+        let p = refused(&base(3, 1000, 0.6, ""));
+        assert!(
+            p[0].allowed.starts_with("0 < phi <= 0.5 for dim = 3"),
+            "{p:?}"
+        );
+        let p = refused(&base(3, 4, 0.5, ""));
+        assert_eq!(p[0].key, "md.n_particles");
+        assert_eq!(
+            p[0].allowed,
+            "enough particles for a periodic box side >= 3 sigma at packing fraction 0.5 (this \
+             gives 1.612 sigma)"
+        );
+        let p = refused(&base(2, 1000, 0.1, "engine = { rescale_below = 1e-300 }"));
+        assert_eq!(p[0].key, "md.engine.rescale_below");
+        assert!(
+            p[0].allowed.starts_with("1e-12 <= rescale_below < 1"),
+            "{p:?}"
+        );
+        assert!(check_scene(&base(2, 1000, 0.7, ""), BIG_MACHINE).is_ok());
     }
 }

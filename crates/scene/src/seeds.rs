@@ -1,13 +1,9 @@
 //! RNG streams derived from a scene's master seed, one per job (alpha, trajectory), so results
 //! do not depend on how jobs are spread over threads.
 
-/// SplitMix64 finaliser (Steele, Lea & Flood, OOPSLA 2014): a bijective 64-bit mixer.
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+/// FNV-1a key hash (one implementation, in `haff-numerics`).
+pub use haff_numerics::seeding::key_hash;
+use haff_numerics::seeding::splitmix64;
 
 /// The seed of the stream at `path` (e.g. `[alpha index, trajectory]`) below `master`.
 /// Each level is injective in its index for a fixed parent (an odd multiplier, then the
@@ -15,14 +11,6 @@ fn splitmix64(mut z: u64) -> u64 {
 pub fn stream_seed(master: u64, path: &[u64]) -> u64 {
     path.iter().fold(splitmix64(master), |acc, &index| {
         splitmix64(acc ^ index.wrapping_add(1).wrapping_mul(0xD6E8_FEB8_6659_FD93))
-    })
-}
-
-/// FNV-1a, 64 bit (Fowler, Noll, Vo): a stable hash of a point's key text, fixed for ever
-/// (unlike `std`'s hasher), so that a seed never changes between builds.
-pub fn key_hash(key: &str) -> u64 {
-    key.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
     })
 }
 

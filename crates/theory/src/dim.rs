@@ -148,6 +148,20 @@ impl Dim {
         packing_fraction / (self.unit_ball_volume() * (0.5 * sigma).powi(self.as_usize() as i32))
     }
 
+    /// Side `L` of the cubic (square) periodic box holding `n_particles` particles of diameter
+    /// `sigma` at packing fraction `phi`: `L^d = N v_d (sigma/2)^d / phi` (physics.md,
+    /// Notation), i.e. `L = (N / n)^(1/d)` with the number density of [`Dim::number_density`].
+    /// Units: `sigma` in length, `L` in length. The MD engine and the config checks both use
+    /// this one formula.
+    #[inline]
+    pub fn box_side(self, n_particles: usize, packing_fraction: f64, sigma: f64) -> f64 {
+        let volume = n_particles as f64 / self.number_density(packing_fraction, sigma);
+        match self {
+            Dim::Two => volume.sqrt(),
+            Dim::Three => volume.cbrt(),
+        }
+    }
+
     /// Contact value `g_e(phi)` of the pair correlation function, the Enskog
     /// factor of (E 45)-(E 46). Dimensionless; `phi` in `[0, close packing)`.
     ///
@@ -333,5 +347,20 @@ mod tests {
         );
         // Serialisation goes through `into = "u32"`.
         assert_eq!(u32::from(Dim::Two), 2);
+    }
+
+    /// `L^d = N v_d (sigma/2)^d / phi`: 1000 disks at phi = 0.1 fill a square of side
+    /// sqrt(1000 pi / 4 / 0.1); 500 spheres at 0.2, a cube of side cbrt(500 pi / 6 / 0.2).
+    #[test]
+    fn box_side_holds_the_packing_fraction() {
+        let l2 = Dim::Two.box_side(1000, 0.1, 1.0);
+        assert!((l2 / (1000.0 * PI / 4.0 / 0.1).sqrt() - 1.0).abs() < 1e-14);
+        let l3 = Dim::Three.box_side(500, 0.2, 1.0);
+        assert!((l3 / (500.0 * PI / 6.0 / 0.2).cbrt() - 1.0).abs() < 1e-14);
+        for dim in Dim::ALL {
+            let side = dim.box_side(777, 0.3, 2.0);
+            let volume = side.powi(dim.as_usize() as i32);
+            assert!((dim.packing_fraction(777.0 / volume, 2.0) / 0.3 - 1.0).abs() < 1e-14);
+        }
     }
 }

@@ -194,6 +194,46 @@ impl HaffCooling {
     }
 }
 
+/// `int_{t1}^{t2} sqrt(T(t)) dt` from the two ends' `ln T` (T in units of `T(0)`, time in
+/// `sigma sqrt(m/T(0))`), assuming Haff's form `sqrt(T) = 1/(a + b t)` in between (E 9): then
+/// `1/sqrt(T)` is linear in `t` and the integral is `(t2 - t1) ln(f1/f2) / (1/f2 - 1/f1)`,
+/// `f = sqrt(T)`. It is exact for any Haff law, where the trapezoid rule overestimates by 4.6 %
+/// when T falls by e^1.5 between two samples. With `x = (ln T1 - ln T2)/2` it reads
+/// `(t2 - t1) x f2 / (-expm1(-x))`, which needs no `T` itself (valid down to `T ~ 1e-616`); the
+/// trapezoid where `x` is at round-off level, or where an end is `T = 0` (every particle at
+/// rest).
+///
+/// `tau` of (E 36), `(1/2) int g_e nu0(T(t)) dt` with `nu0 ~ sqrt(T)` (E 35), is this integral
+/// times `g_e nu0(T = 1) / 2` over each interval: the MD runner and the analysis both
+/// accumulate `tau` from measured temperatures this way.
+pub fn sqrt_temperature_integral(t1: f64, ln_t1: f64, t2: f64, ln_t2: f64) -> f64 {
+    let dt = t2 - t1;
+    let (f1, f2) = ((0.5 * ln_t1).exp(), (0.5 * ln_t2).exp());
+    let x = 0.5 * (ln_t1 - ln_t2);
+    if !(x.is_finite()) || x.abs() < 1e-9 {
+        return 0.5 * (f1 + f2) * dt;
+    }
+    dt * x * f2 / -(-x).exp_m1()
+}
+
+/// Collisions per particle, the mean number of collisions each of `n_particles` particles
+/// suffered: `2 x binary_collisions / N`, since every binary collision counts for both
+/// partners (dimensionless). In the dilute limit it is `2 tau` of (E 36), `tau` being half the
+/// collisions of a particle. The one meaning of `collisions_per_particle` in configs,
+/// observables and summaries (docs/config.md).
+#[inline]
+pub fn collisions_per_particle(binary_collisions: u64, n_particles: usize) -> f64 {
+    2.0 * binary_collisions as f64 / n_particles as f64
+}
+
+/// Inverse of [`collisions_per_particle`]: the binary collisions (rounded to the nearest
+/// integer, as a float so that absurd requests stay visible instead of wrapping) after which
+/// `n_particles` particles have suffered `collisions_per_particle` collisions each on average.
+#[inline]
+pub fn binary_collisions(collisions_per_particle: f64, n_particles: usize) -> f64 {
+    (0.5 * collisions_per_particle * n_particles as f64).round()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -255,6 +295,48 @@ mod tests {
         for dim in Dim::ALL {
             let direct = 0.5 * nu0(n, t, s, m, dim) * (m / t).sqrt();
             assert!((reduced_length_factor(n, s, dim) - direct).abs() < 1e-14);
+        }
+    }
+
+    /// The quadrature is exact for Haff's law (E 9) over any interval, where `T` falls by
+    /// factors the trapezoid rule gets wrong, and below the float range of `T`.
+    #[test]
+    fn sqrt_temperature_integral_is_exact_for_haff() {
+        let h = HaffCooling::new(0.5, Dim::Two, 0.1, 1.0, 1.0, 1.0, 1.0);
+        for (t1, t2) in [
+            (0.0, 1e-3),
+            (0.0, 10.0),
+            (3.0, 400.0),
+            (h.time(500.0), h.time(502.0)),
+        ] {
+            // tau(t) = (1/2) int nu0 sqrt(T) dt, so int sqrt(T) dt = 2 (tau2 - tau1) / nu0(1).
+            let exact = 2.0 * (h.tau(t2) - h.tau(t1)) / h.nu0_initial;
+            let got = sqrt_temperature_integral(t1, h.ln_temperature(t1), t2, h.ln_temperature(t2));
+            assert!(
+                (got / exact - 1.0).abs() < 1e-11,
+                "[{t1}, {t2}]: {got} vs {exact}"
+            );
+        }
+        // Equal temperatures: the plain product.
+        assert_eq!(
+            sqrt_temperature_integral(1.0, -2.0, 3.0, -2.0),
+            2.0 * (-1.0f64).exp()
+        );
+        // At rest at the end: finite.
+        assert!(sqrt_temperature_integral(1.0, -2.0, 3.0, f64::NEG_INFINITY).is_finite());
+    }
+
+    /// Each binary collision counts for both partners.
+    #[test]
+    fn collisions_per_particle_counts_both_partners() {
+        assert_eq!(collisions_per_particle(500, 1000), 1.0);
+        assert_eq!(binary_collisions(1.0, 1000), 500.0);
+        assert_eq!(binary_collisions(80.0, 1000), 40_000.0);
+        for c in [0u64, 1, 7, 123_456_789] {
+            assert_eq!(
+                binary_collisions(collisions_per_particle(c, 999), 999),
+                c as f64
+            );
         }
     }
 }

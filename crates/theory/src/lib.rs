@@ -27,4 +27,7 @@ pub use diffusion::{
     CHAPMAN_ENSKOG_SELF_DIFFUSION_SECOND_APPROX_SPHERES,
 };
 pub use dim::{Dim, TheoryError};
-pub use hcs::{a2, c_star, nu0, reduced_length_factor, sonine_factor, zeta_star, HaffCooling};
+pub use hcs::{
+    a2, binary_collisions, c_star, collisions_per_particle, nu0, reduced_length_factor,
+    sonine_factor, sqrt_temperature_integral, zeta_star, HaffCooling,
+};

@@ -154,7 +154,6 @@ impl SynthMd {
             })
             .collect();
         let exact = self.ln_t_walk == 0.0 && self.slow_down.is_none();
-        let root = |i: usize| (0.5 * ln_t[i]).exp();
         let tau: Vec<f64> = if exact {
             grid.clone()
         } else {
@@ -162,11 +161,16 @@ impl SynthMd {
             (0..grid.len())
                 .map(|i| {
                     if i > 0 {
-                        acc += 0.25
+                        // As the MD writer records tau (E 36).
+                        acc += 0.5
                             * g_e
                             * nu_unit
-                            * (root(i - 1) + root(i))
-                            * (time[i] - time[i - 1]);
+                            * haff_theory::sqrt_temperature_integral(
+                                time[i - 1],
+                                ln_t[i - 1],
+                                time[i],
+                                ln_t[i],
+                            );
                     }
                     acc
                 })
@@ -176,7 +180,14 @@ impl SynthMd {
         let unit = reduced_slope_normalisation(n, 1.0, 1.0, 1.0, dim, g_e);
         let mut msd = vec![0.0];
         for i in 1..grid.len() {
-            let inc = d_star * unit * 0.5 * (root(i - 1) + root(i)) * (time[i] - time[i - 1]);
+            let inc = d_star
+                * unit
+                * haff_theory::sqrt_temperature_integral(
+                    time[i - 1],
+                    ln_t[i - 1],
+                    time[i],
+                    ln_t[i],
+                );
             msd.push(msd[i - 1] + inc * (1.0 + self.msd_noise * gauss(&mut r)));
         }
         (time, ln_t, tau, msd)
