@@ -606,18 +606,25 @@ fn analyse_md(alpha: f64, all: &[MdTrajectory], settings: &Settings) -> Result<G
         ));
     }
 
-    // The theory clock: c(t) = int 2 d D0_E(T(t')) dt' (E 39), (E 46), trapezoid; D0_E is
-    // proportional to sqrt(T) (E 32), so 2 d D0_E(T) = 2 d D0_E(1) exp(ln T / 2), finite for
-    // every T the file can hold.
+    // The theory clock: c(t) = int 2 d D0_E(T(t')) dt' (E 39), (E 46); D0_E is proportional to
+    // sqrt(T) (E 32), so it is 2 d D0_E(1) int sqrt(T) dt, integrated between samples as tau
+    // is (haff_theory::sqrt_temperature_integral: exact for a Haff law, from ln T, finite for
+    // every T the file can hold).
     let clock: Vec<Vec<f64>> = trajs
         .iter()
         .map(|t| {
             let unit =
                 reduced_slope_normalisation(t.number_density, 1.0, 1.0, 1.0, dim, t.contact_value);
-            let norm = |i: usize| unit * (0.5 * t.ln_temperature[i]).exp();
             let mut c = vec![0.0; n];
             for i in 1..n {
-                c[i] = c[i - 1] + 0.5 * (norm(i - 1) + norm(i)) * (t.time[i] - t.time[i - 1]);
+                c[i] = c[i - 1]
+                    + unit
+                        * haff_theory::sqrt_temperature_integral(
+                            t.time[i - 1],
+                            t.ln_temperature[i - 1],
+                            t.time[i],
+                            t.ln_temperature[i],
+                        );
             }
             c
         })

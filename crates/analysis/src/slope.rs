@@ -8,7 +8,7 @@
 //! - MD: `y = <|dr|^2>` (sigma^2) and `c(t) = int_0^t 2 d D0_E(T(t')) dt'` (sigma^2), with the
 //!   member's own measured `T(t)` and `D0_E = D0/g_e` (E 32), (E 46); then
 //!   `dy/dc = (d<|dr|^2>/dt) / (2 d D0_E(T(t))) = S(t)` (E 39), the paper's Fig. 4 slope. The
-//!   integral is the trapezoid rule over the samples.
+//!   integral between samples is [`haff_theory::sqrt_temperature_integral`], as for `tau`.
 //! - DSMC MSD: `y = <|dl|^2>` (reduced length^2, (E 36)) and `c = (d^2/2) tau`, so that
 //!   `dy/dc = D*` by (E 38).
 //!
