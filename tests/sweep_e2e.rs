@@ -216,3 +216,57 @@ fn force_and_resume_exclude_each_other_and_bad_task_specs_are_refused() {
         assert!(stderr.contains(message), "{spec}: {stderr}");
     }
 }
+
+/// A DSMC sweep (dim x alpha): its tasks are alphas of points; a subset and a resume give
+/// the files of the whole run, and the point summaries appear when every alpha finished.
+#[test]
+fn a_dsmc_sweep_resumes_to_the_same_bytes() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let config = write_config(
+        tmp.path(),
+        "dsmc.toml",
+        r#"
+format_version = 2
+kind = "dsmc"
+seed = 8
+[dsmc]
+dim = 3
+method = "msd"
+alpha = [0.9]
+n_particles = 2000
+replicas = 2
+run = { tau = 6 }
+fit_from_tau = 2
+[sweep]
+dim = [2, 3]
+alpha = [0.6, 1.0]
+"#,
+    );
+    let config = config.to_str().expect("utf-8");
+    run_ok(tmp.path(), &["run", config, "--out", "whole"]);
+    let whole = manifest(&tmp.path().join("whole"));
+    assert_eq!(
+        whole.keys().cloned().collect::<Vec<_>>(),
+        [
+            "d2_N2000/alpha_0.6000",
+            "d2_N2000/alpha_1.0000",
+            "d3_N2000/alpha_0.6000",
+            "d3_N2000/alpha_1.0000"
+        ]
+    );
+    run_ok(
+        tmp.path(),
+        &["run", config, "--out", "pieces", "--tasks", "1,2"],
+    );
+    assert!(!tmp.path().join("pieces/d2_N2000/summary.json").exists());
+    run_ok(tmp.path(), &["run", config, "--out", "pieces", "--resume"]);
+    assert_eq!(manifest(&tmp.path().join("pieces")), whole);
+    for point in ["d2_N2000", "d3_N2000"] {
+        assert!(tmp
+            .path()
+            .join("pieces")
+            .join(point)
+            .join("summary.json")
+            .is_file());
+    }
+}

@@ -28,7 +28,7 @@ use haff_dsmc::{
     check_run_tau, BathKind, Method, Observables, Outcome, Params, Scheme, Simulation,
     SineGeometry, Units, BLOCK_SIZE,
 };
-use haff_io::config::{BathDistribution, DsmcMethod, DsmcScene, SamplingGrid, Scene};
+use haff_io::config::{BathDistribution, DsmcMethod, DsmcScene, SamplingGrid, Scene, SceneBody};
 use haff_io::h5md::{H5mdWriter, ObservableWriter, RunInfo};
 use haff_numerics::cpu_time::process_cpu_seconds as cpu_seconds;
 use haff_theory::{
@@ -37,69 +37,238 @@ use haff_theory::{
 };
 use serde_json::{json, Value};
 
+use crate::manifest::{sha256_file, write_atomically, Manifest, ManifestRecorder, TaskRecord};
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
+use crate::tasks::{select, task_list, TaskInfo};
 use crate::RunOptions;
 
 /// Runs a DSMC scene and writes its output into `out_dir` (which exists and holds no earlier
 /// run files). Every alpha's run is planned and checked ([`Simulation::check`]) before the first
 /// one starts, so a scene that cannot run writes nothing.
-pub fn run(scene: &Scene, dsmc: &DsmcScene, out_dir: &Path, options: &RunOptions) -> Result<()> {
-    let _ = options;
+pub fn run(scene: &Scene, _dsmc: &DsmcScene, out_dir: &Path, options: &RunOptions) -> Result<()> {
     let config = scene.source_path.display().to_string();
+    let points = scene.points();
+    let all_tasks = task_list(scene)?;
+    let selected = select(&all_tasks, options.tasks.as_deref())?;
+    let manifest = Manifest::load(out_dir)?;
+    let recorder = ManifestRecorder::new(out_dir);
+    let mut todo = Vec::new();
+    let mut skipped = 0usize;
+    for task in selected {
+        if options.resume {
+            match verified_record(out_dir, &task) {
+                Ok(Some(record)) => {
+                    skipped += 1;
+                    if manifest.as_ref().and_then(|m| m.tasks.get(&task.name))
+                        != Some(&record.record)
+                    {
+                        recorder.record(&task.name, record.record)?;
+                    }
+                    continue;
+                }
+                Ok(None) => {}
+                Err(err) => eprintln!("haff: warning: task {}: {err}; running it again", task.name),
+            }
+        }
+        todo.push(task);
+    }
+    if options.resume || options.tasks.is_some() {
+        eprintln!(
+            "haff: {} task(s) of {} selected: {skipped} already complete (verified), {} to run",
+            skipped + todo.len(),
+            all_tasks.len(),
+            todo.len()
+        );
+    }
+    // Every task's run is planned and checked before the first one starts.
     let mut plans = Vec::new();
-    for (index, &alpha) in dsmc.alpha.0.iter().enumerate() {
-        let plan = plan_alpha(scene, dsmc, index, alpha)
-            .with_context(|| format!("{config}: dsmc.alpha[{index}] = {alpha}"))?;
+    for task in &todo {
+        let point = &points[task.point_index];
+        let SceneBody::Dsmc(dsmc) = &point.scene.body else {
+            bail!("task {}: not a DSMC point", task.name);
+        };
+        let plan = plan_alpha(&point.scene, dsmc, task.alpha)
+            .with_context(|| format!("{config}: task {} (alpha = {})", task.name, task.alpha))?;
         plans.push(plan);
     }
-    let mut results = Vec::new();
     let batch_start = Instant::now();
-    let batch_cpu = cpu_seconds();
-    for (index, plan) in plans.into_iter().enumerate() {
-        let alpha = plan.params.alpha;
-        let result = run_alpha(scene, dsmc, out_dir, index, plan)
-            .with_context(|| format!("{config}: dsmc.alpha[{index}] = {alpha}"))?;
+    let mut fresh: Vec<(usize, Value)> = Vec::new();
+    for (task, plan) in todo.iter().zip(plans) {
+        let point = &points[task.point_index];
+        let SceneBody::Dsmc(dsmc) = &point.scene.body else {
+            bail!("task {}: not a DSMC point", task.name);
+        };
+        let dir = out_dir.join(&point.name);
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create the point folder {}", dir.display()))?;
+        let file = out_dir.join(&task.file);
+        if file.exists() {
+            let aside = file.with_extension("h5.unverified");
+            std::fs::rename(&file, &aside)
+                .with_context(|| format!("cannot move the unverified {} aside", file.display()))?;
+            eprintln!(
+                "haff: warning: {} was not verified complete; kept as {} and the task runs again",
+                file.display(),
+                aside.display()
+            );
+        }
+        let started = Instant::now();
+        let result = run_alpha(&point.scene, dsmc, &dir, task.alpha_index, plan)
+            .with_context(|| format!("{config}: task {} (alpha = {})", task.name, task.alpha))?;
         print_summary(&result);
-        results.push(result);
+        let value = result.to_json();
+        let record = TaskRecord {
+            file: task.file.to_string_lossy().into_owned(),
+            sha256: sha256_file(&file)?,
+            bytes: std::fs::metadata(&file)
+                .with_context(|| format!("cannot read {}", file.display()))?
+                .len(),
+            outcome: "completed".to_string(),
+            seed: task.seed.to_string(),
+            spec: task.spec.clone(),
+            collisions: result.outcome.collisions,
+            cpu_seconds: result.cpu_seconds,
+            wall_seconds: started.elapsed().as_secs_f64(),
+        };
+        let path = record_path(out_dir, task);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        let full = DsmcRecord {
+            record: record.clone(),
+            result: value.clone(),
+        };
+        write_atomically(&path, serde_json::to_string(&full)?.as_bytes())?;
+        recorder.record(&task.name, record)?;
+        fresh.push((task.index, value));
     }
-    let mut summary = json!({
-        "config": config,
-        "title": scene.title,
-        "seed": scene.seed,
-        "dim": u32::from(dsmc.dim),
-        "method": method_name(dsmc.method),
-        "bath": bath_kind(dsmc.bath).name(),
-        "scheme": match dsmc.stepped_time_step() {
-            Some(time_step) => Scheme::Stepped { time_step }.name(),
-            None => Scheme::Exact.name(),
-        },
-        "n_particles": dsmc.n_particles,
-        "replicas": dsmc.replicas,
-        "fit_from_tau": dsmc.fit_from_tau,
-        "threads": rayon::current_num_threads(),
-        "wall_seconds": batch_start.elapsed().as_secs_f64(),
-        "results": results.iter().map(AlphaResult::to_json).collect::<Vec<_>>(),
-    });
-    let (key, value) = match cpu_seconds().zip(batch_cpu) {
-        Some((b, a)) => ("cpu_seconds", json!(b - a)),
-        None => (
-            "cpu_seconds_unavailable",
-            json!("the process CPU clock (CLOCK_PROCESS_CPUTIME_ID) is not available"),
-        ),
-    };
-    summary[key] = value;
-    let path = out_dir.join(SUMMARY_FILE);
-    let text = serde_json::to_string_pretty(&summary).context("cannot format the summary")?;
-    std::fs::write(&path, text + "\n")
-        .with_context(|| format!("cannot write {}", path.display()))?;
+    recorder.flush()?;
+    // One summary per point whose tasks have all finished (here or in an earlier run).
+    let mut written = 0usize;
+    for (point_index, point) in points.iter().enumerate() {
+        let SceneBody::Dsmc(dsmc) = &point.scene.body else {
+            continue;
+        };
+        let tasks: Vec<&TaskInfo> = all_tasks
+            .iter()
+            .filter(|t| t.point_index == point_index)
+            .collect();
+        let mut results = Vec::new();
+        for task in &tasks {
+            let value = match fresh.iter().find(|(i, _)| *i == task.index) {
+                Some((_, v)) => Some(v.clone()),
+                None => load_record(out_dir, task)
+                    .ok()
+                    .filter(|r| {
+                        r.record.spec == task.spec
+                            && std::fs::metadata(out_dir.join(&task.file))
+                                .is_ok_and(|m| m.len() == r.record.bytes)
+                    })
+                    .map(|r| r.result),
+            };
+            results.extend(value);
+        }
+        if results.len() < tasks.len() {
+            eprintln!(
+                "haff: point {}: {} of {} alphas finished; its summary is written when all are \
+                 (`haff run --resume`)",
+                if point.name.is_empty() {
+                    "."
+                } else {
+                    point.name.as_str()
+                },
+                results.len(),
+                tasks.len()
+            );
+            continue;
+        }
+        let cpu: Option<f64> = results
+            .iter()
+            .map(|r| r.get("cpu_seconds").and_then(Value::as_f64))
+            .sum();
+        let mut summary = json!({
+            "config": config,
+            "title": scene.title,
+            "seed": scene.seed,
+            "dim": u32::from(dsmc.dim),
+            "method": method_name(dsmc.method),
+            "bath": bath_kind(dsmc.bath).name(),
+            "scheme": match dsmc.stepped_time_step() {
+                Some(time_step) => Scheme::Stepped { time_step }.name(),
+                None => Scheme::Exact.name(),
+            },
+            "n_particles": dsmc.n_particles,
+            "replicas": dsmc.replicas,
+            "fit_from_tau": dsmc.fit_from_tau,
+            "threads": rayon::current_num_threads(),
+            "wall_seconds": batch_start.elapsed().as_secs_f64(),
+            "results": results,
+        });
+        let (key, value) = match cpu {
+            Some(c) => ("cpu_seconds", json!(c)),
+            None => (
+                "cpu_seconds_unavailable",
+                json!("the process CPU clock (CLOCK_PROCESS_CPUTIME_ID) was not available for some alpha"),
+            ),
+        };
+        summary[key] = value;
+        let path = out_dir.join(&point.name).join(SUMMARY_FILE);
+        let text = serde_json::to_string_pretty(&summary).context("cannot format the summary")?;
+        write_atomically(&path, (text + "\n").as_bytes())?;
+        written += 1;
+    }
     eprintln!(
-        "haff: wrote {} and {} HDF5 file(s)",
-        path.display(),
-        results.len()
+        "haff: {} task(s) run into {}; {written} point summary(ies) written (manifest: {})",
+        fresh.len(),
+        out_dir.display(),
+        out_dir.join(crate::manifest::MANIFEST_FILE).display()
     );
     Ok(())
+}
+
+/// A finished DSMC task's record: the manifest entry and the alpha's summary.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct DsmcRecord {
+    record: TaskRecord,
+    result: Value,
+}
+
+fn record_path(out_dir: &Path, task: &TaskInfo) -> PathBuf {
+    out_dir
+        .join(crate::md_run::RESULTS_DIR)
+        .join(format!("{}.json", task.name))
+}
+
+fn load_record(out_dir: &Path, task: &TaskInfo) -> Result<DsmcRecord> {
+    let path = record_path(out_dir, task);
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a result record", path.display()))
+}
+
+/// The record of `task` if it finished and its file verifies (see the MD runner's).
+fn verified_record(out_dir: &Path, task: &TaskInfo) -> Result<Option<DsmcRecord>> {
+    if !record_path(out_dir, task).exists() {
+        return Ok(None);
+    }
+    let record = load_record(out_dir, task)?;
+    if record.record.spec != task.spec {
+        bail!("its result record is of another spec: the config changed what the task runs");
+    }
+    let file = out_dir.join(&task.file);
+    let sum = sha256_file(&file)?;
+    if sum != record.record.sha256 {
+        bail!(
+            "{} does not match its recorded checksum (sha256 {sum}, recorded {})",
+            file.display(),
+            record.record.sha256
+        );
+    }
+    Ok(Some(record))
 }
 
 /// The numbers of one finished alpha.
@@ -447,9 +616,20 @@ pub struct Plan {
     tau_end: f64,
 }
 
+/// The identity of a DSMC sweep point and alpha, from which its RNG streams derive.
+pub fn dsmc_point_key(dsmc: &DsmcScene, alpha: f64) -> String {
+    format!(
+        "dsmc d={} N={} method={} alpha={}",
+        u32::from(dsmc.dim),
+        dsmc.n_particles,
+        method_name(dsmc.method),
+        haff_io::config::alpha_file_label(alpha)
+    )
+}
+
 /// The run of `dsmc.alpha[index]`: its length, sampling times and engine parameters, checked
 /// by [`Simulation::check`] (nothing allocated beyond the sampling times).
-pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, index: usize, alpha: f64) -> Result<Plan> {
+pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, alpha: f64) -> Result<Plan> {
     let units = Units::new(dsmc.dim);
     let haff = units.haff(alpha);
     let (t_end, tau_end) = run_end(dsmc, &haff)?;
@@ -485,7 +665,9 @@ pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, index: usize, alpha: f64) -> 
         sample_times: times,
         fit_from_tau: dsmc.fit_from_tau,
         seed: scene.seed,
-        stream: index as u64,
+        // The point's identity, not the alpha's place in the list: adding alphas or points
+        // never changes another alpha's streams.
+        stream: crate::seeds::key_hash(&dsmc_point_key(dsmc, alpha)),
         number_density: None,
     };
     Simulation::check(&params)?;
@@ -667,7 +849,7 @@ fn write_parameters(
     w.set_parameter_i64("block_size", BLOCK_SIZE as i64)?;
     w.set_parameter_str(
         "rng",
-        "xoshiro256++ per block, seeded by splitmix64 of (seed, alpha_index, block)",
+        "xoshiro256++ per block, seeded by splitmix64 of (seed, stream = FNV-1a of the point key, block)",
     )?;
     if let Some(time_step) = dsmc.stepped_time_step() {
         w.set_parameter_f64("time_step", time_step)?;

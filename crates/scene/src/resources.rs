@@ -254,7 +254,7 @@ pub fn check_scene(scene: &Scene, machine: Machine) -> Result<ResourceReport, Ve
             // temperature range and the step count), so that `haff run` refuses before it
             // touches the output (`--force` removes the earlier files first).
             for (index, &alpha) in dsmc.alpha.0.iter().enumerate() {
-                if let Err(e) = crate::dsmc_run::plan_alpha(scene, dsmc, index, alpha) {
+                if let Err(e) = crate::dsmc_run::plan_alpha(scene, dsmc, alpha) {
                     return Err(vec![violation(
                         format!("dsmc.alpha[{index}]"),
                         format_number(alpha),
