@@ -220,7 +220,7 @@ fn impossible_runs_are_refused_before_any_output() {
         (
             "cold",
             base("[0.5, 0.01]", "{ tau = 2000 }", "{ every_tau = 100 }"),
-            "dsmc.run.collisions_per_particle = 2000",
+            "dsmc.run.tau = 2000",
         ),
         (
             "fine",

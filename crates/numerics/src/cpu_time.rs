@@ -22,7 +22,7 @@ fn clock_seconds(clock: libc::clockid_t) -> Option<f64> {
     };
     // SAFETY: `ts` is a valid, writable timespec; clock_gettime writes only into it.
     let rc = unsafe { libc::clock_gettime(clock, &mut ts) };
-    (rc == 0).then(|| ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+    (rc == 0).then_some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
 }
 
 #[cfg(test)]
