@@ -2,6 +2,7 @@
 
 mod bench_cmd;
 mod bench_dsmc;
+mod plan;
 mod stress;
 mod theory_cmd;
 
@@ -74,6 +75,32 @@ enum Command {
         /// comma-separated list of indices and ranges (e.g. `0-9,15`).
         #[arg(long, value_name = "SPEC")]
         tasks: Option<String>,
+    },
+    /// List a scene's tasks with their state in the output directory's manifest; with
+    /// --slurm, write an sbatch job-array script over the tasks still missing.
+    Plan {
+        /// Scene config file (TOML).
+        config: PathBuf,
+        /// Output directory (overrides [output] dir).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Write an sbatch array script whose elements run the missing tasks
+        /// (`haff run CONFIG --out DIR --resume --tasks SPEC`).
+        #[arg(long)]
+        slurm: bool,
+        /// Tasks each array element runs, one after the other.
+        #[arg(long, value_name = "K", default_value_t = 1, requires = "slurm")]
+        tasks_per_job: usize,
+        /// CPUs per array element (sbatch --cpus-per-task), also its `haff run --threads`.
+        #[arg(long, value_name = "N", default_value_t = 1, requires = "slurm")]
+        cpus_per_task: usize,
+        /// Where to write the script (default: DIR/slurm/haff-array.sbatch).
+        #[arg(long, value_name = "FILE", requires = "slurm")]
+        script: Option<PathBuf>,
+        /// An extra `#SBATCH` option, e.g. "--time=02:00:00" or "--partition=long";
+        /// repeatable.
+        #[arg(long, value_name = "OPTION", requires = "slurm", allow_hyphen_values = true)]
+        sbatch_option: Vec<String>,
     },
     /// Run the engines on stiff and extreme cases and check their invariants: each case
     /// ends in one named outcome; exits non-zero if an invariant or requirement fails.
@@ -180,6 +207,23 @@ fn dispatch(command: Command) -> Result<()> {
             };
             run(&config, out.as_deref(), threads, force, &options)
         }
+        Command::Plan {
+            config,
+            out,
+            slurm,
+            tasks_per_job,
+            cpus_per_task,
+            script,
+            sbatch_option,
+        } => plan::run(&plan::PlanArgs {
+            config,
+            out,
+            slurm,
+            tasks_per_job,
+            cpus_per_task,
+            script,
+            sbatch_options: sbatch_option,
+        }),
         Command::Stress { quick, cases, json } => stress::run(&stress::StressArgs {
             quick,
             filter: cases,
