@@ -99,7 +99,12 @@ enum Command {
         script: Option<PathBuf>,
         /// An extra `#SBATCH` option, e.g. "--time=02:00:00" or "--partition=long";
         /// repeatable.
-        #[arg(long, value_name = "OPTION", requires = "slurm", allow_hyphen_values = true)]
+        #[arg(
+            long,
+            value_name = "OPTION",
+            requires = "slurm",
+            allow_hyphen_values = true
+        )]
         sbatch_option: Vec<String>,
     },
     /// Run the engines on stiff and extreme cases and check their invariants: each case

@@ -14,32 +14,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use haff_io::config::load_scene;
-// TEMPORARY_STUB_BEGIN: until haff_scene::tasks and haff_scene::manifest land on main.
-use stub::{task_list, Manifest, TaskInfo};
-mod stub {
-    use std::path::{Path, PathBuf};
-    #[allow(dead_code)]
-    pub struct TaskInfo {
-        pub index: usize,
-        pub name: String,
-        pub point: String,
-        pub file: PathBuf,
-        pub seed: u64,
-    }
-    pub fn task_list(_: &haff_io::config::Scene) -> haff_scene::Result<Vec<TaskInfo>> {
-        Ok(Vec::new())
-    }
-    pub struct Manifest;
-    impl Manifest {
-        pub fn load(_: &Path) -> haff_scene::Result<Option<Manifest>> {
-            Ok(None)
-        }
-        pub fn is_complete(&self, _: &Path, _: &str) -> bool {
-            false
-        }
-    }
-}
-// TEMPORARY_STUB_END
+use haff_scene::manifest::Manifest;
+use haff_scene::tasks::{task_list, TaskInfo};
 
 /// Options of `haff plan`, as parsed from the command line.
 pub struct PlanArgs {
@@ -101,7 +77,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let done: BTreeSet<usize> = match &manifest {
         Some(m) => tasks
             .iter()
-            .filter(|t| m.is_complete(&out_dir, &t.name))
+            .filter(|t| m.is_complete(&out_dir, t))
             .map(|t| t.index)
             .collect(),
         None => BTreeSet::new(),
@@ -170,7 +146,10 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         args.cpus_per_task,
         options.log_dir.display()
     );
-    println!("submit with:\n  sbatch {}", sh_quote(&script_path.to_string_lossy()));
+    println!(
+        "submit with:\n  sbatch {}",
+        sh_quote(&script_path.to_string_lossy())
+    );
     println!(
         "after the array ends, run this `haff plan ... --slurm` again: it writes a script over \
          the tasks still missing, or says that none are"
@@ -182,14 +161,22 @@ pub fn run(args: &PlanArgs) -> Result<()> {
 pub fn task_table(tasks: &[TaskInfo], done: &BTreeSet<usize>) -> String {
     let width = tasks.iter().map(|t| t.name.len()).max().unwrap_or(4).max(4);
     let mut s = String::new();
-    let _ = writeln!(s, "{:>6}  {:<width$}  {:>20}  status", "index", "task", "seed");
+    let _ = writeln!(
+        s,
+        "{:>6}  {:<width$}  {:>20}  status",
+        "index", "task", "seed"
+    );
     for t in tasks {
         let status = if done.contains(&t.index) {
             "done"
         } else {
             "missing"
         };
-        let _ = writeln!(s, "{:>6}  {:<width$}  {:>20}  {status}", t.index, t.name, t.seed);
+        let _ = writeln!(
+            s,
+            "{:>6}  {:<width$}  {:>20}  {status}",
+            t.index, t.name, t.seed
+        );
     }
     s
 }
@@ -314,9 +301,9 @@ fn check_sbatch_option(option: &str) -> Result<()> {
         .next()
         .unwrap_or(trimmed);
     // Short options may carry their value attached (`-c4`).
-    let reserved = RESERVED_SBATCH_OPTIONS.iter().any(|r| {
-        name == *r || (r.len() == 2 && !name.starts_with("--") && name.starts_with(r))
-    });
+    let reserved = RESERVED_SBATCH_OPTIONS
+        .iter()
+        .any(|r| name == *r || (r.len() == 2 && !name.starts_with("--") && name.starts_with(r)));
     if reserved {
         anyhow::bail!(
             "--sbatch-option: {option:?} sets {name}, which haff plan writes itself (the array \
@@ -330,7 +317,10 @@ fn check_sbatch_option(option: &str) -> Result<()> {
 /// Slurm's `#SBATCH` lines and file patterns cannot hold whitespace, quotes or `%` in a path.
 fn check_script_path(what: &str, path: &Path) -> Result<()> {
     let text = path.to_str().ok_or_else(|| {
-        anyhow::anyhow!("{what}: {} is not valid UTF-8; allowed: a UTF-8 path", path.display())
+        anyhow::anyhow!(
+            "{what}: {} is not valid UTF-8; allowed: a UTF-8 path",
+            path.display()
+        )
     })?;
     if let Some(c) = text
         .chars()
@@ -383,6 +373,11 @@ mod tests {
                 index: i,
                 name: format!("d2_N200_phi0.1/alpha_0.9000_traj_{i:03}"),
                 point: "d2_N200_phi0.1".to_string(),
+                point_index: 0,
+                alpha: 0.9,
+                alpha_index: 0,
+                trajectory: i,
+                spec: format!("{i:016x}"),
                 file: PathBuf::from(format!("d2_N200_phi0.1/alpha_0.9000_traj_{i:03}.h5")),
                 seed: 1000 + i as u64,
             })
@@ -408,7 +403,14 @@ mod tests {
         let end = start + script[start..].find("\n)\n").unwrap();
         script[start..end]
             .lines()
-            .map(|l| l.split('#').next().unwrap().trim().trim_matches('\'').to_string())
+            .map(|l| {
+                l.split('#')
+                    .next()
+                    .unwrap()
+                    .trim()
+                    .trim_matches('\'')
+                    .to_string()
+            })
             .collect()
     }
 
@@ -460,7 +462,9 @@ mod tests {
         let script = slurm_script(&tasks(3), &BTreeSet::new(), &options(2));
         assert!(script.starts_with("#!/bin/bash\n"));
         assert!(script.contains("#SBATCH --cpus-per-task=3\n"));
-        assert!(script.contains("#SBATCH --output=/scratch/u/out/slurm/logs/haff-sweep_%A_%a.out\n"));
+        assert!(
+            script.contains("#SBATCH --output=/scratch/u/out/slurm/logs/haff-sweep_%A_%a.out\n")
+        );
         assert!(script.contains("#SBATCH --error=/scratch/u/out/slurm/logs/haff-sweep_%A_%a.err\n"));
         assert!(script.contains(
             "exec /opt/haff/bin/haff run /home/u/sweep.toml --out /scratch/u/out --resume \
@@ -489,7 +493,11 @@ mod tests {
                 .env("SLURM_ARRAY_TASK_ID", element.to_string())
                 .output()
                 .unwrap();
-            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
             assert_eq!(
                 String::from_utf8_lossy(&out.stdout),
                 format!(
@@ -530,7 +538,13 @@ mod tests {
         ] {
             assert!(check_sbatch_option(bad).is_err(), "{bad:?} accepted");
         }
-        for good in ["--time=01:00:00", "--partition=long", "--mem=4G", "-p long", "--exclusive"] {
+        for good in [
+            "--time=01:00:00",
+            "--partition=long",
+            "--mem=4G",
+            "-p long",
+            "--exclusive",
+        ] {
             assert!(check_sbatch_option(good).is_ok(), "{good:?} rejected");
         }
     }
