@@ -33,13 +33,16 @@ use haff_md::{
     EventQueue, FastQueue, MdError, MdParams, NoObserver, ReferenceQueue, Simulation, Stop,
     StopReason, Vector, DEFAULT_RESCALE_BELOW,
 };
-use haff_theory::{nu0, Dim, HaffCooling};
+use haff_numerics::cpu_time::thread_cpu_seconds;
+use haff_theory::{
+    binary_collisions, collisions_per_particle, nu0, sqrt_temperature_integral, Dim, HaffCooling,
+};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::manifest::{sha256_file, write_atomically, Manifest, TaskRecord};
+use crate::manifest::{sha256_file, write_atomically, Manifest, ManifestRecorder, TaskRecord};
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
@@ -136,7 +139,9 @@ struct TrajectoryResult {
     /// The diagnostic of a stop (null when completed).
     outcome_message: Option<String>,
     samples: usize,
+    /// Binary collisions after equilibration.
     collisions: u64,
+    /// Collisions per particle, `2 x collisions / N`.
     collisions_per_particle: f64,
     real_time: f64,
     /// t nu0(0) at the end (nu0 of (E 35) at T(0) = 1, Boltzmann).
@@ -157,6 +162,10 @@ struct TrajectoryResult {
     max_flow_ratio_over_ideal: Option<f64>,
     /// Velocity rescales during the run.
     rescales: u64,
+    /// CPU seconds of the trajectory's thread (`CLOCK_THREAD_CPUTIME_ID`; the trajectory runs
+    /// on one thread), equilibration and file writing included; null if the clock is missing.
+    cpu_seconds: Option<f64>,
+    /// Wall-clock seconds of the trajectory.
     wall_seconds: f64,
     /// The HCS series (in the results folder; left out of summary.json).
     #[serde(default, skip_serializing_if = "Series::is_empty")]
@@ -186,8 +195,11 @@ struct AlphaSummary {
     max_flow_ratio_over_ideal: Option<f64>,
     /// Trajectories per outcome (`completed`, `at_rest`, typed stops).
     outcomes: std::collections::BTreeMap<String, usize>,
-    /// Wall-clock seconds summed over the trajectories (each runs on one thread).
-    cpu_seconds: f64,
+    /// CPU seconds summed over the trajectories (each one's thread CPU time); null if a
+    /// trajectory's CPU clock was not available (see `notes`).
+    cpu_seconds: Option<f64>,
+    /// Wall-clock seconds summed over the trajectories.
+    wall_seconds: f64,
     /// Whether the gas left the homogeneous cooling state by the rules of `haff-analyze`
     /// (`haff_analysis::hcs`); null when that could not be tested (see `hcs_warnings`).
     left_hcs: Option<bool>,
@@ -242,26 +254,25 @@ fn run_dim<V: Vector>(
     let all_tasks = task_list(scene)?;
     let selected = select(&all_tasks, options.tasks.as_deref())?;
     let manifest = Manifest::load(out_dir)?;
-    // Tasks an earlier run finished (with `resume`): their results come from the results
-    // folder; anything not verified runs again.
+    let recorder = ManifestRecorder::new(out_dir);
+    // Tasks an earlier run finished (with `resume`): verified by their result records (the
+    // file's checksum and the task's spec); anything not verified runs again.
     let mut todo: Vec<TaskInfo> = Vec::new();
     let mut skipped = 0usize;
     for task in selected {
-        let complete = options.resume
-            && manifest
-                .as_ref()
-                .is_some_and(|m| m.is_complete(out_dir, &task));
-        if complete {
-            match load_result(out_dir, &task) {
-                Ok(_) => {
+        if options.resume {
+            match verified_result(out_dir, &task) {
+                Ok(Some(record)) => {
                     skipped += 1;
+                    let known = manifest.as_ref().and_then(|m| m.tasks.get(&task.name));
+                    if known != Some(&record.record) {
+                        // Finished but not yet in the manifest (killed before its flush).
+                        recorder.record(&task.name, record.record)?;
+                    }
                     continue;
                 }
-                Err(err) => eprintln!(
-                    "haff: warning: task {} is in the manifest but its result record is \
-                     unusable ({err}); running it again",
-                    task.name
-                ),
+                Ok(None) => {}
+                Err(err) => eprintln!("haff: warning: task {}: {err}; running it again", task.name),
             }
         }
         todo.push(task);
@@ -288,7 +299,13 @@ fn run_dim<V: Vector>(
             if cancelled.load(Ordering::Relaxed) {
                 bail!("cancelled after an earlier trajectory failed");
             }
-            let result = run_task::<V>(&points[task.point_index].scene, task, out_dir, &progress);
+            let result = run_task::<V>(
+                &points[task.point_index].scene,
+                task,
+                out_dir,
+                &progress,
+                &recorder,
+            );
             // A failure (not a typed stop, which is an outcome) ends the run: the others
             // need not finish.
             if result.is_err() {
@@ -298,12 +315,15 @@ fn run_dim<V: Vector>(
         })
         .collect();
     progress.finish();
+    recorder.flush()?;
     // The first error in task order (deterministic), after every task has ended.
     let results: Vec<TrajectoryResult> = results.into_iter().collect::<Result<_>>()?;
 
     // Summaries of every point whose tasks are all finished, by this run or recorded ones
-    // (other processes of a cluster array may have finished some).
-    let manifest = Manifest::load(out_dir)?;
+    // (other processes of a cluster array may have finished some): their result records,
+    // for files that exist with the recorded size (checksums were verified when tasks were
+    // skipped; re-hashing every file of a large sweep at every end would cost more than
+    // the tasks).
     let mut rows: Vec<SweepRow> = Vec::new();
     let mut plain_summaries = None;
     for (point_index, point) in points.iter().enumerate() {
@@ -322,10 +342,14 @@ fn run_dim<V: Vector>(
                 .map(|i| results[i].clone());
             let result = match fresh {
                 Some(r) => Some(r),
-                None => manifest
-                    .as_ref()
-                    .filter(|m| m.is_complete(out_dir, task))
-                    .and_then(|_| load_result(out_dir, task).ok()),
+                None => load_record(out_dir, task)
+                    .ok()
+                    .filter(|r| {
+                        r.record.spec == task.spec
+                            && std::fs::metadata(out_dir.join(&task.file))
+                                .is_ok_and(|m| m.len() == r.record.bytes)
+                    })
+                    .map(|r| r.result),
             };
             if let Some(r) = result {
                 point_results.push(r);
@@ -423,12 +447,47 @@ fn result_path(out_dir: &Path, task: &TaskInfo) -> PathBuf {
         .join(format!("{}.json", task.name))
 }
 
-fn load_result(out_dir: &Path, task: &TaskInfo) -> Result<TrajectoryResult> {
+/// A finished task's record: the manifest entry (with the file's checksum) and the result.
+#[derive(Serialize, Deserialize)]
+struct ResultRecord {
+    record: TaskRecord,
+    result: TrajectoryResult,
+}
+
+fn load_record(out_dir: &Path, task: &TaskInfo) -> Result<ResultRecord> {
     let path = result_path(out_dir, task);
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read {}", path.display()))?;
     serde_json::from_str(&text)
         .with_context(|| format!("{} is not a result record", path.display()))
+}
+
+/// The record of `task` if it finished: a result record with the task's spec whose file
+/// exists and matches the recorded checksum. `None` when the task has no record (never
+/// finished); an error says why an existing record does not verify.
+fn verified_result(out_dir: &Path, task: &TaskInfo) -> Result<Option<ResultRecord>> {
+    if !result_path(out_dir, task).exists() {
+        return Ok(None);
+    }
+    let record = load_record(out_dir, task)?;
+    if record.record.spec != task.spec {
+        bail!(
+            "its result record is of another spec ({}, now {}): the config changed what the \
+             task runs",
+            record.record.spec,
+            task.spec
+        );
+    }
+    let file = out_dir.join(&task.file);
+    let sum = sha256_file(&file)?;
+    if sum != record.record.sha256 {
+        bail!(
+            "{} does not match its recorded checksum (sha256 {sum}, recorded {})",
+            file.display(),
+            record.record.sha256
+        );
+    }
+    Ok(Some(record))
 }
 
 /// Runs one task and records it: the result record, then the manifest entry (the file's
@@ -438,6 +497,7 @@ fn run_task<V: Vector>(
     task: &TaskInfo,
     out_dir: &Path,
     progress: &Progress,
+    recorder: &ManifestRecorder,
 ) -> Result<TrajectoryResult> {
     let SceneBody::Md(md) = &scene.body else {
         bail!("task {}: not an MD point", task.name);
@@ -469,29 +529,31 @@ fn run_task<V: Vector>(
             run_trajectory::<V, ReferenceQueue>(scene, md, &job, out_dir, progress)
         }
     }?;
+    let bytes = std::fs::metadata(&file)
+        .with_context(|| format!("cannot read {}", file.display()))?
+        .len();
+    let record = TaskRecord {
+        file: task.file.to_string_lossy().into_owned(),
+        sha256: sha256_file(&file)?,
+        bytes,
+        outcome: result.outcome.clone(),
+        seed: task.seed.to_string(),
+        spec: task.spec.clone(),
+        collisions: result.collisions,
+        cpu_seconds: result.cpu_seconds,
+        wall_seconds: started.elapsed().as_secs_f64(),
+    };
     let record_path = result_path(out_dir, task);
     if let Some(dir) = record_path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    write_atomically(&record_path, serde_json::to_string(&result)?.as_bytes())?;
-    let bytes = std::fs::metadata(&file)
-        .with_context(|| format!("cannot read {}", file.display()))?
-        .len();
-    Manifest::record(
-        out_dir,
-        &task.name,
-        TaskRecord {
-            file: task.file.to_string_lossy().into_owned(),
-            sha256: sha256_file(&file)?,
-            bytes,
-            outcome: result.outcome.clone(),
-            seed: task.seed.to_string(),
-            spec: task.spec.clone(),
-            collisions: result.collisions,
-            cpu_seconds: None,
-            wall_seconds: started.elapsed().as_secs_f64(),
-        },
-    )?;
+    let full = ResultRecord {
+        record: record.clone(),
+        result,
+    };
+    write_atomically(&record_path, serde_json::to_string(&full)?.as_bytes())?;
+    recorder.record(&task.name, record)?;
+    let result = full.result;
     progress.task_finished(result.collisions);
     Ok(result)
 }
@@ -569,7 +631,7 @@ fn print_sweep_table(rows: &[SweepRow]) {
             .stderr_temperature_over_haff
             .map_or("n/a".to_string(), |e| format!("{e:.5}"));
         println!(
-            "{:<24} {:>7.4} {:>9} {:>11.5} +- {:<7} {:>9.2e} {:>14} {:>9} {:>9.1}",
+            "{:<24} {:>7.4} {:>9} {:>11.5} +- {:<7} {:>9.2e} {:>14} {:>9} {:>9}",
             r.point,
             r.alpha,
             s.trajectories,
@@ -580,6 +642,7 @@ fn print_sweep_table(rows: &[SweepRow]) {
                 .map_or("-".to_string(), |v| format!("{v:.2}")),
             s.left_hcs.map_or("n/a", |l| if l { "yes" } else { "no" }),
             s.cpu_seconds
+                .map_or("n/a".to_string(), |c| format!("{c:.1}"))
         );
     }
     println!("(D* per point: haff-analyze on the output folder; HCS warnings in each point's summary.json)");
@@ -632,12 +695,15 @@ impl Mark {
 /// The k-th sampling mark (k >= 1; k = 0 is the start), or None past the grid's last point.
 fn sampling_mark(grid: SamplingGrid, k: u64, n: usize, end: Mark) -> Option<Mark> {
     match grid {
-        SamplingGrid::EveryTau(dtau) => {
-            Some(Mark::Collisions((k as f64 * dtau * n as f64).round() as u64))
+        SamplingGrid::EveryCollisionsPerParticle(dc) => {
+            Some(Mark::Collisions(binary_collisions(k as f64 * dc, n) as u64))
         }
+        // Refused for MD by the config validator (and by `run_trajectory`): tau is measured.
+        SamplingGrid::EveryTau(_) => None,
         SamplingGrid::EveryTime(dt) => Some(Mark::Time(k as f64 * dt)),
         SamplingGrid::Log { points, first_time } => {
-            // Log-spaced in the run's own measure: time, or collisions per particle.
+            // Log-spaced in the run's own measure: time, or collisions per particle (the marks
+            // are binary collisions, so a first point in collisions per particle is halved).
             if k > points as u64 {
                 return None;
             }
@@ -647,7 +713,7 @@ fn sampling_mark(grid: SamplingGrid, k: u64, n: usize, end: Mark) -> Option<Mark
             };
             let first = match first_time {
                 Some(f) if is_time => f.min(total),
-                Some(f) => (f * n as f64).min(total),
+                Some(f) => binary_collisions(f, n).min(total),
                 None => total * 0.01,
             };
             let x = if points <= 1 {
@@ -668,7 +734,7 @@ fn sampling_mark(grid: SamplingGrid, k: u64, n: usize, end: Mark) -> Option<Mark
 /// none left. Marks do not decrease with `k`, so "reached" is true up to some index and false
 /// after: uniform grids find the first unreached index by an exponential then a binary search
 /// (from an estimate of the index at the current count or time), so a grid far finer than the
-/// dynamics (e.g. `every_tau = 1e-300`, where astronomically many marks round to the same
+/// dynamics (e.g. `every_collisions_per_particle = 1e-300`, where astronomically many marks round to the same
 /// collision count) costs a few dozen evaluations instead of a loop without end. The log grid
 /// has at most `log_points` marks and is stepped through.
 fn next_mark<V: Vector, Q: EventQueue>(
@@ -680,7 +746,10 @@ fn next_mark<V: Vector, Q: EventQueue>(
 ) -> Option<(u64, Mark)> {
     let unreached = |k: u64| sampling_mark(grid, k, n, end).filter(|m| !m.reached(sim));
     let estimate = match grid {
-        SamplingGrid::EveryTau(dtau) => sim.collisions() as f64 / (dtau * n as f64),
+        SamplingGrid::EveryCollisionsPerParticle(dc) => {
+            sim.collisions() as f64 / (0.5 * dc * n as f64)
+        }
+        SamplingGrid::EveryTau(_) => return None,
         SamplingGrid::EveryTime(dt) => sim.real_time() / dt,
         SamplingGrid::Log { .. } => {
             let mut k = after + 1;
@@ -744,6 +813,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     progress: &Progress,
 ) -> Result<TrajectoryResult> {
     let started = Instant::now();
+    let started_cpu = thread_cpu_seconds();
     let seed = job.seed;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let params = MdParams {
@@ -756,7 +826,9 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         rescale_below: md.engine.rescale_below.unwrap_or(DEFAULT_RESCALE_BELOW),
     };
     let mut sim = Simulation::<V, Q>::new(&params, &mut rng)?;
-    sim.equilibrate(md.equilibration_collisions_per_particle)?;
+    // The engine's `equilibrate` takes binary collisions / N; the config gives collisions per
+    // particle (2 x binary collisions / N).
+    sim.equilibrate(0.5 * md.equilibration_collisions_per_particle)?;
     sim.set_alpha(job.alpha)?;
 
     let n = sim.n();
@@ -820,7 +892,10 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
             .transpose()?,
         collisions: if obs.collisions {
             Some((
-                writer.add_scalar_observable("collisions_per_particle", Some("1"))?,
+                writer.add_scalar_observable(
+                    "collisions_per_particle",
+                    Some("1 (2 x binary collisions / N)"),
+                )?,
                 writer.add_scalar_observable(
                     "tau",
                     Some("1 (E 36) with g_e nu0, Haff-exact quadrature between samples"),
@@ -885,14 +960,17 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     let mut frame_buffers = (Vec::<f64>::new(), Vec::<i32>::new(), Vec::<f64>::new());
 
     let end = match (md.run.collisions_per_particle, md.run.time) {
-        (Some(c), _) => Mark::Collisions((c * n as f64).round() as u64),
+        (Some(c), _) => Mark::Collisions(binary_collisions(c, n) as u64),
         (None, Some(t)) => Mark::Time(t),
         (None, None) => bail!("md.run: no run length (validation should have caught it)"),
     };
-    let grid_kind = md.sampling.grid();
+    let grid_kind = md.sampling_grid();
+    if let SamplingGrid::EveryTau(_) = grid_kind {
+        bail!("md.sampling.every_tau: not an MD sampling grid (validation should have caught it)");
+    }
 
     // (E 36) tau = (1/2) int nu(T(t')) dt' with the Enskog collision frequency g_e nu0 (E 35)
-    // at the measured T(t), integrated over the samples by `sqrt_t_integral` (exact when T
+    // at the measured T(t), integrated over the samples by `sqrt_temperature_integral` (exact when T
     // follows a Haff law between two samples); in the dilute limit it equals the counted
     // collisions per particle.
     let half_nu_at_unit_t = 0.5 * contact_value * nu0(density, 1.0, 1.0, 1.0, dim);
@@ -914,7 +992,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         // Take sample k at the current state.
         let t = sim.real_time();
         let ln_temperature = sim.ln_temperature();
-        tau_e36 += half_nu_at_unit_t * sqrt_t_integral(last.0, last.1, t, ln_temperature);
+        tau_e36 += half_nu_at_unit_t * sqrt_temperature_integral(last.0, last.1, t, ln_temperature);
         last = (t, ln_temperature);
         // T / T_Haff from the logarithms: exact where both underflow.
         let ratio = (ln_temperature - haff.ln_temperature(t)).exp();
@@ -941,7 +1019,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
             sample.observable(w, &comps[..V::D])?;
         }
         if let Some((c, tau)) = writers.collisions.as_mut() {
-            sample.scalar(c, sim.collisions_per_particle())?;
+            sample.scalar(c, collisions_per_particle(sim.collisions(), n))?;
             sample.scalar(tau, tau_e36)?;
         }
         if let Some(w) = writers.msd.as_mut() {
@@ -1028,7 +1106,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
                     "the sampling grid asks for more than {MAX_SAMPLES_PER_RUN} samples in one \
                      trajectory (md.sampling); stopped at the limit, at {:.4} collisions per \
                      particle; use a coarser grid",
-                    sim.collisions_per_particle()
+                    collisions_per_particle(sim.collisions(), n)
                 ),
             };
             break;
@@ -1071,7 +1149,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         outcome_message: outcome.message().map(str::to_string),
         samples,
         collisions: sim.collisions(),
-        collisions_per_particle: sim.collisions_per_particle(),
+        collisions_per_particle: collisions_per_particle(sim.collisions(), n),
         real_time: t,
         reduced_time: t * nu0_initial,
         temperature: sim.temperature(),
@@ -1082,6 +1160,9 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         max_density_rms_over_ideal: max_density,
         max_flow_ratio_over_ideal: max_flow,
         rescales: sim.event_counts().rescales,
+        cpu_seconds: thread_cpu_seconds()
+            .zip(started_cpu)
+            .map(|(end, start)| end - start),
         wall_seconds: started.elapsed().as_secs_f64(),
         series,
     })
@@ -1124,6 +1205,14 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
              the stopped ones up to their stop"
         ));
     }
+    let cpu_seconds = mine.iter().map(|r| r.cpu_seconds).sum::<Option<f64>>();
+    if cpu_seconds.is_none() {
+        notes.push(
+            "cpu_seconds is null: the thread CPU clock (CLOCK_THREAD_CPUTIME_ID) was not \
+             available for every trajectory"
+                .to_string(),
+        );
+    }
     let (left_hcs, hcs_warnings) = assess_hcs(md, alpha, &mine);
     AlphaSummary {
         alpha,
@@ -1142,29 +1231,12 @@ fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) -> AlphaSum
         max_density_rms_over_ideal: max_opt(|r| r.max_density_rms_over_ideal),
         max_flow_ratio_over_ideal: max_opt(|r| r.max_flow_ratio_over_ideal),
         outcomes,
-        cpu_seconds: mine.iter().map(|r| r.wall_seconds).sum(),
+        cpu_seconds,
+        wall_seconds: mine.iter().map(|r| r.wall_seconds).sum(),
         left_hcs,
         hcs_warnings,
         notes,
     }
-}
-
-/// `int sqrt(T) dt` from `t1` to `t2` given `ln T` at both ends (T in units of T(0), time in
-/// `sigma sqrt(m/T(0))`), assuming Haff's form `sqrt(T) = 1/(a + b t)` in between (E 9): then
-/// `1/sqrt(T)` is linear in `t` and the integral is
-/// `(t2 - t1) ln(f1/f2) / (1/f2 - 1/f1)`, `f = sqrt(T)`: exact for any Haff law, where the
-/// trapezoid rule overestimates by 4.6 % when T falls by e^1.5 between samples. Written with
-/// `x = (ln T1 - ln T2)/2` as `(t2 - t1) x f2 / (-expm1(-x))`, which needs no `T` itself (valid
-/// down to `T ~ 1e-616`); the trapezoid where `x` is at round-off level, or where an end is
-/// `T = 0` (every particle at rest).
-fn sqrt_t_integral(t1: f64, ln_t1: f64, t2: f64, ln_t2: f64) -> f64 {
-    let dt = t2 - t1;
-    let (f1, f2) = ((0.5 * ln_t1).exp(), (0.5 * ln_t2).exp());
-    let x = 0.5 * (ln_t1 - ln_t2);
-    if !(x.is_finite()) || x.abs() < 1e-9 {
-        return 0.5 * (f1 + f2) * dt;
-    }
-    dt * x * f2 / -(-x).exp_m1()
 }
 
 /// The HCS check of one alpha with the rules of `haff-analyze` (`haff_analysis::hcs`), on the
@@ -1310,7 +1382,7 @@ fn print_summary(md: &MdScene, summaries: &[AlphaSummary]) {
             s.max_haff_deviation,
             opt(s.max_density_rms_over_ideal),
             opt(s.max_flow_ratio_over_ideal),
-            s.cpu_seconds
+            s.cpu_seconds.unwrap_or(f64::NAN)
         );
         let others: Vec<String> = s
             .outcomes
@@ -1344,36 +1416,10 @@ fn print_summary(md: &MdScene, summaries: &[AlphaSummary]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use haff_theory::HaffCooling;
 
-    /// The quadrature is exact for Haff's law (E 9) over any interval, where `T` falls by
-    /// factors the trapezoid rule gets wrong, and below the float range of `T`.
-    #[test]
-    fn sqrt_t_integral_is_exact_for_haff() {
-        let h = HaffCooling::new(0.5, Dim::Two, 0.1, 1.0, 1.0, 1.0, 1.0);
-        for (t1, t2) in [
-            (0.0, 1e-3),
-            (0.0, 10.0),
-            (3.0, 400.0),
-            (h.time(500.0), h.time(502.0)),
-        ] {
-            // tau(t) = (1/2) int nu0 sqrt(T) dt, so int sqrt(T) dt = 2 (tau2 - tau1) / nu0(1).
-            let exact = 2.0 * (h.tau(t2) - h.tau(t1)) / h.nu0_initial;
-            let got = sqrt_t_integral(t1, h.ln_temperature(t1), t2, h.ln_temperature(t2));
-            assert!(
-                (got / exact - 1.0).abs() < 1e-11,
-                "[{t1}, {t2}]: {got} vs {exact}"
-            );
-        }
-        // Equal temperatures: the plain product.
-        assert_eq!(sqrt_t_integral(1.0, -2.0, 3.0, -2.0), 2.0 * (-1.0f64).exp());
-        // At rest at the end: finite.
-        assert!(sqrt_t_integral(1.0, -2.0, 3.0, f64::NEG_INFINITY).is_finite());
-    }
-
-    /// A grid far finer than the dynamics (every_tau = 1e-300: astronomically many marks
-    /// round to the same collision count) finds its next mark at once; the old loop stepped
-    /// through the marks one by one, for ever.
+    /// A grid far finer than the dynamics (every_collisions_per_particle = 2e-300:
+    /// astronomically many marks round to the same collision count) finds its next mark at
+    /// once; the old loop stepped through the marks one by one, for ever.
     #[test]
     fn next_mark_skips_marks_that_round_to_the_present() {
         let params = MdParams {
@@ -1389,10 +1435,10 @@ mod tests {
         // Marks finer than one collision (5000 of them per collision here) or than the
         // time between collisions, but with representable indices.
         for (grid, k0) in [
-            (SamplingGrid::EveryTau(1e-6), 0),
-            (SamplingGrid::EveryTau(1e-6), 7),
+            (SamplingGrid::EveryCollisionsPerParticle(2e-6), 0),
+            (SamplingGrid::EveryCollisionsPerParticle(2e-6), 7),
             (SamplingGrid::EveryTime(1e-9), 0),
-            (SamplingGrid::EveryTau(0.5), 0),
+            (SamplingGrid::EveryCollisionsPerParticle(1.0), 0),
             (SamplingGrid::EveryTime(0.01), 3),
         ] {
             let (k, mark) = next_mark(grid, k0, 200, end, &sim).expect("a mark ahead");
@@ -1404,10 +1450,10 @@ mod tests {
                 assert!(before.reached(&sim), "{grid:?}: mark {} not reached", k - 1);
             }
         }
-        // every_tau = 1e-300: the next mark's index (2.5e300) is beyond u64, so no mark lies
+        // every_collisions_per_particle = 2e-300: the next mark's index (2.5e300) is beyond u64, so no mark lies
         // ahead and the run goes to its end (the config check refuses such grids first).
         for grid in [
-            SamplingGrid::EveryTau(1e-300),
+            SamplingGrid::EveryCollisionsPerParticle(2e-300),
             SamplingGrid::EveryTime(1e-300),
         ] {
             assert!(next_mark(grid, 0, 200, end, &sim).is_none(), "{grid:?}");
