@@ -16,6 +16,23 @@ pub enum MdError {
     /// The initial configuration could not be built.
     #[error("initialisation failed: {0}")]
     Initialisation(String),
+    /// A given configuration ([`crate::Simulation::from_frame`]) has two particles closer than
+    /// `sigma (1 - 1e-9)`: the first such pair in id order (smallest `i`, then smallest `j`).
+    #[error(
+        "particles {i} and {j} overlap: their distance is {distance:.12} sigma (allowed: at \
+         least sigma (1 - 1e-9))"
+    )]
+    Overlap {
+        /// The smaller id of the pair.
+        i: usize,
+        /// The larger id.
+        j: usize,
+        /// Their distance (minimum image), in sigma.
+        distance: f64,
+    },
+    /// A saved engine state ([`crate::Simulation::load_state`]) cannot be restored.
+    #[error("engine state: {0}")]
+    State(#[from] StateError),
     /// Inelastic collapse: a particle took part in [`crate::sim::ZERO_TIME_LIMIT`]
     /// consecutive collisions at the same engine time (infinitely many collisions in a finite
     /// time, their intervals below the clock's resolution). The run cannot continue; the TC
@@ -78,6 +95,59 @@ pub enum MdError {
         i: usize,
         /// The engine time of the last event.
         engine_time: f64,
+    },
+}
+
+/// Why a saved engine state was refused ([`crate::Simulation::load_state`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StateError {
+    /// Reading or writing the bytes failed (the operating system's message).
+    #[error("i/o error: {0}")]
+    Io(String),
+    /// The bytes do not start with the state's magic number: not an engine state.
+    #[error("not a haff MD engine state (the first bytes are {found:?}, expected {expected:?})")]
+    Magic {
+        /// The first bytes found.
+        found: Vec<u8>,
+        /// The magic number.
+        expected: &'static [u8],
+    },
+    /// A header field does not match what the caller restores into.
+    #[error("{field} is {found}, expected {expected}")]
+    Mismatch {
+        /// The header field: `format version`, `dimension`, `queue`.
+        field: &'static str,
+        /// Its value in the state.
+        found: String,
+        /// What this build or this call accepts.
+        expected: String,
+    },
+    /// The bytes end inside a field: a truncated file.
+    #[error("truncated: the state ends inside {field} (at byte {offset} of {len})")]
+    Truncated {
+        /// The field being read.
+        field: &'static str,
+        /// Where it ended.
+        offset: usize,
+        /// The bytes available.
+        len: usize,
+    },
+    /// The checksum over the state does not match: the bytes were changed.
+    #[error("checksum mismatch (stored {stored:016x}, computed {computed:016x}): the bytes were altered")]
+    Checksum {
+        /// The checksum stored at the end.
+        stored: u64,
+        /// The checksum of the bytes read.
+        computed: u64,
+    },
+    /// A field holds a value the engine cannot hold (an index out of range, a broken cell
+    /// list, a NaN time, trailing bytes).
+    #[error("{field}: {why}")]
+    Inconsistent {
+        /// The field.
+        field: &'static str,
+        /// What is wrong with it.
+        why: String,
     },
 }
 

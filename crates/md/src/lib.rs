@@ -39,9 +39,10 @@ pub mod observer;
 pub mod params;
 pub mod queue;
 pub mod sim;
+pub mod state;
 pub mod vector;
 
-pub use error::{CollapseReport, MdError, RangeQuantity};
+pub use error::{CollapseReport, MdError, RangeQuantity, StateError};
 pub use glam::{DVec2, DVec3};
 pub use observer::{
     CollisionRecord, CrossingRecord, EventObserver, NoObserver, RescaleRecord, Stop, StopReason,

@@ -15,6 +15,9 @@ use std::cmp::Reverse;
 /// has exactly one key (its earliest event time); the engine changes keys in
 /// place and reads the minimum.
 pub trait EventQueue {
+    /// The queue's name in a saved engine state ([`crate::Simulation::save_state`]): a state is
+    /// restored only into the queue that saved it.
+    const NAME: &'static str;
     /// A queue over `keys.len()` particles, particle `i` with key `keys[i]`.
     fn from_keys(keys: &[f64]) -> Self;
     /// Replace every key (`keys.len()` must be the particle count), rebuilding the order.
@@ -32,6 +35,10 @@ pub trait EventQueue {
     }
     /// Heap memory held (capacity times element size of its buffers), in bytes.
     fn memory_bytes(&self) -> usize;
+    /// The key of particle `i` (`i < n`). With [`EventQueue::rebuild`] it saves and restores
+    /// a queue exactly: every implementation orders by `(key, index)`, a total order, so the
+    /// sequence of tops depends only on the keys, not on the internal layout.
+    fn key_of(&self, i: u32) -> f64;
 }
 
 /// The default queue of the engine: the two-level [`BlockQueue`] (the 4-ary heap is
@@ -165,6 +172,12 @@ impl HeapQueue {
 }
 
 impl EventQueue for HeapQueue {
+    const NAME: &'static str = "heap";
+
+    fn key_of(&self, i: u32) -> f64 {
+        entry_key(self.get(self.position[i as usize] as usize))
+    }
+
     fn from_keys(keys: &[f64]) -> Self {
         let mut q = HeapQueue::default();
         q.rebuild(keys);
@@ -277,6 +290,12 @@ impl BlockQueue {
 }
 
 impl EventQueue for BlockQueue {
+    const NAME: &'static str = "block";
+
+    fn key_of(&self, i: u32) -> f64 {
+        self.keys[i as usize]
+    }
+
     fn from_keys(keys: &[f64]) -> Self {
         let mut q = BlockQueue::default();
         q.rebuild(keys);
@@ -359,6 +378,14 @@ pub struct ReferenceQueue {
 }
 
 impl EventQueue for ReferenceQueue {
+    const NAME: &'static str = "reference";
+
+    fn key_of(&self, i: u32) -> f64 {
+        self.queue
+            .get_priority(&i)
+            .map_or(f64::NAN, |Reverse((key, _))| key.into_inner())
+    }
+
     fn from_keys(keys: &[f64]) -> Self {
         let mut q = ReferenceQueue {
             queue: PriorityQueue::with_capacity(keys.len()),
