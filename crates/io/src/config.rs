@@ -372,7 +372,27 @@ pub struct MdScene {
     /// Engine knobs: cell side, collapse protection, rescaling.
     #[serde(default)]
     pub engine: MdEngineOptions,
+    /// `[md.start]`: start every trajectory from a frame of an earlier file instead of the
+    /// random insertion and the elastic equilibration.
+    #[serde(default)]
+    pub start: Option<MdStart>,
 }
+
+/// `[md.start]`: the start configuration from a frame of an earlier H5MD file of haff.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MdStart {
+    /// The file (relative paths are relative to the working directory, as `output.dir`). It
+    /// must hold `/particles/all` positions and velocities of the scene's dimension, particle
+    /// count and box side.
+    pub from: PathBuf,
+    /// Index of the frame in `/particles/all` (default 0, the first).
+    #[serde(default)]
+    pub frame: u64,
+}
+
+/// Default of `[output] checkpoint_seconds`: a checkpoint every 10 minutes of wall time.
+pub const DEFAULT_CHECKPOINT_SECONDS: f64 = 600.0;
 
 /// `[md.observables]`: each observable costs only when asked for. `temperature` and
 /// `collisions` are tracked incrementally by the engine and need no global sync; the others
@@ -634,9 +654,18 @@ pub struct OutputConfig {
     pub author: Option<String>,
     /// Trajectory frames (MD only); absent means none are written and none are gathered.
     pub trajectory: Option<TrajectoryOutput>,
+    /// Wall-time seconds between checkpoints of a running MD trajectory (`>= 0`; default
+    /// [`DEFAULT_CHECKPOINT_SECONDS`]; 0 = none).
+    pub checkpoint_seconds: Option<f64>,
 }
 
 impl OutputConfig {
+    /// The wall time between checkpoints (`None`: no checkpoints).
+    pub fn checkpoint_interval(&self) -> Option<std::time::Duration> {
+        let s = self.checkpoint_seconds.unwrap_or(DEFAULT_CHECKPOINT_SECONDS);
+        (s > 0.0).then(|| std::time::Duration::from_secs_f64(s))
+    }
+
     /// The H5MD author name.
     pub fn author_name(&self) -> &str {
         self.author.as_deref().unwrap_or("haff user")
@@ -883,6 +912,90 @@ impl Validator {
             }
         }
         self.check_output(&file.output);
+        self.check_checkpoint_and_start(file);
+    }
+
+    /// `[output] checkpoint_seconds` and `[md.start]`: the start file must be an H5MD file of
+    /// haff with positions and velocities of the scene's dimension, particle count and box
+    /// side, and hold the frame asked for.
+    fn check_checkpoint_and_start(&mut self, file: &SceneFile) {
+        if let Some(s) = file.output.checkpoint_seconds {
+            // Below 1e9 s (30 years): a Duration holds it.
+            if !(s.is_finite() && (0.0..=1e9).contains(&s)) {
+                self.reject(
+                    "output.checkpoint_seconds",
+                    format_number(s),
+                    "a number of seconds, 0 <= checkpoint_seconds <= 1e9 (0 = no checkpoints)",
+                );
+            }
+        }
+        let Some(md) = &file.md else { return };
+        let Some(start) = &md.start else { return };
+        if md.trajectories > 1 {
+            self.reject(
+                "md.trajectories",
+                md.trajectories,
+                "1 with [md.start] (every trajectory would start from the same frame and, the \
+                 dynamics being deterministic, repeat the first)",
+            );
+        }
+        let from = format!("\"{}\"", start.from.display());
+        match read_start_frame_shape(&start.from) {
+            Err(why) => self.reject(
+                "md.start.from",
+                &from,
+                &format!(
+                    "an H5MD file of haff with /particles/all position and velocity frames \
+                     ({why})"
+                ),
+            ),
+            Ok(shape) => {
+                let d = u32::from(md.dim) as usize;
+                if shape.dim != d {
+                    self.reject(
+                        "md.start.from",
+                        &from,
+                        &format!("a file of dimension {d} (md.dim); this one has dimension {}", shape.dim),
+                    );
+                }
+                if shape.n_particles != md.n_particles {
+                    self.reject(
+                        "md.start.from",
+                        &from,
+                        &format!(
+                            "a file of {} particles (md.n_particles); this one has {}",
+                            md.n_particles, shape.n_particles
+                        ),
+                    );
+                }
+                let phi = md.packing_fraction;
+                if phi > 0.0 && phi.is_finite() && md.n_particles >= 2 {
+                    let side = md_box_side(md.dim, md.n_particles, phi);
+                    let off = shape.edges.iter().any(|&e| (e / side - 1.0).abs() > 1e-12);
+                    if off || shape.edges.len() != d {
+                        self.reject(
+                            "md.start.from",
+                            &from,
+                            &format!(
+                                "a file with the scene's box side {side} sigma (from md.n_particles \
+                                 and md.packing_fraction); this one has box edges {:?}",
+                                shape.edges
+                            ),
+                        );
+                    }
+                }
+                if start.frame >= shape.frames as u64 {
+                    self.reject(
+                        "md.start.frame",
+                        start.frame,
+                        &format!(
+                            "0 <= frame < {} (the frames with positions and velocities in {from})",
+                            shape.frames
+                        ),
+                    );
+                }
+            }
+        }
     }
 
     fn check_alpha(&mut self, table: &str, alpha: &AlphaList) {
@@ -1212,6 +1325,41 @@ impl Validator {
             }
         }
     }
+}
+
+/// What [`read_start_frame_shape`] finds in a start file.
+struct StartShape {
+    dim: usize,
+    n_particles: usize,
+    edges: Vec<f64>,
+    /// Frames holding both positions and velocities.
+    frames: usize,
+}
+
+/// The shape of `/particles/all` in a start file, or why it cannot serve as one.
+fn read_start_frame_shape(path: &Path) -> Result<StartShape, String> {
+    use crate::h5md::H5mdReader;
+    let reader = H5mdReader::open(path).map_err(|e| e.to_string())?;
+    let edges = reader.box_edges("all").map_err(|e| e.to_string())?;
+    let position = reader
+        .particle_frames("all", "position")
+        .map_err(|e| e.to_string())?;
+    let velocity = reader
+        .particle_frames("all", "velocity")
+        .map_err(|e| e.to_string())?;
+    let [np, n, d] = position.shape();
+    let [nv, n2, d2] = velocity.shape();
+    if (n, d) != (n2, d2) {
+        return Err(format!(
+            "positions are {n} x {d} but velocities {n2} x {d2} per frame"
+        ));
+    }
+    Ok(StartShape {
+        dim: d,
+        n_particles: n,
+        edges,
+        frames: np.min(nv),
+    })
 }
 
 /// Checks that `dir` could be created and written: it is a directory or can be made one below

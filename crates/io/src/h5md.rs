@@ -824,6 +824,109 @@ impl Series {
         }
     }
 
+    /// Appends `steps.len()` samples at once (`rows` holds them one after the other): the
+    /// same datasets and values as that many [`Series::append`] calls, in one resize and one
+    /// write per dataset. On failure the datasets are shrunk back to the previous length.
+    fn append_block(&mut self, ctx: &Ctx, steps: &[i64], times: &[f64], rows: &[f64]) -> Result<()> {
+        let m = steps.len();
+        let row_len = self.row_len();
+        if times.len() != m || rows.len() != m * row_len {
+            return Err(ctx.input(
+                format!("dataset {}/value", self.path),
+                format!(
+                    "a block of {m} steps needs {m} times and {} values (rows of {row_len}), got \
+                     {} and {}",
+                    m * row_len,
+                    times.len(),
+                    rows.len()
+                ),
+            ));
+        }
+        let mut last = self.last;
+        for (&step, &time) in steps.iter().zip(times) {
+            let probe = Series { last, ..self.shallow() };
+            probe.check(ctx, step, time, row_len)?;
+            last = Some((step, time));
+        }
+        if m == 0 {
+            return Ok(());
+        }
+        let n = self.len;
+        let result = self.write_block(ctx, n, steps, times, rows);
+        match result {
+            Ok(()) => {
+                self.len = n + m;
+                self.last = last;
+                Ok(())
+            }
+            Err(e) => {
+                let mut value_shape = vec![n];
+                value_shape.extend_from_slice(&self.row);
+                let _ = self.value.resize(value_shape);
+                let _ = self.time.resize(n);
+                let _ = self.step.resize(n);
+                Err(e)
+            }
+        }
+    }
+
+    /// A copy of the bookkeeping (the datasets are shared handles) for checks.
+    fn shallow(&self) -> Series {
+        Series {
+            path: self.path.clone(),
+            step: self.step.clone(),
+            time: self.time.clone(),
+            value: self.value.clone(),
+            row: self.row.clone(),
+            len: self.len,
+            last: self.last,
+        }
+    }
+
+    fn write_block(
+        &self,
+        ctx: &Ctx,
+        n: usize,
+        steps: &[i64],
+        times: &[f64],
+        rows: &[f64],
+    ) -> Result<()> {
+        let m = steps.len();
+        let range = || Hyperslab::from(vec![SliceOrIndex::from(n..n + m)]);
+        let grow = |ds: &Dataset, what: &str, row: &[usize]| -> Result<()> {
+            let mut shape = vec![n + m];
+            shape.extend_from_slice(row);
+            ds.resize(shape)
+                .map_err(ctx.h5(format!("dataset {}/{what}", self.path)))
+        };
+        grow(&self.value, "value", &self.row)?;
+        let object = format!("dataset {}/value", self.path);
+        let written = match *self.row {
+            [] => self.value.write_slice(rows, range()),
+            [1] => write_block_rows::<1>(&self.value, n, rows),
+            [2] => write_block_rows::<2>(&self.value, n, rows),
+            [3] => write_block_rows::<3>(&self.value, n, rows),
+            _ => {
+                // Wider rows (frames): one row at a time.
+                let row_len = self.row_len();
+                for (k, row) in rows.chunks_exact(row_len).enumerate() {
+                    write_row(ctx, &self.value, &format!("{}/value", self.path), n + k, &self.row, row)?;
+                }
+                Ok(())
+            }
+        };
+        written.map_err(ctx.h5(object))?;
+        grow(&self.time, "time", &[])?;
+        self.time
+            .write_slice(times, range())
+            .map_err(ctx.h5(format!("dataset {}/time", self.path)))?;
+        grow(&self.step, "step", &[])?;
+        self.step
+            .write_slice(steps, range())
+            .map_err(ctx.h5(format!("dataset {}/step", self.path)))?;
+        Ok(())
+    }
+
     fn write_at<T: H5Type + Copy>(
         &self,
         ctx: &Ctx,
@@ -895,6 +998,21 @@ fn write_row<T: H5Type + Copy>(
     written.map_err(ctx.h5(object))
 }
 
+/// Writes rows `n..n + m` of width `W` of an (n, W) dataset from `data` (m W values).
+fn write_block_rows<const W: usize>(ds: &Dataset, n: usize, data: &[f64]) -> hdf5::Result<()> {
+    let rows: Vec<[f64; W]> = data
+        .chunks_exact(W)
+        .map(|c| std::array::from_fn(|k| c[k]))
+        .collect();
+    ds.write_slice::<_, f64, _, _>(
+        &rows[..],
+        Hyperslab::from(vec![
+            SliceOrIndex::from(n..n + rows.len()),
+            SliceOrIndex::from(..),
+        ]),
+    )
+}
+
 /// Writes one (N, D) frame at row n of an (n, N, D) dataset.
 fn write_frame<T: H5Type + Copy, const D: usize>(
     ds: &Dataset,
@@ -928,6 +1046,15 @@ impl ObservableWriter {
     /// and `time` must not decrease and `time` must be finite. On error nothing is appended.
     pub fn append(&mut self, step: i64, time: f64, value: &[f64]) -> Result<()> {
         self.series.append(&self.ctx, step, time, value)
+    }
+
+    /// Appends `steps.len()` samples at once, `values` holding `width` numbers per sample one
+    /// sample after the other: the same datasets and values as that many [`Self::append`]
+    /// calls, in one resize and one write per dataset (for runs that buffer their samples and
+    /// write the file at the end; the same calls on the same data give the same bytes). The
+    /// same checks; on error nothing is appended.
+    pub fn append_block(&mut self, steps: &[i64], times: &[f64], values: &[f64]) -> Result<()> {
+        self.series.append_block(&self.ctx, steps, times, values)
     }
 
     /// Appends one sample of a scalar (or width-1) observable.

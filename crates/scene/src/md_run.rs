@@ -24,8 +24,8 @@ use crate::bail;
 use crate::error::{Context, Result};
 use glam::{DVec2, DVec3};
 use haff_dsmc::fit::mean_and_std_error;
-use haff_io::config::{MdScene, MsdParticles, QueueChoice, SamplingGrid, Scene};
-use haff_io::h5md::{H5mdWriter, ObservableWriter, ParticleFields, ParticlesWriter, RunInfo};
+use haff_io::config::{MdObservables, MdScene, MdStart, MsdParticles, QueueChoice, SamplingGrid, Scene};
+use haff_io::h5md::{H5mdReader, H5mdWriter, ParticleFields, RunInfo};
 use haff_md::observables::{mean_square_displacement, CoarseGrid, VelocityMoments};
 use haff_md::{
     EventQueue, FastQueue, MdError, MdParams, NoObserver, ReferenceQueue, Simulation, Stop,
@@ -38,6 +38,12 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::output::SUMMARY_FILE;
+use checkpoint::{checkpoint_path, partial_path, sync_parent, Dec, Enc, Owner};
+
+// The checkpoint format lives beside the runner (lead: this can become `pub mod checkpoint;`
+// in lib.rs).
+#[path = "checkpoint.rs"]
+pub mod checkpoint;
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
 use crate::{RunOptions, CREATOR_VERSION};
@@ -110,7 +116,7 @@ impl Outcome {
 
 /// The per-sample series of one trajectory that the HCS check needs (kept in memory: 7
 /// numbers per sample).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 struct Series {
     time: Vec<f64>,
     ln_temperature: Vec<f64>,
@@ -224,7 +230,6 @@ fn run_dim<V: Vector>(
     out_dir: &Path,
     options: &RunOptions,
 ) -> Result<()> {
-    let _ = options;
     let start = Instant::now();
     let jobs: Vec<Job> = md
         .alpha
@@ -259,10 +264,10 @@ fn run_dim<V: Vector>(
             }
             let result = match md.engine.queue {
                 QueueChoice::Fast => {
-                    run_trajectory::<V, FastQueue>(scene, md, job, out_dir, &progress)
+                    run_trajectory::<V, FastQueue>(scene, md, job, out_dir, &progress, options)
                 }
                 QueueChoice::Reference => {
-                    run_trajectory::<V, ReferenceQueue>(scene, md, job, out_dir, &progress)
+                    run_trajectory::<V, ReferenceQueue>(scene, md, job, out_dir, &progress, options)
                 }
             };
             // A failure (not a typed stop, which is an outcome) ends the run: the others
@@ -329,7 +334,7 @@ fn run_dim<V: Vector>(
 }
 
 /// The next sampling target and the end of the run, as engine stop conditions.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum Mark {
     Collisions(u64),
     Time(f64),
@@ -466,17 +471,606 @@ fn next_mark<V: Vector, Q: EventQueue>(
     unreached(lo).map(|mark| (lo, mark))
 }
 
-/// The observable writers a scene asked for.
-struct Writers {
-    /// `temperature` and `ln_temperature` (exact below the float range).
-    temperature: Option<(ObservableWriter, ObservableWriter)>,
-    kinetic_energy: Option<ObservableWriter>,
-    momentum: Option<ObservableWriter>,
-    collisions: Option<(ObservableWriter, ObservableWriter)>,
-    msd: Option<ObservableWriter>,
-    a2: Option<ObservableWriter>,
-    homogeneity: Option<[ObservableWriter; 4]>,
-    particles: Option<ParticlesWriter>,
+/// Collisions between two looks at the wall clock (for checkpoints) inside one sampling
+/// interval: a clock read per chunk, never one per event.
+const CHECKPOINT_CHUNK_COLLISIONS: u64 = 100_000;
+
+/// One observable of a trajectory file, in the order the file holds them.
+struct ObservableSpec {
+    name: &'static str,
+    unit: &'static str,
+    width: usize,
+}
+
+/// The observables a scene asks for, in file order.
+fn observable_specs(obs: &MdObservables, tagged: usize, d: usize) -> Vec<ObservableSpec> {
+    let spec = |name, unit, width| ObservableSpec { name, unit, width };
+    let mut specs = Vec::new();
+    if obs.temperature {
+        specs.push(spec("temperature", "T(0)", 1));
+        specs.push(spec("ln_temperature", "ln(T / T(0))", 1));
+    }
+    if obs.kinetic_energy {
+        specs.push(spec("kinetic_energy", "T(0)", 1));
+    }
+    if obs.momentum {
+        specs.push(spec("momentum", "sqrt(m T(0))", d));
+    }
+    if obs.collisions {
+        specs.push(spec("collisions_per_particle", "1", 1));
+        specs.push(spec(
+            "tau",
+            "1 (E 36) with g_e nu0, Haff-exact quadrature between samples",
+            1,
+        ));
+    }
+    if tagged > 0 {
+        specs.push(spec("msd", "sigma^2", 1));
+    }
+    if obs.a2 {
+        specs.push(spec("a2", "1", 1));
+    }
+    if obs.homogeneity {
+        for name in [
+            "homogeneity/density_rms",
+            "homogeneity/density_rms_ideal",
+            "homogeneity/flow_energy_ratio",
+            "homogeneity/flow_energy_ratio_ideal",
+        ] {
+            specs.push(spec(name, "1", 1));
+        }
+    }
+    specs
+}
+
+/// A trajectory's samples, kept in memory until its file is written in one pass at the end.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Recorded {
+    /// Step (collision count) and real time of each sample.
+    steps: Vec<i64>,
+    times: Vec<f64>,
+    /// Per observable (in [`observable_specs`] order), `width` values per sample.
+    values: Vec<Vec<f64>>,
+    /// Particle frames: step, time, and `N d` positions / images / velocities each.
+    frame_steps: Vec<i64>,
+    frame_times: Vec<f64>,
+    frame_positions: Vec<f64>,
+    frame_images: Vec<i32>,
+    frame_velocities: Vec<f64>,
+}
+
+/// Everything the sampling loop carries between samples besides the engine: what a checkpoint
+/// saves with the engine state.
+#[derive(Clone, Debug, PartialEq)]
+struct LoopState {
+    /// Index of the last sampling mark taken or aimed at.
+    k: u64,
+    /// The mark being advanced to (`None`: the end of the run).
+    target: Option<Mark>,
+    samples: usize,
+    tau_e36: f64,
+    /// (real time, ln T) of the previous sample.
+    last: (f64, f64),
+    max_haff_deviation: f64,
+    non_finite_haff_ratios: usize,
+    max_density: Option<f64>,
+    max_flow: Option<f64>,
+    /// Temperature at the origin (units of T(0)): 1 after the equilibration, the frame's
+    /// temperature for a start from a frame.
+    temperature0: f64,
+    series: Series,
+    recorded: Recorded,
+    /// Unwrapped start positions of the tagged particles (MSD), `d` numbers each.
+    unwrapped_start: Vec<f64>,
+}
+
+impl Mark {
+    fn encode(this: Option<Mark>, e: &mut Enc) {
+        match this {
+            None => e.u64(0),
+            Some(Mark::Collisions(c)) => {
+                e.u64(1);
+                e.u64(c);
+            }
+            Some(Mark::Time(t)) => {
+                e.u64(2);
+                e.f64(t);
+            }
+        }
+    }
+
+    fn decode(d: &mut Dec) -> std::result::Result<Option<Mark>, String> {
+        Ok(match d.u64()? {
+            0 => None,
+            1 => Some(Mark::Collisions(d.u64()?)),
+            2 => Some(Mark::Time(d.f64()?)),
+            tag => return Err(format!("unknown sampling mark kind {tag}")),
+        })
+    }
+}
+
+fn encode_option(e: &mut Enc, x: Option<f64>) {
+    match x {
+        None => e.u64(0),
+        Some(v) => {
+            e.u64(1);
+            e.f64(v);
+        }
+    }
+}
+
+fn decode_option(d: &mut Dec) -> std::result::Result<Option<f64>, String> {
+    Ok(match d.u64()? {
+        0 => None,
+        1 => Some(d.f64()?),
+        tag => return Err(format!("bad option tag {tag}")),
+    })
+}
+
+impl LoopState {
+    fn encode(&self) -> Vec<u8> {
+        let mut e = Enc::default();
+        e.u64(self.k);
+        Mark::encode(self.target, &mut e);
+        e.u64(self.samples as u64);
+        e.f64(self.tau_e36);
+        e.f64(self.last.0);
+        e.f64(self.last.1);
+        e.f64(self.max_haff_deviation);
+        e.u64(self.non_finite_haff_ratios as u64);
+        encode_option(&mut e, self.max_density);
+        encode_option(&mut e, self.max_flow);
+        e.f64(self.temperature0);
+        e.f64s(&self.series.time);
+        e.f64s(&self.series.ln_temperature);
+        e.f64s(&self.series.tau);
+        match &self.series.homogeneity {
+            None => e.u64(0),
+            Some(h) => {
+                e.u64(1);
+                for v in h {
+                    e.f64s(v);
+                }
+            }
+        }
+        let r = &self.recorded;
+        e.i64s(&r.steps);
+        e.f64s(&r.times);
+        e.u64(r.values.len() as u64);
+        for v in &r.values {
+            e.f64s(v);
+        }
+        e.i64s(&r.frame_steps);
+        e.f64s(&r.frame_times);
+        e.f64s(&r.frame_positions);
+        e.i32s(&r.frame_images);
+        e.f64s(&r.frame_velocities);
+        e.f64s(&self.unwrapped_start);
+        e.bytes
+    }
+
+    fn decode(bytes: &[u8]) -> std::result::Result<LoopState, String> {
+        let mut d = Dec::new(bytes);
+        let k = d.u64()?;
+        let target = Mark::decode(&mut d)?;
+        let samples = d.u64()? as usize;
+        let tau_e36 = d.f64()?;
+        let last = (d.f64()?, d.f64()?);
+        let max_haff_deviation = d.f64()?;
+        let non_finite_haff_ratios = d.u64()? as usize;
+        let max_density = decode_option(&mut d)?;
+        let max_flow = decode_option(&mut d)?;
+        let temperature0 = d.f64()?;
+        let mut series = Series {
+            time: d.f64s()?,
+            ln_temperature: d.f64s()?,
+            tau: d.f64s()?,
+            homogeneity: None,
+        };
+        series.homogeneity = match d.u64()? {
+            0 => None,
+            1 => Some([d.f64s()?, d.f64s()?, d.f64s()?, d.f64s()?]),
+            tag => return Err(format!("bad homogeneity tag {tag}")),
+        };
+        let steps = d.i64s()?;
+        let times = d.f64s()?;
+        let columns = d.u64()?;
+        if columns > 64 {
+            return Err(format!("{columns} observables"));
+        }
+        let values = (0..columns).map(|_| d.f64s()).collect::<std::result::Result<_, _>>()?;
+        let recorded = Recorded {
+            steps,
+            times,
+            values,
+            frame_steps: d.i64s()?,
+            frame_times: d.f64s()?,
+            frame_positions: d.f64s()?,
+            frame_images: d.i32s()?,
+            frame_velocities: d.f64s()?,
+        };
+        let unwrapped_start = d.f64s()?;
+        d.finish()?;
+        Ok(LoopState {
+            k,
+            target,
+            samples,
+            tau_e36,
+            last,
+            max_haff_deviation,
+            non_finite_haff_ratios,
+            max_density,
+            max_flow,
+            temperature0,
+            series,
+            recorded,
+            unwrapped_start,
+        })
+    }
+
+    /// Whether the buffers fit the scene (a checkpoint of the same config always does).
+    fn check_shape(&self, specs: &[ObservableSpec], sampler: &Sampler) -> std::result::Result<(), String> {
+        let n = self.samples;
+        let r = &self.recorded;
+        let series_ok = self.series.time.len() == n
+            && self.series.ln_temperature.len() == n
+            && self.series.tau.len() == n
+            && self.series.homogeneity.is_some() == sampler.homogeneity
+            && self
+                .series
+                .homogeneity
+                .as_ref()
+                .is_none_or(|h| h.iter().all(|v| v.len() == n));
+        let values_ok = r.values.len() == specs.len()
+            && r.values.iter().zip(specs).all(|(v, s)| v.len() == n * s.width);
+        let frames = r.frame_steps.len();
+        let per_frame = sampler.n * sampler.d;
+        let frames_ok = r.frame_times.len() == frames
+            && r.frame_positions.len() == if sampler.want_pos { frames * per_frame } else { 0 }
+            && r.frame_images.len() == if sampler.want_pos { frames * per_frame } else { 0 }
+            && r.frame_velocities.len() == if sampler.want_vel { frames * per_frame } else { 0 };
+        if !(series_ok && values_ok && frames_ok && r.steps.len() == n && r.times.len() == n) {
+            return Err(format!(
+                "its buffered samples do not fit this scene's observables ({n} samples)"
+            ));
+        }
+        if self.unwrapped_start.len() != sampler.tagged * sampler.d {
+            return Err("its tagged start positions do not fit this scene".to_string());
+        }
+        Ok(())
+    }
+}
+
+/// What a sample measures, and the scratch it measures with.
+struct Sampler {
+    n: usize,
+    d: usize,
+    tagged: usize,
+    homogeneity: bool,
+    a2: bool,
+    temperature: bool,
+    kinetic_energy: bool,
+    momentum: bool,
+    collisions: bool,
+    frame_every: Option<u64>,
+    want_pos: bool,
+    want_vel: bool,
+    /// (E 36) prefactor: half the Enskog collision frequency at T = 1, `g_e nu0(1) / 2`.
+    half_nu_at_unit_t: f64,
+    haff: HaffCooling,
+}
+
+impl Sampler {
+    /// Takes the sample at the current state into `st` (its buffers and running extremes).
+    fn sample<V: Vector, Q: EventQueue>(
+        &self,
+        sim: &Simulation<V, Q>,
+        st: &mut LoopState,
+        grid: &mut Option<CoarseGrid<V>>,
+        positions: &mut Vec<V>,
+        velocities: &mut Vec<V>,
+        start: &[V],
+    ) {
+        let t = sim.real_time();
+        let ln_temperature = sim.ln_temperature();
+        // (E 36) tau = (1/2) int nu(T(t')) dt' with the Enskog collision frequency g_e nu0
+        // (E 35) at the measured T(t), integrated over the samples by `sqrt_t_integral` (exact
+        // when T follows a Haff law between two samples); in the dilute limit it equals the
+        // counted collisions per particle.
+        st.tau_e36 +=
+            self.half_nu_at_unit_t * sqrt_t_integral(st.last.0, st.last.1, t, ln_temperature);
+        st.last = (t, ln_temperature);
+        // T / T_Haff from the logarithms: exact where both underflow.
+        let ratio = (ln_temperature - self.haff.ln_temperature(t)).exp();
+        if ratio.is_finite() {
+            st.max_haff_deviation = st.max_haff_deviation.max((ratio - 1.0).abs());
+        } else {
+            st.non_finite_haff_ratios += 1;
+        }
+        st.series.time.push(t);
+        st.series.ln_temperature.push(ln_temperature);
+        st.series.tau.push(st.tau_e36);
+        let r = &mut st.recorded;
+        r.steps.push(sim.collisions() as i64);
+        r.times.push(t);
+        let mut columns = r.values.iter_mut();
+        let mut put = |values: &[f64]| {
+            if let Some(c) = columns.next() {
+                c.extend_from_slice(values);
+            }
+        };
+        if self.temperature {
+            put(&[sim.temperature()]);
+            put(&[ln_temperature]);
+        }
+        if self.kinetic_energy {
+            put(&[sim.kinetic_energy_real()]);
+        }
+        if self.momentum {
+            let mut comps = [0.0; 3];
+            sim.total_momentum_real().write_to_slice(&mut comps);
+            put(&comps[..V::D]);
+        }
+        if self.collisions {
+            put(&[sim.collisions_per_particle()]);
+            put(&[st.tau_e36]);
+        }
+        if self.tagged > 0 {
+            positions.clear();
+            positions.extend(sim.unwrapped_positions().take(self.tagged));
+            put(&[mean_square_displacement(positions, start, self.tagged)]);
+        }
+        if self.a2 || self.homogeneity {
+            velocities.clear();
+            velocities.extend(sim.velocities());
+        }
+        if self.a2 {
+            put(&[VelocityMoments::of(velocities).a2()]);
+        }
+        if let Some(g) = grid.as_mut() {
+            positions.clear();
+            positions.extend(sim.positions());
+            let h = g.measure(positions, velocities);
+            let values = [
+                h.density_rms,
+                h.density_rms_ideal,
+                h.flow_energy_ratio,
+                h.flow_energy_ratio_ideal,
+            ];
+            for x in values {
+                put(&[x]);
+            }
+            if let Some(hs) = st.series.homogeneity.as_mut() {
+                for (v, x) in hs.iter_mut().zip(values) {
+                    v.push(x);
+                }
+            }
+            let d = h.density_rms / h.density_rms_ideal;
+            let f = h.flow_energy_ratio / h.flow_energy_ratio_ideal.max(f64::MIN_POSITIVE);
+            st.max_density = Some(st.max_density.map_or(d, |m: f64| m.max(d)));
+            st.max_flow = Some(st.max_flow.map_or(f, |m: f64| m.max(f)));
+        }
+        if let Some(every) = self.frame_every {
+            if st.samples as u64 % every == 0 {
+                r.frame_steps.push(sim.collisions() as i64);
+                r.frame_times.push(t);
+                if self.want_pos {
+                    for (i, p) in sim.positions().enumerate() {
+                        r.frame_positions.extend((0..V::D).map(|k| p.get(k)));
+                        r.frame_images.extend_from_slice(sim.image(i).as_ref());
+                    }
+                }
+                if self.want_vel {
+                    for v in sim.velocities_real() {
+                        r.frame_velocities.extend((0..V::D).map(|k| v.get(k)));
+                    }
+                }
+            }
+        }
+        st.samples += 1;
+    }
+}
+
+/// The parameters every trajectory file of the scene holds, in file order.
+struct FileParameters {
+    dim: usize,
+    n: usize,
+    density: f64,
+    box_side: f64,
+    cell_side: f64,
+    contact_value: f64,
+    nu0_initial: f64,
+    equilibration: f64,
+}
+
+/// Writes the trajectory's file in one pass from its buffered samples: to `<file>.partial`
+/// (removing a stale one of a killed run), then renamed to `<file>` and the directory synced,
+/// so a killed run never leaves a half-written `.h5`. The bytes depend only on the buffered
+/// data (the same calls in the same order; HDF5 object times are off).
+#[allow(clippy::too_many_arguments)]
+fn write_trajectory_file(
+    scene: &Scene,
+    md: &MdScene,
+    job: &Job,
+    path: &Path,
+    p: &FileParameters,
+    specs: &[ObservableSpec],
+    st: &LoopState,
+    outcome: &Outcome,
+) -> Result<()> {
+    let partial = partial_path(path);
+    match std::fs::remove_file(&partial) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => {
+            return Err(e).with_context(|| {
+                format!("cannot remove the stale partial file {}", partial.display())
+            })
+        }
+    }
+    let writer = H5mdWriter::create(
+        &partial,
+        &RunInfo {
+            author: scene.output.author_name(),
+            creator_version: CREATOR_VERSION,
+            config_text: &scene.source_text,
+            seed: scene.seed,
+        },
+    )?;
+    writer.set_parameter_str("kind", "md")?;
+    writer.set_parameter_i64("dim", p.dim as i64)?;
+    writer.set_parameter_i64("n_particles", p.n as i64)?;
+    writer.set_parameter_f64("packing_fraction", md.packing_fraction)?;
+    writer.set_parameter_f64("number_density", p.density)?;
+    writer.set_parameter_f64("box_side", p.box_side)?;
+    writer.set_parameter_f64("cell_side", p.cell_side)?;
+    writer.set_parameter_f64("alpha", job.alpha)?;
+    writer.set_parameter_i64("alpha_index", job.alpha_index as i64)?;
+    writer.set_parameter_i64("trajectory", job.trajectory as i64)?;
+    writer.set_parameter_str("trajectory_seed", &job.seed.to_string())?;
+    writer.set_parameter_f64("contact_value", p.contact_value)?;
+    writer.set_parameter_f64("nu0_initial", p.nu0_initial)?;
+    writer.set_parameter_f64("equilibration_collisions_per_particle", p.equilibration)?;
+    if let Some(start) = &md.start {
+        writer.set_parameter_str("start_from", &start.from.display().to_string())?;
+        writer.set_parameter_i64("start_frame", start.frame as i64)?;
+    }
+    let mut observables = Vec::with_capacity(specs.len());
+    for s in specs {
+        observables.push(if s.width == 1 && s.name != "momentum" {
+            writer.add_scalar_observable(s.name, Some(s.unit))?
+        } else {
+            writer.add_vector_observable(s.name, s.width, Some(s.unit))?
+        });
+    }
+    let mut particles = match &scene.output.trajectory {
+        Some(t) => {
+            let fields = ParticleFields {
+                position: t.position,
+                image: t.position,
+                velocity: t.velocity,
+            };
+            let edges = vec![p.box_side; p.dim];
+            let w = writer.add_particles("all", &edges, fields, p.n)?;
+            if t.position {
+                w.set_unit("position", "sigma")?;
+            }
+            if t.velocity {
+                w.set_unit("velocity", "sqrt(T(0)/m)")?;
+            }
+            Some(w)
+        }
+        None => None,
+    };
+    let r = &st.recorded;
+    for (w, values) in observables.iter_mut().zip(&r.values) {
+        w.append_block(&r.steps, &r.times, values)?;
+    }
+    if let Some(w) = particles.as_mut() {
+        let per_frame = p.n * p.dim;
+        let want_pos = !r.frame_positions.is_empty();
+        let want_vel = !r.frame_velocities.is_empty();
+        for (f, (&step, &time)) in r.frame_steps.iter().zip(&r.frame_times).enumerate() {
+            let range = f * per_frame..(f + 1) * per_frame;
+            w.append_frame(
+                step,
+                time,
+                want_pos.then(|| &r.frame_positions[range.clone()]),
+                want_pos.then(|| &r.frame_images[range.clone()]),
+                want_vel.then(|| &r.frame_velocities[range.clone()]),
+            )?;
+        }
+    }
+    writer.set_parameter_str("outcome", outcome.name())?;
+    if let Some(message) = outcome.message() {
+        writer.set_parameter_str("outcome_message", message)?;
+    }
+    drop(observables);
+    drop(particles);
+    writer.finish()?;
+    std::fs::rename(&partial, path).with_context(|| {
+        format!(
+            "cannot rename {} to {}",
+            partial.display(),
+            path.display()
+        )
+    })?;
+    sync_parent(path).with_context(|| format!("cannot sync the directory of {}", path.display()))?;
+    Ok(())
+}
+
+/// The start frame of `[md.start]`: positions and velocities (as saved) of frame `frame`.
+fn start_frame<V: Vector>(start: &MdStart, n: usize) -> Result<(Vec<V>, Vec<V>)> {
+    let what = || {
+        format!(
+            "md.start.from = \"{}\", frame {}",
+            start.from.display(),
+            start.frame
+        )
+    };
+    let reader = H5mdReader::open(&start.from).with_context(what)?;
+    let position = reader.particle_frames("all", "position").with_context(what)?;
+    let velocity = reader.particle_frames("all", "velocity").with_context(what)?;
+    let frames = position.len().min(velocity.len());
+    let f = usize::try_from(start.frame).unwrap_or(usize::MAX);
+    if f >= frames {
+        bail!(
+            "{}: allowed: 0 <= frame < {frames} (the frames with positions and velocities)",
+            what()
+        );
+    }
+    if position.n_particles != n || position.dimension != V::D || velocity.dimension != V::D {
+        bail!(
+            "{}: allowed: a file of {n} particles in dimension {}; it has {} in dimension {}",
+            what(),
+            V::D,
+            position.n_particles,
+            position.dimension
+        );
+    }
+    let to_vectors = |values: &[f64]| -> Vec<V> {
+        values
+            .chunks_exact(V::D)
+            .map(|c| {
+                let mut v = V::zero();
+                for (k, &x) in c.iter().enumerate() {
+                    v.set(k, x);
+                }
+                v
+            })
+            .collect()
+    };
+    Ok((to_vectors(position.frame(f)), to_vectors(velocity.frame(f))))
+}
+
+/// A trajectory restored from its checkpoint, or why the checkpoint is refused.
+fn read_checkpoint<V: Vector, Q: EventQueue>(
+    path: &Path,
+    owner: &Owner,
+    params: &MdParams,
+    alpha: f64,
+    specs: &[ObservableSpec],
+    sampler: &Sampler,
+) -> std::result::Result<(Simulation<V, Q>, LoopState), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
+    let (loop_bytes, engine_bytes) = checkpoint::decode(&bytes, owner)?;
+    let sim = Simulation::<V, Q>::from_state_bytes(engine_bytes).map_err(|e| e.to_string())?;
+    let saved = sim.params();
+    let same = saved.n_particles == params.n_particles
+        && saved.packing_fraction.to_bits() == params.packing_fraction.to_bits()
+        && saved.cell_side.map(f64::to_bits) == params.cell_side.map(f64::to_bits)
+        && saved.tc.to_bits() == params.tc.to_bits()
+        && saved.elastic_threshold.to_bits() == params.elastic_threshold.to_bits()
+        && saved.rescale_below.to_bits() == params.rescale_below.to_bits()
+        && sim.alpha().to_bits() == alpha.to_bits();
+    if !same {
+        return Err(format!(
+            "its engine parameters ({saved:?}) are not this task's ({params:?}, alpha = {alpha})"
+        ));
+    }
+    let st = LoopState::decode(loop_bytes)?;
+    st.check_shape(specs, sampler)?;
+    Ok((sim, st))
 }
 
 fn run_trajectory<V: Vector, Q: EventQueue>(
@@ -485,10 +1079,24 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     job: &Job,
     out_dir: &Path,
     progress: &Progress,
+    options: &RunOptions,
 ) -> Result<TrajectoryResult> {
     let started = Instant::now();
     let seed = job.seed;
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let path = out_dir.join(&job.file);
+    if path.exists() {
+        return Err(haff_io::h5md::H5mdError::AlreadyExists { path }.into());
+    }
+    let ckpt = checkpoint_path(&path);
+    let owner = Owner {
+        task: job.file.display().to_string(),
+        seed,
+        config_hash: crate::seeds::key_hash(&scene.source_text),
+    };
+    let checkpoint_every = options
+        .checkpoint_every
+        .or_else(|| scene.output.checkpoint_interval())
+        .filter(|d| !d.is_zero());
     let params = MdParams {
         n_particles: md.n_particles,
         packing_fraction: md.packing_fraction,
@@ -498,134 +1106,156 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         elastic_threshold: md.engine.elastic_threshold,
         rescale_below: md.engine.rescale_below.unwrap_or(DEFAULT_RESCALE_BELOW),
     };
-    let mut sim = Simulation::<V, Q>::new(&params, &mut rng)?;
-    sim.equilibrate(md.equilibration_collisions_per_particle)?;
-    sim.set_alpha(job.alpha)?;
-
-    let n = sim.n();
+    let n = md.n_particles;
     let dim = V::DIM;
-    let density = sim.number_density();
+    let density = dim.number_density(md.packing_fraction, 1.0);
     let contact_value = dim.contact_value(md.packing_fraction);
-    // Haff's law with the Enskog-corrected cooling rate and first-Sonine zeta* (E 9, E 14).
-    let haff = HaffCooling::new(job.alpha, dim, density, 1.0, 1.0, 1.0, contact_value);
-    let nu0_initial = nu0(density, 1.0, 1.0, 1.0, dim);
-
-    let path = out_dir.join(&job.file);
-    let writer = H5mdWriter::create(
-        &path,
-        &RunInfo {
-            author: scene.output.author_name(),
-            creator_version: CREATOR_VERSION,
-            config_text: &scene.source_text,
-            seed: scene.seed,
-        },
-    )?;
-    writer.set_parameter_str("kind", "md")?;
-    writer.set_parameter_i64("dim", dim.as_usize() as i64)?;
-    writer.set_parameter_i64("n_particles", n as i64)?;
-    writer.set_parameter_f64("packing_fraction", md.packing_fraction)?;
-    writer.set_parameter_f64("number_density", density)?;
-    writer.set_parameter_f64("box_side", sim.box_side())?;
-    writer.set_parameter_f64("cell_side", sim.cell_side())?;
-    writer.set_parameter_f64("alpha", job.alpha)?;
-    writer.set_parameter_i64("alpha_index", job.alpha_index as i64)?;
-    writer.set_parameter_i64("trajectory", job.trajectory as i64)?;
-    writer.set_parameter_str("trajectory_seed", &seed.to_string())?;
-    writer.set_parameter_f64("contact_value", contact_value)?;
-    writer.set_parameter_f64("nu0_initial", nu0_initial)?;
-    writer.set_parameter_f64(
-        "equilibration_collisions_per_particle",
-        md.equilibration_collisions_per_particle,
-    )?;
-
     let obs = &md.observables;
     let tagged = match obs.msd {
         MsdParticles::None => 0,
         MsdParticles::All => n,
         MsdParticles::Tagged => obs.tagged.unwrap_or(n).min(n),
     };
-    let mut writers = Writers {
-        temperature: if obs.temperature {
-            Some((
-                writer.add_scalar_observable("temperature", Some("T(0)"))?,
-                writer.add_scalar_observable("ln_temperature", Some("ln(T / T(0))"))?,
-            ))
-        } else {
-            None
-        },
-        kinetic_energy: obs
-            .kinetic_energy
-            .then(|| writer.add_scalar_observable("kinetic_energy", Some("T(0)")))
-            .transpose()?,
-        momentum: obs
-            .momentum
-            .then(|| writer.add_vector_observable("momentum", dim.as_usize(), Some("sqrt(m T(0))")))
-            .transpose()?,
-        collisions: if obs.collisions {
-            Some((
-                writer.add_scalar_observable("collisions_per_particle", Some("1"))?,
-                writer.add_scalar_observable(
-                    "tau",
-                    Some("1 (E 36) with g_e nu0, Haff-exact quadrature between samples"),
-                )?,
-            ))
-        } else {
-            None
-        },
-        msd: (tagged > 0)
-            .then(|| writer.add_scalar_observable("msd", Some("sigma^2")))
-            .transpose()?,
-        a2: obs
-            .a2
-            .then(|| writer.add_scalar_observable("a2", Some("1")))
-            .transpose()?,
-        homogeneity: if obs.homogeneity {
-            Some([
-                writer.add_scalar_observable("homogeneity/density_rms", Some("1"))?,
-                writer.add_scalar_observable("homogeneity/density_rms_ideal", Some("1"))?,
-                writer.add_scalar_observable("homogeneity/flow_energy_ratio", Some("1"))?,
-                writer.add_scalar_observable("homogeneity/flow_energy_ratio_ideal", Some("1"))?,
-            ])
-        } else {
-            None
-        },
-        particles: match &scene.output.trajectory {
-            Some(t) => {
-                let fields = ParticleFields {
-                    position: t.position,
-                    image: t.position,
-                    velocity: t.velocity,
-                };
-                let edges = vec![sim.box_side(); dim.as_usize()];
-                Some(writer.add_particles("all", &edges, fields, n)?)
-            }
-            None => None,
-        },
+    let specs = observable_specs(obs, tagged, V::D);
+    let trajectory_output = scene.output.trajectory.as_ref();
+    let mut sampler = Sampler {
+        n,
+        d: V::D,
+        tagged,
+        homogeneity: obs.homogeneity,
+        a2: obs.a2,
+        temperature: obs.temperature,
+        kinetic_energy: obs.kinetic_energy,
+        momentum: obs.momentum,
+        collisions: obs.collisions,
+        frame_every: trajectory_output.map(|t| t.every_samples),
+        want_pos: trajectory_output.is_some_and(|t| t.position),
+        want_vel: trajectory_output.is_some_and(|t| t.velocity),
+        half_nu_at_unit_t: 0.5 * contact_value * nu0(density, 1.0, 1.0, 1.0, dim),
+        // Replaced below by the law from the start temperature.
+        haff: HaffCooling::new(job.alpha, dim, density, 1.0, 1.0, 1.0, contact_value),
     };
-    if let Some(p) = &writers.particles {
-        if scene.output.trajectory.as_ref().is_some_and(|t| t.position) {
-            p.set_unit("position", "sigma")?;
-        }
-        if scene.output.trajectory.as_ref().is_some_and(|t| t.velocity) {
-            p.set_unit("velocity", "sqrt(T(0)/m)")?;
-        }
-    }
-    writer.flush()?;
 
-    // Buffers for snapshot observables, filled only when asked for.
-    let needs_velocities = obs.a2 || obs.homogeneity;
-    let mut unwrapped_start: Vec<V> = if tagged > 0 {
-        sim.unwrapped_positions().take(tagged).collect()
+    let resumed = if options.resume && ckpt.exists() {
+        match read_checkpoint::<V, Q>(&ckpt, &owner, &params, job.alpha, &specs, &sampler) {
+            Ok(restored) => {
+                eprintln!("haff: {}: resumed from its checkpoint", path.display());
+                Some(restored)
+            }
+            Err(why) => {
+                eprintln!(
+                    "haff: warning: checkpoint {} refused: {why}; the trajectory restarts from \
+                     the beginning",
+                    ckpt.display()
+                );
+                None
+            }
+        }
     } else {
-        Vec::new()
+        None
     };
+    let advancing = resumed.is_some();
+    let (mut sim, mut st) = match resumed {
+        Some(restored) => restored,
+        None => {
+            let sim = match &md.start {
+                Some(start) => {
+                    let (positions, velocities) = start_frame::<V>(start, n)?;
+                    Simulation::<V, Q>::from_state(&params, &positions, &velocities)
+                        .with_context(|| {
+                            format!(
+                                "md.start.from = \"{}\", frame {}",
+                                start.from.display(),
+                                start.frame
+                            )
+                        })?
+                }
+                None => {
+                    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+                    let mut sim = Simulation::<V, Q>::new(&params, &mut rng)?;
+                    sim.equilibrate(md.equilibration_collisions_per_particle)?;
+                    sim
+                }
+            };
+            let mut start = Vec::with_capacity(tagged * V::D);
+            for p in sim.unwrapped_positions().take(tagged) {
+                start.extend((0..V::D).map(|k| p.get(k)));
+            }
+            let st = LoopState {
+                k: 0,
+                target: None,
+                samples: 0,
+                tau_e36: 0.0,
+                last: (0.0, sim.ln_temperature()),
+                max_haff_deviation: 0.0,
+                non_finite_haff_ratios: 0,
+                max_density: None,
+                max_flow: None,
+                // T(0) = 1 by the equilibration's final rescale (the unit of temperature);
+                // a frame's own temperature in the units of the run that wrote it.
+                temperature0: if md.start.is_some() {
+                    sim.temperature()
+                } else {
+                    1.0
+                },
+                series: Series {
+                    homogeneity: obs.homogeneity.then(Default::default),
+                    ..Series::default()
+                },
+                recorded: Recorded {
+                    values: specs.iter().map(|_| Vec::new()).collect(),
+                    ..Recorded::default()
+                },
+                unwrapped_start: start,
+            };
+            (sim, st)
+        }
+    };
+    sim.set_alpha(job.alpha)?;
+    // Haff's law with the Enskog-corrected cooling rate and first-Sonine zeta* (E 9, E 14),
+    // from the temperature at the origin.
+    sampler.haff = HaffCooling::new(
+        job.alpha,
+        dim,
+        density,
+        st.temperature0,
+        1.0,
+        1.0,
+        contact_value,
+    );
+    let nu0_initial = nu0(density, st.temperature0, 1.0, 1.0, dim);
+    let file_parameters = FileParameters {
+        dim: V::D,
+        n,
+        density: sim.number_density(),
+        box_side: sim.box_side(),
+        cell_side: sim.cell_side(),
+        contact_value,
+        nu0_initial,
+        equilibration: if md.start.is_some() {
+            0.0
+        } else {
+            md.equilibration_collisions_per_particle
+        },
+    };
+
+    // Scratch of the snapshot observables, filled only when asked for.
+    let unwrapped_start: Vec<V> = st
+        .unwrapped_start
+        .chunks_exact(V::D)
+        .map(|c| {
+            let mut v = V::zero();
+            for (k, &x) in c.iter().enumerate() {
+                v.set(k, x);
+            }
+            v
+        })
+        .collect();
     let mut positions: Vec<V> = Vec::new();
     let mut velocities: Vec<V> = Vec::new();
     let mut grid = obs
         .homogeneity
         .then(|| CoarseGrid::<V>::new(obs.coarse_grid, sim.box_side()));
-    let frame_every = scene.output.trajectory.as_ref().map(|t| t.every_samples);
-    let mut frame_buffers = (Vec::<f64>::new(), Vec::<i32>::new(), Vec::<f64>::new());
 
     let end = match (md.run.collisions_per_particle, md.run.time) {
         (Some(c), _) => Mark::Collisions((c * n as f64).round() as u64),
@@ -633,177 +1263,116 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         (None, None) => bail!("md.run: no run length (validation should have caught it)"),
     };
     let grid_kind = md.sampling.grid();
-
-    // (E 36) tau = (1/2) int nu(T(t')) dt' with the Enskog collision frequency g_e nu0 (E 35)
-    // at the measured T(t), integrated over the samples by `sqrt_t_integral` (exact when T
-    // follows a Haff law between two samples); in the dilute limit it equals the counted
-    // collisions per particle.
-    let half_nu_at_unit_t = 0.5 * contact_value * nu0(density, 1.0, 1.0, 1.0, dim);
-    let mut tau_e36 = 0.0;
-    let mut last = (0.0_f64, sim.ln_temperature());
-    let mut max_haff_deviation: f64 = 0.0;
-    let mut non_finite_haff_ratios = 0usize;
-    let mut max_density: Option<f64> = None;
-    let mut max_flow: Option<f64> = None;
-    let mut samples = 0usize;
     let mut reported = 0u64;
-    let mut k = 0u64;
     let mut outcome = Outcome::Completed;
-    let mut series = Series {
-        homogeneity: obs.homogeneity.then(Default::default),
-        ..Series::default()
-    };
+    let mut last_checkpoint = Instant::now();
+    // A restored trajectory is between two samples, advancing to `st.target`.
+    let mut skip_sample = advancing;
     loop {
-        // Take sample k at the current state.
-        let t = sim.real_time();
-        let ln_temperature = sim.ln_temperature();
-        tau_e36 += half_nu_at_unit_t * sqrt_t_integral(last.0, last.1, t, ln_temperature);
-        last = (t, ln_temperature);
-        // T / T_Haff from the logarithms: exact where both underflow.
-        let ratio = (ln_temperature - haff.ln_temperature(t)).exp();
-        if ratio.is_finite() {
-            max_haff_deviation = max_haff_deviation.max((ratio - 1.0).abs());
-        } else {
-            non_finite_haff_ratios += 1;
-        }
-        series.time.push(t);
-        series.ln_temperature.push(ln_temperature);
-        series.tau.push(tau_e36);
-        let step = sim.collisions() as i64;
-        let mut sample = writer.sample(step, t);
-        if let Some((w, ln_w)) = writers.temperature.as_mut() {
-            sample.scalar(w, sim.temperature())?;
-            sample.scalar(ln_w, ln_temperature)?;
-        }
-        if let Some(w) = writers.kinetic_energy.as_mut() {
-            sample.scalar(w, sim.kinetic_energy_real())?;
-        }
-        if let Some(w) = writers.momentum.as_mut() {
-            let mut comps = [0.0; 3];
-            sim.total_momentum_real().write_to_slice(&mut comps);
-            sample.observable(w, &comps[..V::D])?;
-        }
-        if let Some((c, tau)) = writers.collisions.as_mut() {
-            sample.scalar(c, sim.collisions_per_particle())?;
-            sample.scalar(tau, tau_e36)?;
-        }
-        if let Some(w) = writers.msd.as_mut() {
-            positions.clear();
-            positions.extend(sim.unwrapped_positions().take(tagged));
-            sample.scalar(
-                w,
-                mean_square_displacement(&positions, &unwrapped_start, tagged),
-            )?;
-        }
-        if needs_velocities {
-            velocities.clear();
-            velocities.extend(sim.velocities());
-        }
-        if let Some(w) = writers.a2.as_mut() {
-            sample.scalar(w, VelocityMoments::of(&velocities).a2())?;
-        }
-        if let (Some(ws), Some(g)) = (writers.homogeneity.as_mut(), grid.as_mut()) {
-            positions.clear();
-            positions.extend(sim.positions());
-            let h = g.measure(&positions, &velocities);
-            let [rms, rms_ideal, flow, flow_ideal] = ws;
-            sample.scalar(rms, h.density_rms)?;
-            sample.scalar(rms_ideal, h.density_rms_ideal)?;
-            sample.scalar(flow, h.flow_energy_ratio)?;
-            sample.scalar(flow_ideal, h.flow_energy_ratio_ideal)?;
-            if let Some(hs) = series.homogeneity.as_mut() {
-                for (v, x) in hs.iter_mut().zip([
-                    h.density_rms,
-                    h.density_rms_ideal,
-                    h.flow_energy_ratio,
-                    h.flow_energy_ratio_ideal,
-                ]) {
-                    v.push(x);
-                }
+        if !skip_sample {
+            sampler.sample(
+                &sim,
+                &mut st,
+                &mut grid,
+                &mut positions,
+                &mut velocities,
+                &unwrapped_start,
+            );
+            let done = (end.fraction(&sim).clamp(0.0, 1.0) * PROGRESS_UNITS as f64) as u64;
+            if done > reported {
+                progress.advance(done - reported);
+                reported = done;
             }
-            let d = h.density_rms / h.density_rms_ideal;
-            let f = h.flow_energy_ratio / h.flow_energy_ratio_ideal.max(f64::MIN_POSITIVE);
-            max_density = Some(max_density.map_or(d, |m: f64| m.max(d)));
-            max_flow = Some(max_flow.map_or(f, |m: f64| m.max(f)));
-        }
-        if let (Some(p), Some(every)) = (writers.particles.as_mut(), frame_every) {
-            if samples as u64 % every == 0 {
-                let (pos, img, vel) = &mut frame_buffers;
-                let want_pos = scene.output.trajectory.as_ref().is_some_and(|t| t.position);
-                let want_vel = scene.output.trajectory.as_ref().is_some_and(|t| t.velocity);
-                pos.clear();
-                img.clear();
-                vel.clear();
-                if want_pos {
-                    for (i, r) in sim.positions().enumerate() {
-                        pos.extend((0..V::D).map(|k| r.get(k)));
-                        img.extend_from_slice(sim.image(i).as_ref());
-                    }
-                }
-                if want_vel {
-                    for v in sim.velocities_real() {
-                        vel.extend((0..V::D).map(|k| v.get(k)));
-                    }
-                }
-                sample.frame(
-                    p,
-                    want_pos.then_some(pos.as_slice()),
-                    want_pos.then_some(img.as_slice()),
-                    want_vel.then_some(vel.as_slice()),
-                )?;
+            if end.reached(&sim) || outcome != Outcome::Completed {
+                break;
             }
-        }
-        sample.flush()?;
-        samples += 1;
-
-        let done = (end.fraction(&sim).clamp(0.0, 1.0) * PROGRESS_UNITS as f64) as u64;
-        if done > reported {
-            progress.advance(done - reported);
-            reported = done;
-        }
-        if end.reached(&sim) || outcome != Outcome::Completed {
-            break;
-        }
-        if samples as u64 >= MAX_SAMPLES_PER_RUN {
-            outcome = Outcome::Stopped {
-                kind: "resource_bound",
-                message: format!(
-                    "the sampling grid asks for more than {MAX_SAMPLES_PER_RUN} samples in one \
-                     trajectory (md.sampling); stopped at the limit, at {:.4} collisions per \
-                     particle; use a coarser grid",
-                    sim.collisions_per_particle()
-                ),
+            if st.samples as u64 >= MAX_SAMPLES_PER_RUN {
+                outcome = Outcome::Stopped {
+                    kind: "resource_bound",
+                    message: format!(
+                        "the sampling grid asks for more than {MAX_SAMPLES_PER_RUN} samples in \
+                         one trajectory (md.sampling); stopped at the limit, at {:.4} collisions \
+                         per particle; use a coarser grid",
+                        sim.collisions_per_particle()
+                    ),
+                };
+                break;
+            }
+            // Advance to the next sampling mark that lies ahead, or to the end.
+            st.target = match next_mark(grid_kind, st.k, n, end, &sim) {
+                Some((index, mark)) => {
+                    st.k = index;
+                    Some(mark)
+                }
+                None => None,
             };
-            break;
         }
-        // Advance to the next sampling mark that lies ahead, or to the end.
-        let next = next_mark(grid_kind, k, n, end, &sim);
-        let stop = match next {
-            Some((index, mark)) => {
-                k = index;
-                end.first_of(mark)
-            }
+        skip_sample = false;
+        let stop = match st.target {
+            Some(mark) => end.first_of(mark),
             None => end.stop(),
         };
-        match sim.advance(stop, &mut NoObserver) {
-            Ok(StopReason::NoEvents) => outcome = Outcome::AtRest,
-            Ok(_) => {}
-            Err(err) => match Outcome::of_engine_error(&err) {
-                // Keep the samples so far; one more at the state of the stop.
-                Some(stop) => outcome = stop,
-                None => return Err(err.into()),
-            },
+        // In chunks of collisions, with a look at the wall clock between them (cutting a run
+        // into `advance` calls does not change its events).
+        loop {
+            if let Some(every) = checkpoint_every {
+                if last_checkpoint.elapsed() >= every {
+                    let bytes = checkpoint::encode(&owner, &st.encode(), &sim.state_bytes());
+                    if let Err(e) = checkpoint::write_atomic(&ckpt, &bytes) {
+                        eprintln!(
+                            "haff: warning: cannot write the checkpoint {}: {e}; the run goes on \
+                             without it",
+                            ckpt.display()
+                        );
+                    }
+                    last_checkpoint = Instant::now();
+                }
+            }
+            let cap = sim.collisions().saturating_add(CHECKPOINT_CHUNK_COLLISIONS);
+            let chunk = Stop {
+                collisions: Some(stop.collisions.map_or(cap, |c| c.min(cap))),
+                ..stop
+            };
+            match sim.advance(chunk, &mut NoObserver) {
+                Ok(StopReason::Collisions)
+                    if stop.collisions.is_none_or(|c| sim.collisions() < c) =>
+                {
+                    continue
+                }
+                Ok(StopReason::NoEvents) => outcome = Outcome::AtRest,
+                Ok(_) => {}
+                Err(err) => match Outcome::of_engine_error(&err) {
+                    // Keep the samples so far; one more at the state of the stop.
+                    Some(stop) => outcome = stop,
+                    None => return Err(err.into()),
+                },
+            }
+            break;
         }
     }
     progress.advance(PROGRESS_UNITS.saturating_sub(reported));
-    writer.set_parameter_str("outcome", outcome.name())?;
-    if let Some(message) = outcome.message() {
-        writer.set_parameter_str("outcome_message", message)?;
+    write_trajectory_file(
+        scene,
+        md,
+        job,
+        &path,
+        &file_parameters,
+        &specs,
+        &st,
+        &outcome,
+    )?;
+    match std::fs::remove_file(&ckpt) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => {
+            return Err(e).with_context(|| {
+                format!(
+                    "the file {} is complete, but its checkpoint cannot be removed",
+                    path.display()
+                )
+            })
+        }
     }
-    drop(writers);
-    writer.finish()?;
-    // Releases the start positions before the result is built (they can be large).
-    unwrapped_start.clear();
     let t = sim.real_time();
     let ln_temperature = sim.ln_temperature();
     Ok(TrajectoryResult {
@@ -812,21 +1381,21 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         file: path,
         outcome: outcome.name(),
         outcome_message: outcome.message().map(str::to_string),
-        samples,
+        samples: st.samples,
         collisions: sim.collisions(),
         collisions_per_particle: sim.collisions_per_particle(),
         real_time: t,
         reduced_time: t * nu0_initial,
         temperature: sim.temperature(),
         ln_temperature,
-        temperature_over_haff: (ln_temperature - haff.ln_temperature(t)).exp(),
-        max_haff_deviation,
-        non_finite_haff_ratios,
-        max_density_rms_over_ideal: max_density,
-        max_flow_ratio_over_ideal: max_flow,
+        temperature_over_haff: (ln_temperature - sampler.haff.ln_temperature(t)).exp(),
+        max_haff_deviation: st.max_haff_deviation,
+        non_finite_haff_ratios: st.non_finite_haff_ratios,
+        max_density_rms_over_ideal: st.max_density,
+        max_flow_ratio_over_ideal: st.max_flow,
         rescales: sim.event_counts().rescales,
         wall_seconds: started.elapsed().as_secs_f64(),
-        series,
+        series: st.series,
     })
 }
 
