@@ -56,7 +56,10 @@ fn killed_and_resumed_run_gives_the_same_bytes() {
         dir.path(),
         &["run", "scene.toml", "--out", "a", "--threads", "2"],
     );
-    eprintln!("uninterrupted run: {:.1} s", started.elapsed().as_secs_f64());
+    eprintln!(
+        "uninterrupted run: {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
     let a = h5_files(&dir.path().join("a"));
     assert_eq!(a.len(), 2);
     assert!(leftovers(&dir.path().join("a")).is_empty());
@@ -116,7 +119,8 @@ fn killed_and_resumed_run_gives_the_same_bytes() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "resume failed:\n{stderr}");
     assert!(
-        stderr.contains(first.trim_end_matches(".ckpt")) && stderr.contains("resumed from its checkpoint"),
+        stderr.contains(first.trim_end_matches(".ckpt"))
+            && stderr.contains("resumed from its checkpoint"),
         "{stderr}"
     );
     assert!(
@@ -228,16 +232,19 @@ fn start_from_a_frame_of_an_earlier_run() {
         positions[14] = positions[6] + 0.5;
         positions[15] = positions[7];
         let images = vec![0i32; 1000];
-        p.append_frame(0, 0.0, Some(&positions), Some(&images), Some(vel.frame(frame)))
-            .expect("frame");
+        p.append_frame(
+            0,
+            0.0,
+            Some(&positions),
+            Some(&images),
+            Some(vel.frame(frame)),
+        )
+        .expect("frame");
         drop(p);
         w.finish().expect("finish");
     }
-    let bad = SHORT.to_string()
-        + &format!(
-            "[md.start]\nfrom = \"{}\"\nframe = 0\n",
-            crafted.display()
-        );
+    let bad =
+        SHORT.to_string() + &format!("[md.start]\nfrom = \"{}\"\nframe = 0\n", crafted.display());
     std::fs::write(dir.path().join("bad.toml"), bad).expect("write");
     let out = haff(dir.path(), &["run", "bad.toml", "--out", "bad"]);
     let stderr = String::from_utf8_lossy(&out.stderr);

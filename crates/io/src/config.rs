@@ -662,7 +662,9 @@ pub struct OutputConfig {
 impl OutputConfig {
     /// The wall time between checkpoints (`None`: no checkpoints).
     pub fn checkpoint_interval(&self) -> Option<std::time::Duration> {
-        let s = self.checkpoint_seconds.unwrap_or(DEFAULT_CHECKPOINT_SECONDS);
+        let s = self
+            .checkpoint_seconds
+            .unwrap_or(DEFAULT_CHECKPOINT_SECONDS);
         (s > 0.0).then(|| std::time::Duration::from_secs_f64(s))
     }
 
@@ -955,7 +957,10 @@ impl Validator {
                     self.reject(
                         "md.start.from",
                         &from,
-                        &format!("a file of dimension {d} (md.dim); this one has dimension {}", shape.dim),
+                        &format!(
+                            "a file of dimension {d} (md.dim); this one has dimension {}",
+                            shape.dim
+                        ),
                     );
                 }
                 if shape.n_particles != md.n_particles {

@@ -827,7 +827,13 @@ impl Series {
     /// Appends `steps.len()` samples at once (`rows` holds them one after the other): the
     /// same datasets and values as that many [`Series::append`] calls, in one resize and one
     /// write per dataset. On failure the datasets are shrunk back to the previous length.
-    fn append_block(&mut self, ctx: &Ctx, steps: &[i64], times: &[f64], rows: &[f64]) -> Result<()> {
+    fn append_block(
+        &mut self,
+        ctx: &Ctx,
+        steps: &[i64],
+        times: &[f64],
+        rows: &[f64],
+    ) -> Result<()> {
         let m = steps.len();
         let row_len = self.row_len();
         if times.len() != m || rows.len() != m * row_len {
@@ -844,7 +850,10 @@ impl Series {
         }
         let mut last = self.last;
         for (&step, &time) in steps.iter().zip(times) {
-            let probe = Series { last, ..self.shallow() };
+            let probe = Series {
+                last,
+                ..self.shallow()
+            };
             probe.check(ctx, step, time, row_len)?;
             last = Some((step, time));
         }
@@ -910,7 +919,14 @@ impl Series {
                 // Wider rows (frames): one row at a time.
                 let row_len = self.row_len();
                 for (k, row) in rows.chunks_exact(row_len).enumerate() {
-                    write_row(ctx, &self.value, &format!("{}/value", self.path), n + k, &self.row, row)?;
+                    write_row(
+                        ctx,
+                        &self.value,
+                        &format!("{}/value", self.path),
+                        n + k,
+                        &self.row,
+                        row,
+                    )?;
                 }
                 Ok(())
             }

@@ -15,6 +15,15 @@ const N: usize = 5;
 const FRAMES: usize = 3;
 const SCALAR_SAMPLES: usize = 2000; // crosses the 1024-sample chunk boundary twice
 
+/// Held by the tests that start child processes and by those that must reopen files they
+/// wrote: a child forked while a file is open inherits its HDF5 file lock, and an open of that
+/// file then fails with EAGAIN until the child exits.
+static CHILDREN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn children_lock() -> std::sync::MutexGuard<'static, ()> {
+    CHILDREN.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn info() -> RunInfo<'static> {
     RunInfo {
         author: "Test Author",
@@ -454,6 +463,7 @@ const ABORT_SAMPLES: usize = 37;
 
 #[test]
 fn killed_run_keeps_flushed_samples() {
+    let _children = children_lock();
     if let Ok(path) = std::env::var(ABORT_ENV) {
         // Child: write and flush ABORT_SAMPLES samples, then die without closing anything.
         let path = PathBuf::from(path);
@@ -532,6 +542,7 @@ fn run_checker(files: &[&Path]) -> std::process::Output {
 
 #[test]
 fn h5py_cross_check() {
+    let _children = children_lock();
     let probe = Command::new("python3")
         .args(["-c", "import h5py, numpy"])
         .output();
@@ -579,4 +590,79 @@ fn h5py_cross_check() {
 #[allow(dead_code)]
 fn _writer_types_are_send(w: H5mdWriter, o: ObservableWriter) -> impl Send {
     (w, o)
+}
+
+/// A block append stores exactly the values of the same samples appended one by one (scalar
+/// and vector observables), keeps the step/time order checks (a decreasing step inside a block
+/// is refused and nothing is appended), and the same block calls give the same bytes.
+#[test]
+fn block_appends_equal_single_appends() {
+    let _children = children_lock();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let steps: Vec<i64> = (0..2500).map(|k| 3 * k).collect();
+    let times: Vec<f64> = (0..2500).map(|k| 0.25 * k as f64).collect();
+    let scalar = numbers(1, 2500);
+    let vector = numbers(2, 3 * 2500);
+    let write = |name: &str, block: bool| -> PathBuf {
+        let path = dir.path().join(name);
+        let w = H5mdWriter::create(&path, &info()).expect("create");
+        let mut s = w.add_scalar_observable("s", Some("1")).expect("s");
+        let mut v = w.add_vector_observable("v", 3, None).expect("v");
+        if block {
+            s.append_block(&steps, &times, &scalar).expect("block s");
+            v.append_block(&steps, &times, &vector).expect("block v");
+            assert_eq!(s.len(), 2500);
+        } else {
+            for k in 0..2500 {
+                s.append(steps[k], times[k], &scalar[k..k + 1]).expect("s");
+                v.append(steps[k], times[k], &vector[3 * k..3 * k + 3])
+                    .expect("v");
+            }
+        }
+        drop((s, v));
+        w.finish().expect("finish");
+        path
+    };
+    let one = write("one.h5", false);
+    let block = write("block.h5", true);
+    let again = write("again.h5", true);
+    let (r1, r2) = (
+        H5mdReader::open(&one).expect("open"),
+        H5mdReader::open(&block).expect("open"),
+    );
+    for name in ["s", "v"] {
+        let (a, b) = (
+            r1.observable(name).expect("a"),
+            r2.observable(name).expect("b"),
+        );
+        assert_eq!(a.step, b.step);
+        assert_eq!(bits(&a.time), bits(&b.time));
+        assert_eq!(bits(&a.value), bits(&b.value));
+    }
+    assert_eq!(r2.observable("s").expect("s").step, steps);
+    assert_eq!(
+        std::fs::read(&block).expect("read"),
+        std::fs::read(&again).expect("read"),
+        "the same block writes give the same bytes"
+    );
+    // A step going backwards inside a block: refused, nothing appended.
+    let path = dir.path().join("bad.h5");
+    let w = H5mdWriter::create(&path, &info()).expect("create");
+    let mut s = w.add_scalar_observable("s", None).expect("s");
+    let err = s
+        .append_block(&[0, 5, 4], &[0.0, 1.0, 2.0], &[1.0, 2.0, 3.0])
+        .expect_err("decreasing step");
+    assert!(
+        err.to_string()
+            .contains("step 4 is before the previous step 5"),
+        "{err}"
+    );
+    assert!(s.is_empty());
+    let err = s
+        .append_block(&[0, 1], &[0.0, 1.0], &[1.0])
+        .expect_err("short values");
+    assert!(
+        err.to_string().contains("needs 2 times and 2 values"),
+        "{err}"
+    );
 }

@@ -83,12 +83,12 @@
 //! (E 36) in the dilute limit (each collision involves two particles).
 
 use crate::error::MdError;
+use crate::error::StateError;
 use crate::memory::advise_huge_pages;
 use crate::observer::{
     CollisionRecord, CrossingRecord, EventObserver, NoObserver, RescaleRecord, Stop, StopReason,
 };
 use crate::params::{check_alpha, Geometry, MdParams, SIGMA};
-use crate::error::StateError;
 use crate::queue::{EventQueue, FastQueue};
 use crate::state::{fnv1a64, Decoder, Encoder, STATE_FORMAT_VERSION, STATE_MAGIC};
 use crate::vector::{best_lattice, Vector};
@@ -2070,7 +2070,8 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
     pub fn state_bytes(&self) -> Vec<u8> {
         let n = self.n();
         let mut e = Encoder::default();
-        e.bytes.reserve(n * (16 * V::D + 64) + 4 * self.heads.len() + 4096);
+        e.bytes
+            .reserve(n * (16 * V::D + 64) + 4 * self.heads.len() + 4096);
         e.bytes.extend_from_slice(STATE_MAGIC);
         e.u32(STATE_FORMAT_VERSION);
         e.u32(V::D as u32);
@@ -2199,12 +2200,12 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
     fn decode_state(bytes: &[u8]) -> Result<Self, StateError> {
         let bad = |field: &'static str, why: String| StateError::Inconsistent { field, why };
         let mut d = Decoder::new(bytes);
-        let magic = d.take(STATE_MAGIC.len(), "the magic number").map_err(|_| {
-            StateError::Magic {
-                found: bytes[..bytes.len().min(8)].to_vec(),
-                expected: STATE_MAGIC,
-            }
-        })?;
+        let magic =
+            d.take(STATE_MAGIC.len(), "the magic number")
+                .map_err(|_| StateError::Magic {
+                    found: bytes[..bytes.len().min(8)].to_vec(),
+                    expected: STATE_MAGIC,
+                })?;
         if magic != STATE_MAGIC {
             return Err(StateError::Magic {
                 found: magic.to_vec(),
@@ -2268,7 +2269,10 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         }
         let params_n = d.u64("params.n_particles")?;
         if params_n != n64 {
-            return Err(bad("params.n_particles", format!("{params_n}, but N = {n}")));
+            return Err(bad(
+                "params.n_particles",
+                format!("{params_n}, but N = {n}"),
+            ));
         }
         let packing_fraction = d.f64("params.packing_fraction")?;
         let alpha = d.f64("params.alpha")?;
@@ -2297,9 +2301,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         {
             return Err(bad(
                 "geometry",
-                format!(
-                    "saved {saved:?}, but these parameters give {geometry:?} in this build"
-                ),
+                format!("saved {saved:?}, but these parameters give {geometry:?} in this build"),
             ));
         }
         let m = geometry.cells_per_axis;
@@ -2488,10 +2490,16 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             return Err(bad("recent_next", format!("{recent_next} >= {RECENT}")));
         }
         if d.remaining() != 0 {
-            return Err(bad("the body", format!("{} bytes after its end", d.remaining())));
+            return Err(bad(
+                "the body",
+                format!("{} bytes after its end", d.remaining()),
+            ));
         }
-        if !(alpha_now >= 0.0 && alpha_now <= 1.0) {
-            return Err(bad("alpha", format!("{alpha_now}: allowed 0 <= alpha <= 1")));
+        if !(0.0..=1.0).contains(&alpha_now) {
+            return Err(bad(
+                "alpha",
+                format!("{alpha_now}: allowed 0 <= alpha <= 1"),
+            ));
         }
         let mut sim = Simulation {
             params,

@@ -65,9 +65,11 @@ fn restored_run_is_identical<V: Vector, Q: EventQueue>(n: usize, phi: f64, alpha
     assert_eq!(a.state_bytes(), b.state_bytes());
     // And a real-time stop (the clock stops between events) continues identically too.
     let t = a.real_time() * 1.01;
-    a.advance(Stop::at_real_time(t), &mut NoObserver).expect("a");
+    a.advance(Stop::at_real_time(t), &mut NoObserver)
+        .expect("a");
     let mut c = Simulation::<V, Q>::from_state_bytes(&b.state_bytes()).expect("reload");
-    c.advance(Stop::at_real_time(t), &mut NoObserver).expect("c");
+    c.advance(Stop::at_real_time(t), &mut NoObserver)
+        .expect("c");
     assert_eq!(a.state_bytes(), c.state_bytes());
 }
 
@@ -124,22 +126,45 @@ fn broken_states_are_refused_naming_the_problem() {
     // Another dimension or queue than the one restored into.
     let e = state_error::<glam::DVec3, Fast>(&good);
     assert!(
-        matches!(e, StateError::Mismatch { field: "dimension", .. }),
+        matches!(
+            e,
+            StateError::Mismatch {
+                field: "dimension",
+                ..
+            }
+        ),
         "{e}"
     );
     assert!(e.to_string().contains("dimension is 2, expected 3"), "{e}");
     let e = state_error::<glam::DVec2, ReferenceQueue>(&good);
-    assert!(matches!(e, StateError::Mismatch { field: "queue", .. }), "{e}");
+    assert!(
+        matches!(e, StateError::Mismatch { field: "queue", .. }),
+        "{e}"
+    );
     // A future format version.
     let mut future = good.clone();
     future[8] = 99;
     let e = state_error::<glam::DVec2, Fast>(&future);
     assert!(
-        matches!(e, StateError::Mismatch { field: "format version", .. }),
+        matches!(
+            e,
+            StateError::Mismatch {
+                field: "format version",
+                ..
+            }
+        ),
         "{e}"
     );
     // Truncated anywhere: refused (checksum or truncation), never a panic.
-    for cut in [9, 20, 30, 40, good.len() / 2, good.len() - 9, good.len() - 1] {
+    for cut in [
+        9,
+        20,
+        30,
+        40,
+        good.len() / 2,
+        good.len() - 9,
+        good.len() - 1,
+    ] {
         let e = state_error::<glam::DVec2, Fast>(&good[..cut]);
         assert!(
             matches!(
@@ -178,7 +203,13 @@ fn crafted_inconsistent_state_is_refused() {
     bad[time_at..time_at + 8].copy_from_slice(&f64::NAN.to_bits().to_le_bytes());
     let e = state_error::<glam::DVec2, haff_md::FastQueue>(&reseal(bad));
     assert!(
-        matches!(e, StateError::Inconsistent { field: "hot.time", .. }),
+        matches!(
+            e,
+            StateError::Inconsistent {
+                field: "hot.time",
+                ..
+            }
+        ),
         "{e}"
     );
     // The first cold record's partner beyond N.
@@ -188,7 +219,13 @@ fn crafted_inconsistent_state_is_refused() {
     bad[partner_at..partner_at + 4].copy_from_slice(&(n as u32 + 5).to_le_bytes());
     let e = state_error::<glam::DVec2, haff_md::FastQueue>(&reseal(bad));
     assert!(
-        matches!(e, StateError::Inconsistent { field: "cold.partner", .. }),
+        matches!(
+            e,
+            StateError::Inconsistent {
+                field: "cold.partner",
+                ..
+            }
+        ),
         "{e}"
     );
     // A cell list that loops onto itself: particle 0's `next` pointing at itself.
@@ -196,7 +233,10 @@ fn crafted_inconsistent_state_is_refused() {
     let mut bad = good.clone();
     bad[links0..links0 + 4].copy_from_slice(&0u32.to_le_bytes());
     let e = state_error::<glam::DVec2, haff_md::FastQueue>(&reseal(bad));
-    assert!(matches!(e, StateError::Inconsistent { field: "links", .. }), "{e}");
+    assert!(
+        matches!(e, StateError::Inconsistent { field: "links", .. }),
+        "{e}"
+    );
 }
 
 /// A configuration with an overlapping pair is refused naming the first pair (in id order)
@@ -229,8 +269,7 @@ fn overlapping_start_names_the_first_pair() {
     }
     positions[250] = positions[17] + glam::DVec2::new(1.5, 0.0);
     let err = Simulation::<glam::DVec2>::from_state(&p, &positions, &velocities)
-        .err()
-        .expect("overlap across the boundary");
+        .expect_err("overlap across the boundary");
     match err {
         MdError::Overlap { i, j, distance } => {
             assert_eq!((i, j), (40, 300));
@@ -238,5 +277,56 @@ fn overlapping_start_names_the_first_pair() {
         }
         other => panic!("{other}"),
     }
-    assert!(err.to_string().contains("particles 40 and 300 overlap"), "{err}");
+    assert!(
+        err.to_string().contains("particles 40 and 300 overlap"),
+        "{err}"
+    );
+}
+
+/// Size and time of a saved state (run with `--ignored --nocapture`; numbers for the README).
+#[test]
+#[ignore]
+fn measure_state_size_and_write_time() {
+    fn one<V: Vector>(n: usize) {
+        let p = MdParams {
+            n_particles: n,
+            packing_fraction: 0.1,
+            ..MdParams::default()
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut sim = Simulation::<V>::new(&p, &mut rng).expect("init");
+        sim.advance(Stop::at_collisions(2 * n as u64), &mut NoObserver)
+            .expect("advance");
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("state");
+        let started = std::time::Instant::now();
+        let bytes = sim.state_bytes();
+        let encoded = started.elapsed().as_secs_f64();
+        {
+            use std::io::Write;
+            let mut f = std::fs::File::create(&path).expect("create");
+            f.write_all(&bytes).expect("write");
+            f.sync_all().expect("fsync");
+        }
+        let written = started.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        let back =
+            Simulation::<V>::from_state_bytes(&std::fs::read(&path).expect("read")).expect("load");
+        let loaded = t.elapsed().as_secs_f64();
+        assert_eq!(back.state_bytes(), bytes);
+        eprintln!(
+            "d = {}, N = {n}: {} bytes ({:.1} per particle), encode {:.2} ms, encode+write+fsync \
+             {:.2} ms, read+restore {:.2} ms",
+            V::D,
+            bytes.len(),
+            bytes.len() as f64 / n as f64,
+            1e3 * encoded,
+            1e3 * written,
+            1e3 * loaded
+        );
+    }
+    one::<glam::DVec2>(10_000);
+    one::<glam::DVec2>(100_000);
+    one::<glam::DVec3>(10_000);
+    one::<glam::DVec3>(100_000);
 }

@@ -123,7 +123,10 @@ pub fn decode<'a>(bytes: &'a [u8], expected: &Owner) -> Result<(&'a [u8], &'a [u
     let engine_len = r.u64()? as usize;
     let engine_state = r.take(engine_len)?;
     if r.at != r.bytes.len() {
-        return Err(format!("{} unexpected bytes at the end", r.bytes.len() - r.at));
+        return Err(format!(
+            "{} unexpected bytes at the end",
+            r.bytes.len() - r.at
+        ));
     }
     Ok((loop_state, engine_state))
 }
@@ -169,10 +172,14 @@ impl<'a> Reader<'a> {
         }
     }
     fn u32(&mut self) -> Result<u32, String> {
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().map_err(|_| "truncated")?))
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().map_err(|_| "truncated")?,
+        ))
     }
     fn u64(&mut self) -> Result<u64, String> {
-        Ok(u64::from_le_bytes(self.take(8)?.try_into().map_err(|_| "truncated")?))
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().map_err(|_| "truncated")?,
+        ))
     }
 }
 
@@ -295,9 +302,27 @@ mod tests {
             (&b"loop"[..], &b"engine"[..])
         );
         for (other, word) in [
-            (Owner { task: "x.h5".into(), ..owner() }, "task"),
-            (Owner { seed: 43, ..owner() }, "seed"),
-            (Owner { config_hash: 8, ..owner() }, "config"),
+            (
+                Owner {
+                    task: "x.h5".into(),
+                    ..owner()
+                },
+                "task",
+            ),
+            (
+                Owner {
+                    seed: 43,
+                    ..owner()
+                },
+                "seed",
+            ),
+            (
+                Owner {
+                    config_hash: 8,
+                    ..owner()
+                },
+                "config",
+            ),
         ] {
             let e = decode(&bytes, &other).expect_err("foreign");
             assert!(e.contains(word), "{e}");
@@ -307,6 +332,8 @@ mod tests {
         }
         let mut flipped = bytes.clone();
         flipped[30] ^= 1;
-        assert!(decode(&flipped, &owner()).expect_err("altered").contains("checksum"));
+        assert!(decode(&flipped, &owner())
+            .expect_err("altered")
+            .contains("checksum"));
     }
 }

@@ -24,7 +24,9 @@ use crate::bail;
 use crate::error::{Context, Result};
 use glam::{DVec2, DVec3};
 use haff_dsmc::fit::mean_and_std_error;
-use haff_io::config::{MdObservables, MdScene, MdStart, MsdParticles, QueueChoice, SamplingGrid, Scene};
+use haff_io::config::{
+    MdObservables, MdScene, MdStart, MsdParticles, QueueChoice, SamplingGrid, Scene,
+};
 use haff_io::h5md::{H5mdReader, H5mdWriter, ParticleFields, RunInfo};
 use haff_md::observables::{mean_square_displacement, CoarseGrid, VelocityMoments};
 use haff_md::{
@@ -678,7 +680,9 @@ impl LoopState {
         if columns > 64 {
             return Err(format!("{columns} observables"));
         }
-        let values = (0..columns).map(|_| d.f64s()).collect::<std::result::Result<_, _>>()?;
+        let values = (0..columns)
+            .map(|_| d.f64s())
+            .collect::<std::result::Result<_, _>>()?;
         let recorded = Recorded {
             steps,
             times,
@@ -709,7 +713,11 @@ impl LoopState {
     }
 
     /// Whether the buffers fit the scene (a checkpoint of the same config always does).
-    fn check_shape(&self, specs: &[ObservableSpec], sampler: &Sampler) -> std::result::Result<(), String> {
+    fn check_shape(
+        &self,
+        specs: &[ObservableSpec],
+        sampler: &Sampler,
+    ) -> std::result::Result<(), String> {
         let n = self.samples;
         let r = &self.recorded;
         let series_ok = self.series.time.len() == n
@@ -722,13 +730,31 @@ impl LoopState {
                 .as_ref()
                 .is_none_or(|h| h.iter().all(|v| v.len() == n));
         let values_ok = r.values.len() == specs.len()
-            && r.values.iter().zip(specs).all(|(v, s)| v.len() == n * s.width);
+            && r.values
+                .iter()
+                .zip(specs)
+                .all(|(v, s)| v.len() == n * s.width);
         let frames = r.frame_steps.len();
         let per_frame = sampler.n * sampler.d;
         let frames_ok = r.frame_times.len() == frames
-            && r.frame_positions.len() == if sampler.want_pos { frames * per_frame } else { 0 }
-            && r.frame_images.len() == if sampler.want_pos { frames * per_frame } else { 0 }
-            && r.frame_velocities.len() == if sampler.want_vel { frames * per_frame } else { 0 };
+            && r.frame_positions.len()
+                == if sampler.want_pos {
+                    frames * per_frame
+                } else {
+                    0
+                }
+            && r.frame_images.len()
+                == if sampler.want_pos {
+                    frames * per_frame
+                } else {
+                    0
+                }
+            && r.frame_velocities.len()
+                == if sampler.want_vel {
+                    frames * per_frame
+                } else {
+                    0
+                };
         if !(series_ok && values_ok && frames_ok && r.steps.len() == n && r.times.len() == n) {
             return Err(format!(
                 "its buffered samples do not fit this scene's observables ({n} samples)"
@@ -988,14 +1014,10 @@ fn write_trajectory_file(
     drop(observables);
     drop(particles);
     writer.finish()?;
-    std::fs::rename(&partial, path).with_context(|| {
-        format!(
-            "cannot rename {} to {}",
-            partial.display(),
-            path.display()
-        )
-    })?;
-    sync_parent(path).with_context(|| format!("cannot sync the directory of {}", path.display()))?;
+    std::fs::rename(&partial, path)
+        .with_context(|| format!("cannot rename {} to {}", partial.display(), path.display()))?;
+    sync_parent(path)
+        .with_context(|| format!("cannot sync the directory of {}", path.display()))?;
     Ok(())
 }
 
@@ -1009,8 +1031,12 @@ fn start_frame<V: Vector>(start: &MdStart, n: usize) -> Result<(Vec<V>, Vec<V>)>
         )
     };
     let reader = H5mdReader::open(&start.from).with_context(what)?;
-    let position = reader.particle_frames("all", "position").with_context(what)?;
-    let velocity = reader.particle_frames("all", "velocity").with_context(what)?;
+    let position = reader
+        .particle_frames("all", "position")
+        .with_context(what)?;
+    let velocity = reader
+        .particle_frames("all", "velocity")
+        .with_context(what)?;
     let frames = position.len().min(velocity.len());
     let f = usize::try_from(start.frame).unwrap_or(usize::MAX);
     if f >= frames {
@@ -1161,14 +1187,15 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
             let sim = match &md.start {
                 Some(start) => {
                     let (positions, velocities) = start_frame::<V>(start, n)?;
-                    Simulation::<V, Q>::from_state(&params, &positions, &velocities)
-                        .with_context(|| {
+                    Simulation::<V, Q>::from_state(&params, &positions, &velocities).with_context(
+                        || {
                             format!(
                                 "md.start.from = \"{}\", frame {}",
                                 start.from.display(),
                                 start.frame
                             )
-                        })?
+                        },
+                    )?
                 }
                 None => {
                     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
