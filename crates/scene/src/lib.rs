@@ -5,6 +5,7 @@
 //! ([`resources::check_scene`]) before anything is written; its output directory is never
 //! overwritten without `force` ([`output::prepare_dir`]).
 
+pub mod checkpoint;
 pub mod dsmc_run;
 pub mod error;
 pub mod manifest;

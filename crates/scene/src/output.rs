@@ -11,7 +11,7 @@ fn is_run_file(path: &Path) -> bool {
     path.is_file()
         && (matches!(
             path.extension().and_then(|e| e.to_str()),
-            Some("h5") | Some("h5md") | Some("ckpt") | Some("partial")
+            Some("h5") | Some("h5md") | Some("ckpt") | Some("partial") | Some("unverified")
         ) || matches!(
             path.file_name().and_then(|n| n.to_str()),
             Some(SUMMARY_FILE)

@@ -460,7 +460,12 @@ fn md_cells(md: &MdScene) -> Result<usize, Violation> {
 }
 
 /// The parts of one MD trajectory's peak memory, bytes, with their names.
-fn md_trajectory_memory(scene: &Scene, md: &MdScene, cells: usize) -> Vec<(&'static str, u64)> {
+fn md_trajectory_memory(
+    scene: &Scene,
+    md: &MdScene,
+    cells: usize,
+    samples: f64,
+) -> Vec<(&'static str, u64)> {
     let n = md.n_particles as u64;
     let d = md.dim.as_usize() as u64;
     let vector = md_vector_bytes(md.dim);
@@ -497,18 +502,50 @@ fn md_trajectory_memory(scene: &Scene, md: &MdScene, cells: usize) -> Vec<(&'sta
             coarse_cells * (size_of::<u32>() as u64 + vector) + n * size_of::<u32>() as u64,
         ));
     }
+    // The runner buffers every sample of a trajectory and writes its file once, at the end
+    // (md_run.rs): per sample a step and a time, and the observables' columns.
+    let sample_rows = samples.max(0.0) + 1.0;
+    let columns = {
+        let mut c = 0u64;
+        if obs.temperature {
+            c += 2;
+        }
+        if obs.kinetic_energy {
+            c += 1;
+        }
+        if obs.momentum {
+            c += d;
+        }
+        if obs.collisions {
+            c += 2;
+        }
+        if tagged > 0 {
+            c += 1;
+        }
+        if obs.a2 {
+            c += 1;
+        }
+        if obs.homogeneity {
+            c += 4;
+        }
+        c
+    };
+    let observables = sample_rows * (16 + 8 * columns) as f64;
+    parts.push(("buffered samples", observables.min(u64::MAX as f64) as u64));
     if let Some(t) = &scene.output.trajectory {
-        // md_run's frame buffers (f64 positions, i32 images, f64 velocities), then the HDF5
-        // writer's row copy of one field and HDF5's buffer of the one-frame chunk.
+        // Every frame is buffered until the end (f64 positions, i32 images, f64 velocities),
+        // then the HDF5 writer's row copy of one field and HDF5's buffer of the one-frame chunk.
         let f64_field = n * d * size_of::<f64>() as u64;
-        let mut frames = 0;
+        let mut per_frame = 0;
         if t.position {
-            frames += f64_field + n * d * size_of::<i32>() as u64;
+            per_frame += f64_field + n * d * size_of::<i32>() as u64;
         }
         if t.velocity {
-            frames += f64_field;
+            per_frame += f64_field;
         }
-        parts.push(("trajectory frames", frames + 2 * f64_field));
+        let frames = (sample_rows / t.every_samples.max(1) as f64).ceil() + 1.0;
+        let buffered = (frames * per_frame as f64).min(u64::MAX as f64) as u64;
+        parts.push(("trajectory frames", buffered.saturating_add(2 * f64_field)));
     }
     parts
 }
@@ -633,7 +670,7 @@ fn check_md(
     {
         // Without a valid grid the estimate leaves the cells out (a lower bound), so that a
         // scene too big anyway is told so at once.
-        let parts = md_trajectory_memory(scene, md, cells.unwrap_or(0));
+        let parts = md_trajectory_memory(scene, md, cells.unwrap_or(0), samples);
         let per_trajectory: u64 = parts.iter().map(|(_, b)| b).sum();
         let series_numbers = HCS_SERIES_NUMBERS
             + if md.observables.homogeneity {
