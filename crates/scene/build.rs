@@ -2,7 +2,10 @@
 use std::process::Command;
 
 fn main() {
+    // GIT_OPTIONAL_LOCKS=0: `git status` must not refresh .git/index, which would make cargo
+    // rerun this script (and rebuild the crate) on every build.
     let rev = Command::new("git")
+        .env("GIT_OPTIONAL_LOCKS", "0")
         .args(["rev-parse", "--short=12", "HEAD"])
         .output()
         .ok()
@@ -12,6 +15,7 @@ fn main() {
         .filter(|s| !s.is_empty())
         .unwrap_or_else(|| "unknown".to_string());
     let dirty = Command::new("git")
+        .env("GIT_OPTIONAL_LOCKS", "0")
         .args(["status", "--porcelain", "--untracked-files=no"])
         .output()
         .ok()

@@ -115,7 +115,7 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
                         tc: args.tc,
                         elastic_threshold: args.elastic_threshold,
                         // The engine's warm-up counts binary collisions / N.
-                        warmup: Some(0.5 * args.warmup),
+                        warmup: Some(args.warmup),
                     };
                     match run_case_with(dim, n, phi, alpha, collisions, options) {
                         Ok(r) => println!(

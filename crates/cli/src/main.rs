@@ -157,7 +157,7 @@ enum BenchEngine {
         #[arg(long, default_value_t = 0.0)]
         elastic_threshold: f64,
         /// Elastic warm-up before timing, collisions per particle (2 x binary collisions / N).
-        #[arg(long, default_value_t = 2.0 * haff_md::bench::WARMUP_COLLISIONS_PER_PARTICLE)]
+        #[arg(long, default_value_t = haff_md::bench::WARMUP_COLLISIONS_PER_PARTICLE)]
         warmup: f64,
     },
     /// DSMC tagged particles, on 1 and 2 threads, d = 2 and 3.

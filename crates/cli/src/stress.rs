@@ -326,7 +326,7 @@ fn md_cases(quick: bool) -> Vec<MdCase> {
         alpha,
         tc: 0.0,
         elastic_threshold: 0.0,
-        start: Start::Protocol(5.0),
+        start: Start::Protocol(10.0),
         collisions_per_particle: 40.0,
         require: if alpha == 1.0 {
             Require::Complete

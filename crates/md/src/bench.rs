@@ -40,7 +40,7 @@ pub struct BenchResult {
 }
 
 /// Elastic warm-up before timing, in collisions per particle.
-pub const WARMUP_COLLISIONS_PER_PARTICLE: f64 = 2.0;
+pub const WARMUP_COLLISIONS_PER_PARTICLE: f64 = 4.0;
 
 /// Run one case: `n` particles in dimension `dim` at packing fraction `phi`;
 /// a short elastic warm-up ([`WARMUP_COLLISIONS_PER_PARTICLE`]), then

@@ -22,7 +22,7 @@
 //! let params = MdParams { n_particles: 500, packing_fraction: 0.05, ..MdParams::default() };
 //! let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
 //! let mut sim: Simulation<glam::DVec2> = Simulation::new(&params, &mut rng)?;
-//! sim.equilibrate(5.0)?;          // elastic run, then the origin of time
+//! sim.equilibrate(10.0)?;          // elastic run, then the origin of time
 //! sim.set_alpha(0.9)?;
 //! sim.advance(Stop::at_collisions(5_000), &mut NoObserver)?;
 //! assert!(sim.temperature() < 1.0);

@@ -1828,8 +1828,9 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         Ok(())
     }
 
-    /// The elastic run of the start protocol (paper, Sec. IV): run
-    /// `collisions_per_particle * N` collisions with `alpha = 1` (whatever
+    /// The elastic run of the start protocol (paper, Sec. IV): run until each particle has
+    /// suffered `collisions_per_particle` collisions on average, i.e.
+    /// `collisions_per_particle * N / 2` binary collisions, with `alpha = 1` (whatever
     /// `alpha` is set to; it is restored after), then make this the origin:
     /// remove the centre-of-mass velocity, scale to `T = 1` exactly, and reset
     /// the real and engine clocks, the scale factor and all event counts to
@@ -1845,7 +1846,8 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         let alpha = self.alpha;
         self.alpha = 1.0;
         let target = self.counts.collisions
-            + (collisions_per_particle * self.hot.len() as f64).round() as u64;
+            + haff_theory::binary_collisions(collisions_per_particle, self.hot.len()).round()
+                as u64;
         let result = self.advance(Stop::at_collisions(target), &mut NoObserver);
         self.alpha = alpha;
         result?;
@@ -1952,9 +1954,11 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
     pub fn collisions(&self) -> u64 {
         self.counts.collisions
     }
-    /// Collisions per particle: total collisions / N (= `tau` of (E 36) in the dilute limit).
+    /// Collisions per particle: the mean number of collisions each particle suffered, both
+    /// partners counted, `2 x binary collisions / N` (twice `tau` of (E 36) in the dilute
+    /// limit); dimensionless.
     pub fn collisions_per_particle(&self) -> f64 {
-        self.counts.collisions as f64 / self.n() as f64
+        haff_theory::collisions_per_particle(self.counts.collisions, self.n())
     }
     /// Event counts by kind.
     pub fn event_counts(&self) -> EventCounts {

@@ -139,7 +139,7 @@ fn elastic_share(seed: u64, rescale_below: f64, tc: f64, threshold: f64) -> f64 
     };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut sim: Simulation<DVec2> = Simulation::new(&params, &mut rng).expect("init");
-    sim.equilibrate(5.0).expect("equilibrate");
+    sim.equilibrate(10.0).expect("equilibrate");
     sim.set_alpha(0.8).expect("alpha");
     let mut share = ElasticShare::default();
     while sim.temperature() > 1e-3 {

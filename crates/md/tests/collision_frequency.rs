@@ -21,7 +21,7 @@ fn collision_frequency<V: Vector>(seed: u64) {
     };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut sim: Simulation<V> = Simulation::new(&params, &mut rng).expect("init");
-    sim.equilibrate(5.0).expect("equilibrate");
+    sim.equilibrate(10.0).expect("equilibrate");
     let n = sim.n() as f64;
     let density = sim.number_density();
     let expected = dim.contact_value(phi) * haff_theory::nu0(density, 1.0, 1.0, 1.0, dim);

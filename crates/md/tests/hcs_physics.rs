@@ -38,7 +38,7 @@ fn haff_law<V: Vector>(n: usize, trajectories: u64) {
         };
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1000 + seed);
         let mut sim = Simulation::<V>::new(&params, &mut rng).expect("start state");
-        sim.equilibrate(10.0).expect("elastic run");
+        sim.equilibrate(20.0).expect("elastic run");
         sim.set_alpha(alpha).expect("alpha");
         let haff = HaffCooling::new(
             alpha,
@@ -125,7 +125,7 @@ fn a2_in_hcs<V: Vector>(n: usize, runs: u64) {
         };
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(100 + seed);
         let mut sim = Simulation::<V>::new(&params, &mut rng).expect("start state");
-        sim.equilibrate(10.0).expect("elastic run");
+        sim.equilibrate(20.0).expect("elastic run");
         sim.set_alpha(alpha).expect("alpha");
         // Relax to the HCS distribution first (a few collisions per particle).
         let relax = 5 * n as u64;

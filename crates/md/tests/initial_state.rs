@@ -70,7 +70,7 @@ fn dense_starts_melt_without_overlaps() {
     };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
     let mut sim: Simulation<DVec2> = Simulation::new(&params, &mut rng).expect("init");
-    sim.equilibrate(5.0).expect("equilibrate");
+    sim.equilibrate(10.0).expect("equilibrate");
     assert!(sim.max_overlap() < 1e-9);
     let params = MdParams {
         n_particles: 1000,
@@ -78,7 +78,7 @@ fn dense_starts_melt_without_overlaps() {
         ..MdParams::default()
     };
     let mut sim: Simulation<DVec3> = Simulation::new(&params, &mut rng).expect("init");
-    sim.equilibrate(5.0).expect("equilibrate");
+    sim.equilibrate(10.0).expect("equilibrate");
     assert!(sim.max_overlap() < 1e-9);
 }
 
@@ -222,7 +222,7 @@ fn equilibration_resets_the_origin_and_time_limits_are_exact() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
     let mut sim: Simulation<DVec3> = Simulation::new(&params, &mut rng).expect("init");
     let unwrapped_before: Vec<DVec3> = sim.unwrapped_positions().collect();
-    sim.equilibrate(3.0).expect("equilibrate");
+    sim.equilibrate(6.0).expect("equilibrate");
     assert_eq!(sim.collisions(), 0);
     assert_eq!(sim.real_time(), 0.0);
     assert!((sim.temperature() - 1.0).abs() < 1e-12);

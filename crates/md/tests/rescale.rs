@@ -92,7 +92,7 @@ fn cooling_by_forty_orders_of_magnitude_follows_haff() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(40);
     let mut sim: Simulation<DVec2> = Simulation::new(&params, &mut rng).expect("init");
     sim.set_alpha(1.0).expect("alpha");
-    sim.equilibrate(10.0).expect("equilibrate");
+    sim.equilibrate(20.0).expect("equilibrate");
     sim.set_alpha(alpha).expect("alpha");
     let n = sim.n() as u64;
     let mut samples = Vec::new();
@@ -114,7 +114,8 @@ fn cooling_by_forty_orders_of_magnitude_follows_haff() {
         let te = sim.engine_temperature();
         assert!(te > 1e-3 && te <= 1.0 + 1e-9, "engine temperature {te}");
         last_time = t;
-        samples.push((sim.collisions_per_particle(), sim.ln_temperature()));
+        // tau (E 36) is half the collisions per particle in the dilute limit.
+        samples.push((0.5 * sim.collisions_per_particle(), sim.ln_temperature()));
     }
     assert!(sim.temperature() < 1e-40);
     assert!(sim.event_counts().rescales > 15);
@@ -130,7 +131,7 @@ fn cooling_by_forty_orders_of_magnitude_follows_haff() {
     eprintln!(
         "ln T slope {slope:.5} vs -2 zeta* = {expected:.5} (rel. {:+.4}); tau = {:.1}, real time {:e}, {} rescales",
         slope / expected - 1.0,
-        sim.collisions_per_particle(),
+        0.5 * sim.collisions_per_particle(),
         sim.real_time(),
         sim.event_counts().rescales
     );

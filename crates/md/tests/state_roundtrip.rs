@@ -29,7 +29,7 @@ fn restored_run_is_identical<V: Vector, Q: EventQueue>(n: usize, phi: f64, alpha
     let p = params(n, phi);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(17);
     let mut a = Simulation::<V, Q>::new(&p, &mut rng).expect("init");
-    a.equilibrate(2.0).expect("equilibrate");
+    a.equilibrate(4.0).expect("equilibrate");
     a.set_alpha(alpha).expect("alpha");
     let save_at = 5 * n as u64;
     a.advance(Stop::at_collisions(save_at), &mut NoObserver)

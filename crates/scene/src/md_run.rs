@@ -1527,9 +1527,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
                 None => {
                     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
                     let mut sim = Simulation::<V, Q>::new(&params, &mut rng)?;
-                    // The engine's `equilibrate` takes binary collisions / N; the config
-                    // gives collisions per particle (2 x binary collisions / N).
-                    sim.equilibrate(0.5 * md.equilibration_collisions_per_particle)?;
+                    sim.equilibrate(md.equilibration_collisions_per_particle)?;
                     sim
                 }
             };
