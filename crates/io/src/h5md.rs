@@ -306,6 +306,8 @@ impl ParticleFields {
 pub struct H5mdWriter {
     file: File,
     ctx: Ctx,
+    /// Samples the caller will write per observable, if known ([`H5mdWriter::expect_rows`]).
+    expected_rows: Option<usize>,
 }
 
 impl H5mdWriter {
@@ -340,7 +342,11 @@ impl H5mdWriter {
             }
             Err(e) => return Err(ctx.h5("file (create)")(e)),
         };
-        let writer = Self { file, ctx };
+        let writer = Self {
+            file,
+            ctx,
+            expected_rows: None,
+        };
         if let Err(e) = writer.write_header(info) {
             drop(writer);
             // The file is ours and half written: do not leave it behind.
@@ -577,7 +583,8 @@ impl H5mdWriter {
             return Err(self.ctx.input(object, "already exists"));
         }
         let row: Vec<usize> = width.into_iter().collect();
-        let rows = observable_chunk_rows(row.iter().product());
+        let rows = observable_chunk_rows(row.iter().product())
+            .min(self.expected_rows.unwrap_or(usize::MAX));
         let series = self.new_series::<f64>(&parent, leaf, &path, &row, rows)?;
         if let Some(unit) = unit {
             series.set_unit(&self.ctx, unit)?;
@@ -587,6 +594,14 @@ impl H5mdWriter {
             series,
             width: width.unwrap_or(1),
         })
+    }
+
+    /// Says how many samples each observable created after this call will hold (a file
+    /// written in one pass knows it): their chunks are then no longer than that, so a short
+    /// run's file is not mostly empty chunk space (a 60-sample trajectory took 340 KB in
+    /// 1024-row chunks). Appending more rows still works (the datasets stay extendible).
+    pub fn expect_rows(&mut self, rows: usize) {
+        self.expected_rows = Some(rows.max(1));
     }
 
     /// Starts one sample at (`step`, `time`): append to several series, then
@@ -704,10 +719,11 @@ impl H5mdWriter {
         value_chunk_rows: usize,
     ) -> Result<Series> {
         let g = self.new_group(parent, name, full)?;
+        let scalar_rows = OBSERVABLE_CHUNK.min(self.expected_rows.unwrap_or(usize::MAX));
         let step =
-            self.new_extendible::<i64>(&g, "step", &format!("{full}/step"), &[], OBSERVABLE_CHUNK)?;
+            self.new_extendible::<i64>(&g, "step", &format!("{full}/step"), &[], scalar_rows)?;
         let time =
-            self.new_extendible::<f64>(&g, "time", &format!("{full}/time"), &[], OBSERVABLE_CHUNK)?;
+            self.new_extendible::<f64>(&g, "time", &format!("{full}/time"), &[], scalar_rows)?;
         let value =
             self.new_extendible::<T>(&g, "value", &format!("{full}/value"), row, value_chunk_rows)?;
         Ok(Series {

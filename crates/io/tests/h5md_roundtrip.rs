@@ -666,3 +666,51 @@ fn block_appends_equal_single_appends() {
         "{err}"
     );
 }
+
+/// A writer told how many rows its observables will hold makes chunks no longer than that:
+/// a short series no longer fills a 1024-row chunk (the file shrinks), the values read back
+/// are the same, and appending beyond the hint still works (the datasets stay extendible).
+#[test]
+fn expected_rows_shrink_short_files_and_keep_their_data() {
+    let _children = children_lock();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let steps: Vec<i64> = (0..40).collect();
+    let times: Vec<f64> = (0..40).map(|k| 0.5 * k as f64).collect();
+    let values = numbers(7, 40 * 4);
+    let write = |name: &str, hint: Option<usize>| -> PathBuf {
+        let path = dir.path().join(name);
+        let mut w = H5mdWriter::create(&path, &info()).expect("create");
+        if let Some(rows) = hint {
+            w.expect_rows(rows);
+        }
+        for k in 0..4 {
+            let mut o = w
+                .add_scalar_observable(&format!("o{k}"), None)
+                .expect("observable");
+            o.append_block(&steps, &times, &values[40 * k..40 * (k + 1)])
+                .expect("append");
+        }
+        w.finish().expect("finish");
+        path
+    };
+    let plain = write("plain.h5", None);
+    let hinted = write("hinted.h5", Some(40));
+    // Beyond the hint: 40 rows written with a hint of 10.
+    let beyond = write("beyond.h5", Some(10));
+    let size = |p: &Path| std::fs::metadata(p).expect("size").len();
+    // 4 observables x 3 datasets x (1024 - 40) rows x 8 bytes of empty chunk space saved.
+    assert!(
+        size(&plain) >= size(&hinted) + 4 * 3 * (1024 - 40) * 8,
+        "{} vs {}",
+        size(&plain),
+        size(&hinted)
+    );
+    for path in [&hinted, &beyond] {
+        let r = H5mdReader::open(path).expect("open");
+        for k in 0..4 {
+            let o = r.observable(&format!("o{k}")).expect("read");
+            assert_eq!(o.step, steps);
+            assert_eq!(bits(&o.value), bits(&values[40 * k..40 * (k + 1)]));
+        }
+    }
+}

@@ -700,7 +700,7 @@ fn run_alpha(
         "alpha_{}.h5",
         haff_io::config::alpha_file_label(alpha)
     ));
-    let writer = H5mdWriter::create(
+    let mut writer = H5mdWriter::create(
         &file,
         &RunInfo {
             author: scene.output.author_name(),
@@ -709,6 +709,8 @@ fn run_alpha(
             seed: scene.seed,
         },
     )?;
+    // Chunks no longer than the run: its sample count is known.
+    writer.expect_rows(n_samples);
     write_parameters(&writer, &sim, dsmc, index, t_end, tau_end)?;
     let replicas = dsmc.replicas;
     let series = match method {

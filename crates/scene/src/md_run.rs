@@ -1260,7 +1260,7 @@ fn write_trajectory_file(
             })
         }
     }
-    let writer = H5mdWriter::create(
+    let mut writer = H5mdWriter::create(
         &partial,
         &RunInfo {
             author: scene.output.author_name(),
@@ -1269,6 +1269,8 @@ fn write_trajectory_file(
             seed: scene.seed,
         },
     )?;
+    // Chunks no longer than the run (the file is written once, its length known).
+    writer.expect_rows(st.recorded.steps.len());
     writer.set_parameter_str("kind", "md")?;
     writer.set_parameter_i64("dim", p.dim as i64)?;
     writer.set_parameter_i64("n_particles", p.n as i64)?;
