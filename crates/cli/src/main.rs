@@ -298,9 +298,14 @@ fn parse_task_spec(spec: &str) -> Result<Vec<usize>> {
                 if a > b {
                     return Err(bad());
                 }
+                check_task_index(b)?;
                 tasks.extend(a..=b);
             }
-            None => tasks.push(part.parse().map_err(|_| bad())?),
+            None => {
+                let index = part.parse().map_err(|_| bad())?;
+                check_task_index(index)?;
+                tasks.push(index);
+            }
         }
     }
     if tasks.is_empty() {
@@ -309,6 +314,20 @@ fn parse_task_spec(spec: &str) -> Result<Vec<usize>> {
     tasks.sort_unstable();
     tasks.dedup();
     Ok(tasks)
+}
+
+/// An index no scene's task list reaches (a scene has at most
+/// [`haff_scene::resources::MAX_FILES_PER_SCENE`] tasks) is refused before a range is
+/// expanded: `0-100000000000` would otherwise allocate the whole range.
+fn check_task_index(index: usize) -> Result<()> {
+    let most = haff_scene::resources::MAX_FILES_PER_SCENE;
+    if index as u64 >= most {
+        anyhow::bail!(
+            "--tasks: task {index} does not exist; allowed: indices below {most} (a scene has \
+             at most {most} tasks; `haff plan CONFIG` lists them)"
+        );
+    }
+    Ok(())
 }
 
 /// Parses a comma-separated list, naming the option on error.
