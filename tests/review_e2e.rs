@@ -4,7 +4,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{haff, run_ok};
+use common::haff;
 
 /// 2 points x 2 alphas x 2 trajectories of N = 200 disks: 8 tasks of a fraction of a second.
 const SWEEP: &str = r#"
@@ -54,5 +54,36 @@ fn a_huge_task_range_is_refused_not_expanded() {
     assert!(
         stderr.contains("--tasks") && stderr.contains("100000000000"),
         "{stderr}"
+    );
+}
+
+/// When one task fails, the error reported is that task's, not the "cancelled" of a task
+/// that was not started because of it.
+#[test]
+fn a_failed_task_reports_its_own_error() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let config = write_config(tmp.path());
+    // Task 4 (the first of the second point) cannot replace its stale partial file: a
+    // non-empty directory stands in its place.
+    let blocker = tmp
+        .path()
+        .join("o/d2_N200_phi0.1/alpha_0.7000_traj_000.h5.partial/x");
+    std::fs::create_dir_all(&blocker).expect("mkdir");
+    let out = haff(
+        tmp.path(),
+        &[
+            "run",
+            config.to_str().expect("utf-8"),
+            "--out",
+            "o",
+            "--threads",
+            "2",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("alpha_0.7000_traj_000.h5.partial"),
+        "the error must name the failing task's file:\n{stderr}"
     );
 }

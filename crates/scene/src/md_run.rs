@@ -296,11 +296,12 @@ fn run_dim<V: Vector>(
     let progress =
         Progress::with_tasks("md", todo.len() as u64 * PROGRESS_UNITS, todo.len() as u64);
     let cancelled = AtomicBool::new(false);
-    let results: Vec<Result<TrajectoryResult>> = todo
+    // `None`: not started because another task had failed (that task's error is reported).
+    let results: Vec<Option<Result<TrajectoryResult>>> = todo
         .par_iter()
         .map(|task| {
             if cancelled.load(Ordering::Relaxed) {
-                bail!("cancelled after an earlier trajectory failed");
+                return None;
             }
             let result = run_task::<V>(
                 &points[task.point_index].scene,
@@ -315,13 +316,31 @@ fn run_dim<V: Vector>(
             if result.is_err() {
                 cancelled.store(true, Ordering::Relaxed);
             }
-            result.with_context(|| format!("task {} ({})", task.index, task.name))
+            Some(result.with_context(|| format!("task {} ({})", task.index, task.name)))
         })
         .collect();
     progress.finish();
     recorder.flush()?;
-    // The first error in task order (deterministic), after every task has ended.
-    let results: Vec<TrajectoryResult> = results.into_iter().collect::<Result<_>>()?;
+    // The first error in task order, after every task has ended; a task left out because of
+    // a failure is never reported in place of that failure.
+    let mut finished = Vec::with_capacity(results.len());
+    let mut first_error = None;
+    for result in results {
+        match result {
+            Some(Ok(r)) => finished.push(r),
+            Some(Err(e)) => {
+                first_error.get_or_insert(e);
+            }
+            None => {}
+        }
+    }
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    if finished.len() != todo.len() {
+        bail!("tasks were cancelled without a failed task (a bug of the runner)");
+    }
+    let results = finished;
 
     // Summaries of every point whose tasks are all finished, by this run or recorded ones
     // (other processes of a cluster array may have finished some): their result records,
