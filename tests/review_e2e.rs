@@ -4,7 +4,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::haff;
+use common::{haff, run_ok};
 
 /// 2 points x 2 alphas x 2 trajectories of N = 200 disks: 8 tasks of a fraction of a second.
 const SWEEP: &str = r#"
@@ -86,4 +86,37 @@ fn a_failed_task_reports_its_own_error() {
         stderr.contains("alpha_0.7000_traj_000.h5.partial"),
         "the error must name the failing task's file:\n{stderr}"
     );
+}
+
+/// `--force` removes the files of the earlier run and nothing else: files of the user in
+/// other subfolders of the output directory (here a start frame kept beside the run, and a
+/// notes folder) stay.
+#[test]
+fn force_removes_only_the_run_files() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let config = write_config(tmp.path());
+    let config = config.to_str().expect("utf-8");
+    run_ok(tmp.path(), &["run", config, "--out", "o"]);
+    let out = tmp.path().join("o");
+    let mine = [
+        out.join("inputs/start_frame.h5"),
+        out.join("notes/summary.json"),
+        out.join("my_notes.partial"),
+    ];
+    for f in &mine {
+        std::fs::create_dir_all(f.parent().expect("parent")).expect("mkdir");
+        std::fs::write(f, b"user data").expect("write");
+    }
+    run_ok(tmp.path(), &["run", config, "--out", "o", "--force"]);
+    for f in &mine {
+        assert_eq!(
+            std::fs::read(f).ok().as_deref(),
+            Some(&b"user data"[..]),
+            "{} was removed or changed by --force",
+            f.display()
+        );
+    }
+    // The run's own files were replaced: the manifest holds all 8 tasks again.
+    let manifest = std::fs::read_to_string(out.join("manifest.json")).expect("manifest");
+    assert_eq!(manifest.matches("\"sha256\"").count(), 8, "{manifest}");
 }

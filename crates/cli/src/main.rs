@@ -400,7 +400,7 @@ fn check(configs: &[PathBuf]) -> Result<()> {
                 println!("{}: ok: {}", config.display(), describe(&scene));
                 println!("  output: {}", dir.display());
                 println!("  {}", report.summary());
-                if output::holds_run_files(&dir) {
+                if output::holds_run_files(&dir, &point_names(&scene)) {
                     println!(
                         "  note: {} already holds run files; `haff run` will refuse to replace them without --force",
                         dir.display()
@@ -474,7 +474,7 @@ fn run(
         }
         builder.build().context("cannot start the worker threads")?
     };
-    output::prepare_dir(&dir, force, options.resume)?;
+    output::prepare_dir(&dir, force, options.resume, &point_names(&scene))?;
     eprintln!("haff: {}: {}", config.display(), describe(&scene));
     eprintln!(
         "haff: writing to {} with {} thread(s)",
@@ -483,6 +483,12 @@ fn run(
     );
     pool.install(|| haff_scene::run_scene(&scene, &dir, options))?;
     Ok(())
+}
+
+/// The folders (relative to the output directory) of a scene's sweep points; empty for a
+/// scene without a sweep (its files are in the output directory itself).
+fn point_names(scene: &haff_io::config::Scene) -> Vec<String> {
+    scene.points().into_iter().map(|p| p.name).collect()
 }
 
 fn rayon_pool_builder() -> rayon::ThreadPoolBuilder {
