@@ -298,9 +298,14 @@ fn parse_task_spec(spec: &str) -> Result<Vec<usize>> {
                 if a > b {
                     return Err(bad());
                 }
+                check_task_index(b)?;
                 tasks.extend(a..=b);
             }
-            None => tasks.push(part.parse().map_err(|_| bad())?),
+            None => {
+                let index = part.parse().map_err(|_| bad())?;
+                check_task_index(index)?;
+                tasks.push(index);
+            }
         }
     }
     if tasks.is_empty() {
@@ -309,6 +314,20 @@ fn parse_task_spec(spec: &str) -> Result<Vec<usize>> {
     tasks.sort_unstable();
     tasks.dedup();
     Ok(tasks)
+}
+
+/// An index no scene's task list reaches (a scene has at most
+/// [`haff_scene::resources::MAX_FILES_PER_SCENE`] tasks) is refused before a range is
+/// expanded: `0-100000000000` would otherwise allocate the whole range.
+fn check_task_index(index: usize) -> Result<()> {
+    let most = haff_scene::resources::MAX_FILES_PER_SCENE;
+    if index as u64 >= most {
+        anyhow::bail!(
+            "--tasks: task {index} does not exist; allowed: indices below {most} (a scene has \
+             at most {most} tasks; `haff plan CONFIG` lists them)"
+        );
+    }
+    Ok(())
 }
 
 /// Parses a comma-separated list, naming the option on error.
@@ -381,7 +400,7 @@ fn check(configs: &[PathBuf]) -> Result<()> {
                 println!("{}: ok: {}", config.display(), describe(&scene));
                 println!("  output: {}", dir.display());
                 println!("  {}", report.summary());
-                if output::holds_run_files(&dir) {
+                if output::holds_run_files(&dir, &point_names(&scene)) {
                     println!(
                         "  note: {} already holds run files; `haff run` will refuse to replace them without --force",
                         dir.display()
@@ -455,7 +474,7 @@ fn run(
         }
         builder.build().context("cannot start the worker threads")?
     };
-    output::prepare_dir(&dir, force, options.resume)?;
+    output::prepare_dir(&dir, force, options.resume, &point_names(&scene))?;
     eprintln!("haff: {}: {}", config.display(), describe(&scene));
     eprintln!(
         "haff: writing to {} with {} thread(s)",
@@ -464,6 +483,12 @@ fn run(
     );
     pool.install(|| haff_scene::run_scene(&scene, &dir, options))?;
     Ok(())
+}
+
+/// The folders (relative to the output directory) of a scene's sweep points; empty for a
+/// scene without a sweep (its files are in the output directory itself).
+fn point_names(scene: &haff_io::config::Scene) -> Vec<String> {
+    scene.points().into_iter().map(|p| p.name).collect()
 }
 
 fn rayon_pool_builder() -> rayon::ThreadPoolBuilder {
