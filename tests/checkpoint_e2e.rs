@@ -138,6 +138,25 @@ fn killed_and_resumed_run_gives_the_same_bytes() {
         );
     }
     assert!(leftovers(&b_dir).is_empty(), "{:?}", leftovers(&b_dir));
+    // The resumed trajectory's cost counts the segment before the kill too: its checkpoint
+    // was written after at least one checkpoint interval (0.3 s) of wall time. (Regression:
+    // the cost covered only the segment after the resume.)
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(b_dir.join("summary.json")).expect("summary"),
+    )
+    .expect("json");
+    let resumed = first.trim_end_matches(".ckpt");
+    let record = summary["trajectories"]
+        .as_array()
+        .expect("trajectories")
+        .iter()
+        .find(|t| t["file"].as_str().is_some_and(|f| f.ends_with(resumed)))
+        .expect("the resumed trajectory");
+    let wall = record["wall_seconds"].as_f64().expect("wall_seconds");
+    assert!(
+        wall >= 0.3,
+        "{resumed}: wall_seconds {wall} < the checkpoint interval"
+    );
     // The files hold what the scene asked for: frames with velocities, and rescales happened
     // (T fell by more than the rescale threshold's factor 100).
     let reader = H5mdReader::open(&a[0]).expect("open");

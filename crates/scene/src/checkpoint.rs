@@ -21,7 +21,8 @@ use haff_md::state::fnv1a64;
 const MAGIC: &[u8; 8] = b"HAFFCKPT";
 
 /// The layout version this build writes and reads.
-const VERSION: u32 = 1;
+/// 2: the loop state carries the CPU and wall seconds of earlier segments.
+const VERSION: u32 = 2;
 
 /// Who a checkpoint belongs to: it resumes only the same task of the same config.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -134,7 +135,7 @@ pub fn decode<'a>(bytes: &'a [u8], expected: &Owner) -> Result<(&'a [u8], &'a [u
 /// Writes `bytes` to `path` atomically: a temporary file beside it, fsync, rename over `path`,
 /// fsync of the directory (so the rename itself survives a crash).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = with_suffix(path, ".tmp");
+    let tmp = with_suffix(path, &format!(".tmp.{}", crate::manifest::unique_suffix()));
     {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;

@@ -105,9 +105,7 @@ pub fn run(scene: &Scene, _dsmc: &DsmcScene, out_dir: &Path, options: &RunOption
             .with_context(|| format!("cannot create the point folder {}", dir.display()))?;
         let file = out_dir.join(&task.file);
         if file.exists() {
-            let aside = file.with_extension("h5.unverified");
-            std::fs::rename(&file, &aside)
-                .with_context(|| format!("cannot move the unverified {} aside", file.display()))?;
+            let aside = crate::manifest::move_aside(&file)?;
             eprintln!(
                 "haff: warning: {} was not verified complete; kept as {} and the task runs again",
                 file.display(),
@@ -237,9 +235,7 @@ struct DsmcRecord {
 }
 
 fn record_path(out_dir: &Path, task: &TaskInfo) -> PathBuf {
-    out_dir
-        .join(crate::md_run::RESULTS_DIR)
-        .join(format!("{}.json", task.name))
+    crate::manifest::result_record_path(out_dir, task)
 }
 
 fn load_record(out_dir: &Path, task: &TaskInfo) -> Result<DsmcRecord> {
@@ -700,8 +696,20 @@ fn run_alpha(
         "alpha_{}.h5",
         haff_io::config::alpha_file_label(alpha)
     ));
+    // Written to `<file>.partial` and renamed at the end: a killed run never leaves a
+    // cut-off file under the final name.
+    let partial = crate::checkpoint::partial_path(&file);
+    match std::fs::remove_file(&partial) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => {
+            return Err(e).with_context(|| {
+                format!("cannot remove the stale partial file {}", partial.display())
+            })
+        }
+    }
     let mut writer = H5mdWriter::create(
-        &file,
+        &partial,
         &RunInfo {
             author: scene.output.author_name(),
             creator_version: crate::CREATOR_VERSION,
@@ -813,6 +821,10 @@ fn run_alpha(
     )?;
     drop(w);
     writer.finish()?;
+    std::fs::rename(&partial, &file)
+        .with_context(|| format!("cannot rename {} to {}", partial.display(), file.display()))?;
+    crate::checkpoint::sync_parent(&file)
+        .with_context(|| format!("cannot sync the folder of {}", file.display()))?;
     Ok(AlphaResult {
         alpha,
         file,

@@ -20,6 +20,18 @@ use crate::bail;
 use crate::error::{Context, Result, SceneError};
 use crate::tasks::TaskInfo;
 
+/// Folder (in the output directory) of the per-task result records: each finished task's
+/// manifest record with its result, written atomically after its file; what `--resume`
+/// verifies and what point summaries are built from. Part of the run's output.
+pub const RESULTS_DIR: &str = ".haff-results";
+
+/// Where the result record of `task` lives.
+pub fn result_record_path(out_dir: &Path, task: &TaskInfo) -> PathBuf {
+    out_dir
+        .join(RESULTS_DIR)
+        .join(format!("{}.json", task.name))
+}
+
 /// The manifest's file name in the output directory.
 pub const MANIFEST_FILE: &str = "manifest.json";
 /// The lock file guarding manifest updates.
@@ -42,7 +54,8 @@ pub struct TaskRecord {
     pub seed: String,
     /// The task's spec hash ([`TaskInfo::spec`]): what it ran, so an edited config reruns it.
     pub spec: String,
-    /// Collisions (MD: binary collision events; DSMC: tagged-particle collisions).
+    /// Collision events the engine processed (MD: binary collisions; DSMC: tagged-particle
+    /// collisions, one event each).
     pub collisions: u64,
     /// CPU seconds the task used (null when not measured).
     pub cpu_seconds: Option<f64>,
@@ -86,10 +99,13 @@ impl Manifest {
         Ok(Some(manifest))
     }
 
-    /// True if `task` finished: recorded with its spec, and its file's checksum verifies.
+    /// True if `task` finished: recorded with its spec, its result record (which `haff run
+    /// --resume` reads: [`result_record_path`]) present, and its file's checksum verifies.
+    /// This is the test `haff run --resume` applies, so `haff plan` and the runner agree.
     pub fn is_complete(&self, out_dir: &Path, task: &TaskInfo) -> bool {
         self.tasks.get(&task.name).is_some_and(|r| {
             r.spec == task.spec
+                && result_record_path(out_dir, task).is_file()
                 && sha256_file(&out_dir.join(&r.file)).is_ok_and(|sum| sum == r.sha256)
         })
     }
@@ -210,7 +226,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp: PathBuf = dir.join(format!(".{name}.tmp.{}", std::process::id()));
+    let tmp: PathBuf = dir.join(format!(".{name}.tmp.{}", unique_suffix()));
     let result = (|| -> Result<()> {
         let mut file =
             File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
@@ -225,6 +241,32 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// A suffix no other writer of the same directory uses at the same time: host name, process
+/// and thread (array jobs on several nodes of a shared file system can share a pid).
+pub fn unique_suffix() -> String {
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_else(|_| "host".to_string());
+    let thread = format!("{:?}", std::thread::current().id());
+    let thread: String = thread.chars().filter(char::is_ascii_digit).collect();
+    format!("{host}.{}.{thread}", std::process::id())
+}
+
+/// Moves `file` aside as `<file>.unverified` (or `.unverified.1`, `.2`, ... if that exists),
+/// never replacing an earlier copy; returns where it went.
+pub fn move_aside(file: &Path) -> Result<PathBuf> {
+    let base = file.with_extension("h5.unverified");
+    let mut aside = base.clone();
+    let mut k = 1;
+    while aside.exists() {
+        aside = PathBuf::from(format!("{}.{k}", base.display()));
+        k += 1;
+    }
+    std::fs::rename(file, &aside)
+        .with_context(|| format!("cannot move the unverified {} aside", file.display()))?;
+    Ok(aside)
 }
 
 /// SHA-256 of a file, lower-case hex.
@@ -315,6 +357,11 @@ mod tests {
             seed: 1,
             spec: "s".into(),
         };
+        // Without its result record the task is not complete (what --resume reads).
+        assert!(!m.is_complete(dir.path(), &task), "no result record");
+        let record = result_record_path(dir.path(), &task);
+        std::fs::create_dir_all(record.parent().expect("dir")).expect("mkdir");
+        std::fs::write(&record, "{}").expect("record");
         assert!(m.is_complete(dir.path(), &task));
         task.spec = "other".into();
         assert!(!m.is_complete(dir.path(), &task), "spec changed");

@@ -458,16 +458,14 @@ fn run_dim<V: Vector>(
     Ok(())
 }
 
-/// Folder (in the output directory) of the per-task result records.
-pub const RESULTS_DIR: &str = ".haff-results";
+/// Folder of the per-task result records (see [`crate::manifest::RESULTS_DIR`]).
+pub use crate::manifest::RESULTS_DIR;
 
 /// File name of a sweep's table of points.
 pub const SWEEP_SUMMARY_FILE: &str = "sweep_summary.json";
 
 fn result_path(out_dir: &Path, task: &TaskInfo) -> PathBuf {
-    out_dir
-        .join(RESULTS_DIR)
-        .join(format!("{}.json", task.name))
+    crate::manifest::result_record_path(out_dir, task)
 }
 
 /// A finished task's record: the manifest entry (with the file's checksum) and the result.
@@ -537,16 +535,13 @@ fn run_task<V: Vector>(
     // file that no longer matches its checksum) is kept aside, never overwritten.
     let file = out_dir.join(&task.file);
     if file.exists() {
-        let aside = file.with_extension("h5.unverified");
-        std::fs::rename(&file, &aside)
-            .with_context(|| format!("cannot move the unverified {} aside", file.display()))?;
+        let aside = crate::manifest::move_aside(&file)?;
         eprintln!(
             "haff: warning: {} was not verified complete; kept as {} and the task runs again",
             file.display(),
             aside.display()
         );
     }
-    let started = Instant::now();
     let result = match md.engine.queue {
         QueueChoice::Fast => {
             run_trajectory::<V, FastQueue>(scene, md, &job, out_dir, progress, options)
@@ -567,7 +562,8 @@ fn run_task<V: Vector>(
         spec: task.spec.clone(),
         collisions: result.collisions,
         cpu_seconds: result.cpu_seconds,
-        wall_seconds: started.elapsed().as_secs_f64(),
+        // The trajectory's own, over every segment of a resumed one.
+        wall_seconds: result.wall_seconds,
     };
     let record_path = result_path(out_dir, task);
     if let Some(dir) = record_path.parent() {
@@ -905,6 +901,11 @@ struct LoopState {
     /// Temperature at the origin (units of T(0)): 1 after the equilibration, the frame's
     /// temperature for a start from a frame.
     temperature0: f64,
+    /// CPU and wall seconds the trajectory used before the current process took it up (0
+    /// for a fresh start; what a checkpoint recorded when resumed), so that a resumed task's
+    /// cost counts every segment. `None`: the CPU clock was unavailable in some segment.
+    cpu_before: Option<f64>,
+    wall_before: f64,
     series: Series,
     recorded: Recorded,
     /// Unwrapped start positions of the tagged particles (MSD), `d` numbers each.
@@ -968,6 +969,8 @@ impl LoopState {
         encode_option(&mut e, self.max_density);
         encode_option(&mut e, self.max_flow);
         e.f64(self.temperature0);
+        encode_option(&mut e, self.cpu_before);
+        e.f64(self.wall_before);
         e.f64s(&self.series.time);
         e.f64s(&self.series.ln_temperature);
         e.f64s(&self.series.tau);
@@ -1008,6 +1011,8 @@ impl LoopState {
         let max_density = decode_option(&mut d)?;
         let max_flow = decode_option(&mut d)?;
         let temperature0 = d.f64()?;
+        let cpu_before = decode_option(&mut d)?;
+        let wall_before = d.f64()?;
         let mut series = Series {
             time: d.f64s()?,
             ln_temperature: d.f64s()?,
@@ -1045,6 +1050,8 @@ impl LoopState {
             target,
             samples,
             tau_e36,
+            cpu_before,
+            wall_before,
             last,
             max_haff_deviation,
             non_finite_haff_ratios,
@@ -1561,6 +1568,8 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
                 target: None,
                 samples: 0,
                 tau_e36: 0.0,
+                cpu_before: Some(0.0),
+                wall_before: 0.0,
                 last: (0.0, sim.ln_temperature()),
                 max_haff_deviation: 0.0,
                 non_finite_haff_ratios: 0,
@@ -1695,7 +1704,15 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         loop {
             if let Some(every) = checkpoint_every {
                 if last_checkpoint.elapsed() >= every {
+                    // The cost so far goes into the checkpoint (and back out: the loop
+                    // state's own fields keep the segments before this process).
+                    let (cpu0, wall0) = (st.cpu_before, st.wall_before);
+                    st.cpu_before = cpu0
+                        .zip(thread_cpu_seconds().zip(started_cpu).map(|(a, b)| a - b))
+                        .map(|(before, now)| before + now);
+                    st.wall_before = wall0 + started.elapsed().as_secs_f64();
                     let bytes = crate::checkpoint::encode(&owner, &st.encode(), &sim.state_bytes());
+                    (st.cpu_before, st.wall_before) = (cpu0, wall0);
                     if let Err(e) = crate::checkpoint::write_atomic(&ckpt, &bytes) {
                         eprintln!(
                             "haff: warning: cannot write the checkpoint {}: {e}; the run goes on \
@@ -1774,8 +1791,9 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         rescales: sim.event_counts().rescales,
         cpu_seconds: thread_cpu_seconds()
             .zip(started_cpu)
-            .map(|(end, start)| end - start),
-        wall_seconds: started.elapsed().as_secs_f64(),
+            .zip(st.cpu_before)
+            .map(|((end, start), before)| before + end - start),
+        wall_seconds: st.wall_before + started.elapsed().as_secs_f64(),
         series: st.series,
     })
 }
