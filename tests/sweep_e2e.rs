@@ -98,6 +98,25 @@ fn a_sweep_run_in_pieces_equals_the_sweep_run_at_once() {
         .expect("rows")
         .iter()
         .all(|r| r["summary"].is_object()));
+    // Each point runs in its own dimension, with its own N and box (regression: every point
+    // of a sweep over dim ran in the base table's dimension).
+    for (point, dim, n, phi) in [
+        ("d2_N200_phi0.1", 2, 200, 0.1),
+        ("d3_N300_phi0.05", 3, 300, 0.05),
+    ] {
+        let file = common::h5_files(&tmp.path().join("whole").join(point))[0].clone();
+        let r = haff_io::h5md::H5mdReader::open(&file).expect("open");
+        assert_eq!(r.parameter_i64("dim").expect("dim"), dim, "{point}");
+        assert_eq!(r.parameter_i64("n_particles").expect("n"), n, "{point}");
+        let side = r.parameter_f64("box_side").expect("box side");
+        let expected = haff_theory::Dim::new(dim as u32)
+            .expect("dim")
+            .box_side(n as usize, phi, 1.0);
+        assert!(
+            (side / expected - 1.0).abs() < 1e-12,
+            "{point}: box {side} vs {expected}"
+        );
+    }
 
     // Pieces: a subset on one thread, then the rest with --resume.
     run_ok(

@@ -238,20 +238,9 @@ pub fn md_point_key(md: &MdScene, alpha: f64) -> String {
     )
 }
 
-/// Runs an MD scene into `out_dir` (which exists and holds no earlier run files).
-pub fn run(scene: &Scene, md: &MdScene, out_dir: &Path, options: &RunOptions) -> Result<()> {
-    match md.dim {
-        Dim::Two => run_dim::<DVec2>(scene, md, out_dir, options),
-        Dim::Three => run_dim::<DVec3>(scene, md, out_dir, options),
-    }
-}
-
-fn run_dim<V: Vector>(
-    scene: &Scene,
-    _md: &MdScene,
-    out_dir: &Path,
-    options: &RunOptions,
-) -> Result<()> {
+/// Runs an MD scene (all its tasks, or those `options` selects) into `out_dir`. Each task
+/// runs in the dimension of its own sweep point: a sweep may hold disks and spheres.
+pub fn run(scene: &Scene, _md: &MdScene, out_dir: &Path, options: &RunOptions) -> Result<()> {
     let start = Instant::now();
     let points = scene.points();
     let all_tasks = task_list(scene)?;
@@ -303,14 +292,19 @@ fn run_dim<V: Vector>(
             if cancelled.load(Ordering::Relaxed) {
                 return None;
             }
-            let result = run_task::<V>(
-                &points[task.point_index].scene,
-                task,
-                out_dir,
-                &progress,
-                &recorder,
-                options,
-            );
+            let point = &points[task.point_index].scene;
+            let dim = match &point.body {
+                SceneBody::Md(md) => md.dim,
+                SceneBody::Dsmc(dsmc) => dsmc.dim,
+            };
+            // The point's dimension, not the base table's (regression: a sweep over dim ran
+            // every point in the base table's dimension).
+            let result = match dim {
+                Dim::Two => run_task::<DVec2>(point, task, out_dir, &progress, &recorder, options),
+                Dim::Three => {
+                    run_task::<DVec3>(point, task, out_dir, &progress, &recorder, options)
+                }
+            };
             // A failure (not a typed stop, which is an outcome) ends the run: the others
             // need not finish.
             if result.is_err() {
@@ -1461,6 +1455,13 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
     progress: &Progress,
     options: &RunOptions,
 ) -> Result<TrajectoryResult> {
+    if md.dim != V::DIM {
+        bail!(
+            "internal: trajectory of a d = {} point run with {}-dimensional vectors",
+            u32::from(md.dim),
+            V::D
+        );
+    }
     let started = Instant::now();
     let started_cpu = thread_cpu_seconds();
     let seed = job.seed;
