@@ -98,6 +98,10 @@ fn a_sweep_run_in_pieces_equals_the_sweep_run_at_once() {
         .expect("rows")
         .iter()
         .all(|r| r["summary"].is_object()));
+    // A point's summary holds the per-trajectory results, not every sample of them.
+    let summary = std::fs::read_to_string(tmp.path().join("whole/d2_N200_phi0.1/summary.json"))
+        .expect("summary");
+    assert!(summary.contains("\"trajectories\"") && !summary.contains("\"series\""));
     // Each point runs in its own dimension, with its own N and box (regression: every point
     // of a sweep over dim ran in the base table's dimension).
     for (point, dim, n, phi) in [

@@ -170,8 +170,10 @@ struct TrajectoryResult {
     cpu_seconds: Option<f64>,
     /// Wall-clock seconds of the trajectory.
     wall_seconds: f64,
-    /// The HCS series (in the results folder; left out of summary.json).
-    #[serde(default, skip_serializing_if = "Series::is_empty")]
+    /// The HCS series: in the task's result record ([`ResultRecord::series`]), never in
+    /// summary.json (a sweep point's summary would hold every sample of every trajectory).
+    /// Read here only from result records written before the series had its own field.
+    #[serde(default, skip_serializing)]
     series: Series,
 }
 
@@ -467,14 +469,21 @@ fn result_path(out_dir: &Path, task: &TaskInfo) -> PathBuf {
 struct ResultRecord {
     record: TaskRecord,
     result: TrajectoryResult,
+    /// The trajectory's HCS series (what a point's summary needs for its HCS verdict).
+    #[serde(default, skip_serializing_if = "Series::is_empty")]
+    series: Series,
 }
 
 fn load_record(out_dir: &Path, task: &TaskInfo) -> Result<ResultRecord> {
     let path = result_path(out_dir, task);
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text)
-        .with_context(|| format!("{} is not a result record", path.display()))
+    let mut record: ResultRecord = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a result record", path.display()))?;
+    if !record.series.is_empty() {
+        record.result.series = std::mem::take(&mut record.series);
+    }
+    Ok(record)
 }
 
 /// The record of `task` if it finished: a result record with the task's spec whose file
@@ -563,12 +572,14 @@ fn run_task<V: Vector>(
     if let Some(dir) = record_path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    let full = ResultRecord {
+    let mut full = ResultRecord {
         record: record.clone(),
+        series: result.series.clone(),
         result,
     };
     write_atomically(&record_path, serde_json::to_string(&full)?.as_bytes())?;
     recorder.record(&task.name, record)?;
+    full.result.series = full.series;
     let result = full.result;
     progress.task_finished(result.collisions);
     Ok(result)
