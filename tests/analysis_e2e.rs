@@ -135,7 +135,9 @@ replicas = 10
 run = { tau = 30 }
 sampling = { every_tau = 0.5 }
 fit_from_tau = 5
-sine = { length_mfp = 30, layers = 30, amplitude = 0.5 }
+# 50 mean free paths: with 30 the mode decays into the noise by tau ~ 20 and the fitted D*
+# had a 7 % standard error (the 6 % test below then had no power; a new seed failed it).
+sine = { length_mfp = 50, layers = 50, amplitude = 0.5 }
 "#;
 
 fn analyze_json(inputs: &[&Path], out: &Path) -> Value {
@@ -448,6 +450,12 @@ fn runs_analysis_and_figures() {
             "{method} alpha {alpha}: D* = {d} against {th}"
         );
         assert!(se > 0.0);
+        // The 6 % band must be a test: it must span at least 2 standard errors, of which the
+        // first Sonine approximation's own deviation (~1 % at alpha = 0.8) takes little.
+        assert!(
+            2.0 * se < 0.06 * th,
+            "{method} alpha {alpha}: standard error {se} too large for the 6 % test"
+        );
         assert_eq!(g["cost"]["unit"], "cpu_seconds");
     }
     let s = &group(&r, "dsmc_sine", 0.8)["sine"];
