@@ -40,6 +40,17 @@ pub fn checkpoint_path(file: &Path) -> PathBuf {
     with_suffix(file, ".ckpt")
 }
 
+/// Removes the `.partial` file a killed run left (none: nothing to do).
+pub fn remove_stale_partial(partial: &Path) -> crate::Result<()> {
+    use crate::Context;
+    match std::fs::remove_file(partial) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e)
+            .with_context(|| format!("cannot remove the stale partial file {}", partial.display())),
+    }
+}
+
 /// The path the output file is written to before it is renamed into place: `<file>.partial`.
 pub fn partial_path(file: &Path) -> PathBuf {
     with_suffix(file, ".partial")

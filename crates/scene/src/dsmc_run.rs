@@ -37,7 +37,10 @@ use haff_theory::{
 };
 use serde_json::{json, Value};
 
-use crate::manifest::{sha256_file, write_atomically, Manifest, ManifestRecorder, TaskRecord};
+use crate::manifest::{
+    keep_unverified_aside, sha256_file, tasks_to_run, verify_task_record, write_atomically,
+    Manifest, ManifestRecorder, TaskRecord,
+};
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
@@ -54,34 +57,14 @@ pub fn run(scene: &Scene, _dsmc: &DsmcScene, out_dir: &Path, options: &RunOption
     let selected = select(&all_tasks, options.tasks.as_deref())?;
     let manifest = Manifest::load(out_dir)?;
     let recorder = ManifestRecorder::new(out_dir);
-    let mut todo = Vec::new();
-    let mut skipped = 0usize;
-    for task in selected {
-        if options.resume {
-            match verified_record(out_dir, &task) {
-                Ok(Some(record)) => {
-                    skipped += 1;
-                    if manifest.as_ref().and_then(|m| m.tasks.get(&task.name))
-                        != Some(&record.record)
-                    {
-                        recorder.record(&task.name, record.record)?;
-                    }
-                    continue;
-                }
-                Ok(None) => {}
-                Err(err) => eprintln!("haff: warning: task {}: {err}; running it again", task.name),
-            }
-        }
-        todo.push(task);
-    }
-    if options.resume || options.tasks.is_some() {
-        eprintln!(
-            "haff: {} task(s) of {} selected: {skipped} already complete (verified), {} to run",
-            skipped + todo.len(),
-            all_tasks.len(),
-            todo.len()
-        );
-    }
+    let todo = tasks_to_run(
+        all_tasks.len(),
+        selected,
+        options,
+        manifest.as_ref(),
+        &recorder,
+        |task| Ok(verified_record(out_dir, task)?.map(|r| r.record)),
+    )?;
     // Every task's run is planned and checked before the first one starts.
     let mut plans = Vec::new();
     for task in &todo {
@@ -104,14 +87,7 @@ pub fn run(scene: &Scene, _dsmc: &DsmcScene, out_dir: &Path, options: &RunOption
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create the point folder {}", dir.display()))?;
         let file = out_dir.join(&task.file);
-        if file.exists() {
-            let aside = crate::manifest::move_aside(&file)?;
-            eprintln!(
-                "haff: warning: {} was not verified complete; kept as {} and the task runs again",
-                file.display(),
-                aside.display()
-            );
-        }
+        keep_unverified_aside(&file)?;
         let started = Instant::now();
         let result = run_alpha(&point.scene, dsmc, &dir, task.alpha_index, plan)
             .with_context(|| format!("{config}: task {} (alpha = {})", task.name, task.alpha))?;
@@ -252,18 +228,7 @@ fn verified_record(out_dir: &Path, task: &TaskInfo) -> Result<Option<DsmcRecord>
         return Ok(None);
     }
     let record = load_record(out_dir, task)?;
-    if record.record.spec != task.spec {
-        bail!("its result record is of another spec: the config changed what the task runs");
-    }
-    let file = out_dir.join(&task.file);
-    let sum = sha256_file(&file)?;
-    if sum != record.record.sha256 {
-        bail!(
-            "{} does not match its recorded checksum (sha256 {sum}, recorded {})",
-            file.display(),
-            record.record.sha256
-        );
-    }
+    verify_task_record(out_dir, task, &record.record)?;
     Ok(Some(record))
 }
 
@@ -699,15 +664,7 @@ fn run_alpha(
     // Written to `<file>.partial` and renamed at the end: a killed run never leaves a
     // cut-off file under the final name.
     let partial = crate::checkpoint::partial_path(&file);
-    match std::fs::remove_file(&partial) {
-        Ok(()) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => {
-            return Err(e).with_context(|| {
-                format!("cannot remove the stale partial file {}", partial.display())
-            })
-        }
-    }
+    crate::checkpoint::remove_stale_partial(&partial)?;
     let mut writer = H5mdWriter::create(
         &partial,
         &RunInfo {

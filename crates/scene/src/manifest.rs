@@ -243,6 +243,83 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     result
 }
 
+/// Checks a finished task's `record` against the task: the same spec (what it ran) and a file
+/// whose SHA-256 is the recorded one; the error says which does not hold.
+pub fn verify_task_record(out_dir: &Path, task: &TaskInfo, record: &TaskRecord) -> Result<()> {
+    if record.spec != task.spec {
+        bail!(
+            "its result record is of another spec ({}, now {}): the config changed what the \
+             task runs",
+            record.spec,
+            task.spec
+        );
+    }
+    let file = out_dir.join(&task.file);
+    let sum = sha256_file(&file)?;
+    if sum != record.sha256 {
+        bail!(
+            "{} does not match its recorded checksum (sha256 {sum}, recorded {})",
+            file.display(),
+            record.sha256
+        );
+    }
+    Ok(())
+}
+
+/// The tasks of `selected` a run must run: with `resume`, those `verified` does not find
+/// complete (a task whose record fails to verify is named and runs again); a verified task
+/// missing from the manifest (finished just before a kill) is recorded. Prints the count.
+pub fn tasks_to_run(
+    total: usize,
+    selected: Vec<TaskInfo>,
+    options: &crate::RunOptions,
+    manifest: Option<&Manifest>,
+    recorder: &ManifestRecorder,
+    verified: impl Fn(&TaskInfo) -> Result<Option<TaskRecord>>,
+) -> Result<Vec<TaskInfo>> {
+    let mut todo = Vec::new();
+    let mut skipped = 0usize;
+    for task in selected {
+        if options.resume {
+            match verified(&task) {
+                Ok(Some(record)) => {
+                    skipped += 1;
+                    if manifest.and_then(|m| m.tasks.get(&task.name)) != Some(&record) {
+                        recorder.record(&task.name, record)?;
+                    }
+                    continue;
+                }
+                Ok(None) => {}
+                Err(err) => eprintln!("haff: warning: task {}: {err}; running it again", task.name),
+            }
+        }
+        todo.push(task);
+    }
+    if options.resume || options.tasks.is_some() {
+        eprintln!(
+            "haff: {} task(s) of {total} selected: {skipped} already complete (verified), {} to \
+             run",
+            skipped + todo.len(),
+            todo.len()
+        );
+    }
+    Ok(todo)
+}
+
+/// Moves an existing, unverified file of a task that is about to run aside (never
+/// overwriting it) and says so.
+pub fn keep_unverified_aside(file: &Path) -> Result<()> {
+    if file.exists() {
+        let aside = move_aside(file)?;
+        eprintln!(
+            "haff: warning: {} was not verified complete; kept as {} and the task runs again",
+            file.display(),
+            aside.display()
+        );
+    }
+    Ok(())
+}
+
 /// A suffix no other writer of the same directory uses at the same time: host name, process
 /// and thread (array jobs on several nodes of a shared file system can share a pid).
 pub fn unique_suffix() -> String {

@@ -44,7 +44,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{checkpoint_path, partial_path, sync_parent, Dec, Enc, Owner};
-use crate::manifest::{sha256_file, write_atomically, Manifest, ManifestRecorder, TaskRecord};
+use crate::manifest::{
+    keep_unverified_aside, sha256_file, tasks_to_run, verify_task_record, write_atomically,
+    Manifest, ManifestRecorder, TaskRecord,
+};
 use crate::output::SUMMARY_FILE;
 
 use crate::progress::Progress;
@@ -251,34 +254,14 @@ pub fn run(scene: &Scene, _md: &MdScene, out_dir: &Path, options: &RunOptions) -
     let recorder = ManifestRecorder::new(out_dir);
     // Tasks an earlier run finished (with `resume`): verified by their result records (the
     // file's checksum and the task's spec); anything not verified runs again.
-    let mut todo: Vec<TaskInfo> = Vec::new();
-    let mut skipped = 0usize;
-    for task in selected {
-        if options.resume {
-            match verified_result(out_dir, &task) {
-                Ok(Some(record)) => {
-                    skipped += 1;
-                    let known = manifest.as_ref().and_then(|m| m.tasks.get(&task.name));
-                    if known != Some(&record.record) {
-                        // Finished but not yet in the manifest (killed before its flush).
-                        recorder.record(&task.name, record.record)?;
-                    }
-                    continue;
-                }
-                Ok(None) => {}
-                Err(err) => eprintln!("haff: warning: task {}: {err}; running it again", task.name),
-            }
-        }
-        todo.push(task);
-    }
-    if options.resume || options.tasks.is_some() {
-        eprintln!(
-            "haff: {} task(s) of {} selected: {skipped} already complete (verified), {} to run",
-            skipped + todo.len(),
-            all_tasks.len(),
-            todo.len()
-        );
-    }
+    let todo = tasks_to_run(
+        all_tasks.len(),
+        selected,
+        options,
+        manifest.as_ref(),
+        &recorder,
+        |task| Ok(verified_result(out_dir, task)?.map(|r| r.record)),
+    )?;
     for point in &points {
         let dir = out_dir.join(&point.name);
         std::fs::create_dir_all(&dir)
@@ -494,23 +477,7 @@ fn verified_result(out_dir: &Path, task: &TaskInfo) -> Result<Option<ResultRecor
         return Ok(None);
     }
     let record = load_record(out_dir, task)?;
-    if record.record.spec != task.spec {
-        bail!(
-            "its result record is of another spec ({}, now {}): the config changed what the \
-             task runs",
-            record.record.spec,
-            task.spec
-        );
-    }
-    let file = out_dir.join(&task.file);
-    let sum = sha256_file(&file)?;
-    if sum != record.record.sha256 {
-        bail!(
-            "{} does not match its recorded checksum (sha256 {sum}, recorded {})",
-            file.display(),
-            record.record.sha256
-        );
-    }
+    verify_task_record(out_dir, task, &record.record)?;
     Ok(Some(record))
 }
 
@@ -537,14 +504,7 @@ fn run_task<V: Vector>(
     // A file of this task that is not verified complete (a run killed after writing it, or a
     // file that no longer matches its checksum) is kept aside, never overwritten.
     let file = out_dir.join(&task.file);
-    if file.exists() {
-        let aside = crate::manifest::move_aside(&file)?;
-        eprintln!(
-            "haff: warning: {} was not verified complete; kept as {} and the task runs again",
-            file.display(),
-            aside.display()
-        );
-    }
+    keep_unverified_aside(&file)?;
     let result = match md.engine.queue {
         QueueChoice::Fast => {
             run_trajectory::<V, FastQueue>(scene, md, &job, out_dir, progress, options)
@@ -1282,15 +1242,7 @@ fn write_trajectory_file(
     outcome: &Outcome,
 ) -> Result<()> {
     let partial = partial_path(path);
-    match std::fs::remove_file(&partial) {
-        Ok(()) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => {
-            return Err(e).with_context(|| {
-                format!("cannot remove the stale partial file {}", partial.display())
-            })
-        }
-    }
+    crate::checkpoint::remove_stale_partial(&partial)?;
     let mut writer = H5mdWriter::create(
         &partial,
         &RunInfo {
