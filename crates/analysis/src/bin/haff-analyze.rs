@@ -98,6 +98,13 @@ fn parse_target(s: &str) -> Result<TargetError> {
 }
 
 fn main() -> std::process::ExitCode {
+    // Output piped into `head` and the like: end quietly on a closed pipe, as Unix tools do,
+    // instead of panicking in println!.
+    // SAFETY: setting a signal disposition to its default at the start of main, before any
+    // thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
