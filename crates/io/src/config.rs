@@ -273,16 +273,18 @@ impl Scene {
     }
 
     /// The values a sweep product's absent keys take.
-    fn sweep_base(&self) -> crate::sweep::SweepBase {
+    fn sweep_base(&self) -> crate::sweep::SweepPoint {
         match &self.body {
-            SceneBody::Md(md) => crate::sweep::SweepBase {
+            SceneBody::Md(md) => crate::sweep::SweepPoint {
+                product: 0,
                 dim: md.dim,
                 n_particles: md.n_particles,
                 packing_fraction: Some(md.packing_fraction),
                 alpha: md.alpha.0.clone(),
                 trajectories: Some(md.trajectories),
             },
-            SceneBody::Dsmc(d) => crate::sweep::SweepBase {
+            SceneBody::Dsmc(d) => crate::sweep::SweepPoint {
+                product: 0,
                 dim: d.dim,
                 n_particles: d.n_particles,
                 packing_fraction: None,

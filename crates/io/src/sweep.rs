@@ -236,26 +236,12 @@ fn list<T>(
     Some(out)
 }
 
-/// The base values a product's absent keys take (the engine table's).
-#[derive(Clone, Debug)]
-pub struct SweepBase {
-    /// Dimension.
-    pub dim: Dim,
-    /// Particles.
-    pub n_particles: usize,
-    /// Packing fraction (MD).
-    pub packing_fraction: Option<f64>,
-    /// Alpha list.
-    pub alpha: Vec<f64>,
-    /// Trajectories (MD).
-    pub trajectories: Option<usize>,
-}
-
 impl Sweep {
     /// Every point, products in file order, each product nested `dim`, `n_particles`,
-    /// `packing_fraction`. Refuses more than [`MAX_SWEEP_POINTS`] points and a point folder
+    /// `packing_fraction`; a product's absent keys take `base`'s values (the engine table's,
+    /// as a point: its `product` is not used). Refuses more than [`MAX_SWEEP_POINTS`] points and a point folder
     /// that two products both give.
-    pub fn points(&self, base: &SweepBase) -> Result<Vec<SweepPoint>, Vec<Violation>> {
+    pub fn points(&self, base: &SweepPoint) -> Result<Vec<SweepPoint>, Vec<Violation>> {
         let mut points: Vec<SweepPoint> = Vec::new();
         let mut violations = Vec::new();
         let mut total = 0usize;
@@ -359,8 +345,9 @@ mod tests {
         parse_sweep(table.get("sweep").expect("sweep"), engine)
     }
 
-    fn base() -> SweepBase {
-        SweepBase {
+    fn base() -> SweepPoint {
+        SweepPoint {
+            product: 0,
             dim: Dim::Two,
             n_particles: 500,
             packing_fraction: Some(0.1),

@@ -38,13 +38,12 @@ use haff_theory::{
 use serde_json::{json, Value};
 
 use crate::manifest::{
-    keep_unverified_aside, sha256_file, tasks_to_run, verify_task_record, write_atomically,
-    Manifest, ManifestRecorder, TaskRecord,
+    keep_unverified_aside, sha256_file, verify_task_record, write_atomically, TaskRecord,
 };
 use crate::output::SUMMARY_FILE;
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
-use crate::tasks::{select, task_list, TaskInfo};
+use crate::tasks::{plan_run, RunPlan, TaskInfo};
 use crate::RunOptions;
 
 /// Runs a DSMC scene and writes its output into `out_dir` (which exists and holds no earlier
@@ -52,19 +51,14 @@ use crate::RunOptions;
 /// one starts, so a scene that cannot run writes nothing.
 pub fn run(scene: &Scene, _dsmc: &DsmcScene, out_dir: &Path, options: &RunOptions) -> Result<()> {
     let config = scene.source_path.display().to_string();
-    let points = scene.points();
-    let all_tasks = task_list(scene)?;
-    let selected = select(&all_tasks, options.tasks.as_deref())?;
-    let manifest = Manifest::load(out_dir)?;
-    let recorder = ManifestRecorder::new(out_dir);
-    let todo = tasks_to_run(
-        all_tasks.len(),
-        selected,
-        options,
-        manifest.as_ref(),
-        &recorder,
-        |task| Ok(verified_record(out_dir, task)?.map(|r| r.record)),
-    )?;
+    let RunPlan {
+        points,
+        all_tasks,
+        todo,
+        recorder,
+    } = plan_run(scene, out_dir, options, |task| {
+        Ok(verified_record(out_dir, task)?.map(|r| r.record))
+    })?;
     // Every task's run is planned and checked before the first one starts.
     let mut plans = Vec::new();
     for task in &todo {

@@ -45,14 +45,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{checkpoint_path, partial_path, sync_parent, Dec, Enc, Owner};
 use crate::manifest::{
-    keep_unverified_aside, sha256_file, tasks_to_run, verify_task_record, write_atomically,
-    Manifest, ManifestRecorder, TaskRecord,
+    keep_unverified_aside, sha256_file, verify_task_record, write_atomically, ManifestRecorder,
+    TaskRecord,
 };
 use crate::output::SUMMARY_FILE;
 
 use crate::progress::Progress;
 use crate::resources::MAX_SAMPLES_PER_RUN;
-use crate::tasks::{select, task_list, TaskInfo};
+use crate::tasks::{plan_run, RunPlan, TaskInfo};
 use crate::{RunOptions, CREATOR_VERSION};
 
 /// Progress units per trajectory (its run is reported in thousandths).
@@ -247,21 +247,16 @@ pub fn md_point_key(md: &MdScene, alpha: f64) -> String {
 /// runs in the dimension of its own sweep point: a sweep may hold disks and spheres.
 pub fn run(scene: &Scene, _md: &MdScene, out_dir: &Path, options: &RunOptions) -> Result<()> {
     let start = Instant::now();
-    let points = scene.points();
-    let all_tasks = task_list(scene)?;
-    let selected = select(&all_tasks, options.tasks.as_deref())?;
-    let manifest = Manifest::load(out_dir)?;
-    let recorder = ManifestRecorder::new(out_dir);
-    // Tasks an earlier run finished (with `resume`): verified by their result records (the
+    // Tasks an earlier run finished (with `resume`) are verified by their result records (the
     // file's checksum and the task's spec); anything not verified runs again.
-    let todo = tasks_to_run(
-        all_tasks.len(),
-        selected,
-        options,
-        manifest.as_ref(),
-        &recorder,
-        |task| Ok(verified_result(out_dir, task)?.map(|r| r.record)),
-    )?;
+    let RunPlan {
+        points,
+        all_tasks,
+        todo,
+        recorder,
+    } = plan_run(scene, out_dir, options, |task| {
+        Ok(verified_result(out_dir, task)?.map(|r| r.record))
+    })?;
     for point in &points {
         let dir = out_dir.join(&point.name);
         std::fs::create_dir_all(&dir)

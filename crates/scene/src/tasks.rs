@@ -120,6 +120,48 @@ fn task_name(file: &std::path::Path) -> String {
         .join("/")
 }
 
+/// What a run works on: the scene's points and tasks, the tasks it runs (those `options`
+/// select, less the ones an earlier run finished, with `--resume`) and its manifest recorder.
+pub struct RunPlan {
+    /// The scene's points ([`Scene::points`]).
+    pub points: Vec<haff_io::config::ScenePoint>,
+    /// Every task of the scene.
+    pub all_tasks: Vec<TaskInfo>,
+    /// The tasks to run, in task order.
+    pub todo: Vec<TaskInfo>,
+    /// Where finished tasks are recorded.
+    pub recorder: crate::manifest::ManifestRecorder,
+}
+
+/// Plans a run of `scene` into `out_dir`: `verified` says whether a task finished in an
+/// earlier run (its record, checked against the task; see [`crate::manifest::tasks_to_run`]).
+pub fn plan_run(
+    scene: &Scene,
+    out_dir: &std::path::Path,
+    options: &crate::RunOptions,
+    verified: impl Fn(&TaskInfo) -> Result<Option<crate::manifest::TaskRecord>>,
+) -> Result<RunPlan> {
+    let points = scene.points();
+    let all_tasks = task_list(scene)?;
+    let selected = select(&all_tasks, options.tasks.as_deref())?;
+    let manifest = crate::manifest::Manifest::load(out_dir)?;
+    let recorder = crate::manifest::ManifestRecorder::new(out_dir);
+    let todo = crate::manifest::tasks_to_run(
+        all_tasks.len(),
+        selected,
+        options,
+        manifest.as_ref(),
+        &recorder,
+        verified,
+    )?;
+    Ok(RunPlan {
+        points,
+        all_tasks,
+        todo,
+        recorder,
+    })
+}
+
 /// The tasks `selection` names (indices into `tasks`), or all of them; an index beyond the
 /// list is an error naming it and the list's range.
 pub fn select(tasks: &[TaskInfo], selection: Option<&[usize]>) -> Result<Vec<TaskInfo>> {
