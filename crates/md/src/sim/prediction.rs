@@ -14,6 +14,7 @@ pub(super) const LANES: usize = 4;
 /// (`max_pd(x, 0)` is `x > 0 ? x : 0`, as the scalar selects; no FMA).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
+#[inline]
 pub(super) unsafe fn contact_times_avx(
     b: &[f64; LANES],
     r2: &[f64; LANES],
@@ -181,8 +182,29 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
     /// Two passes: walk the lists (compact `links` array) collecting partners and
     /// prefetching their data, then test them; so the cache misses on the partners
     /// overlap instead of queueing behind each other.
+    ///
+    /// With AVX (dense gases on a CPU that has it) the whole scan is compiled for AVX in
+    /// one function, so the packed pair tests inline into it instead of being a call per
+    /// four partners (same instructions otherwise, no FMA: the same times bit for bit).
     #[inline(always)]
     pub(super) fn scan(&self, ri: V, vi: V, st: &Stencil<V>) -> (f64, u32, u32) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx && self.branchless {
+            // SAFETY: `avx` is set only if the CPU reports AVX at run time.
+            return unsafe { self.scan_avx(ri, vi, st) };
+        }
+        self.scan_with::<false>(ri, vi, st)
+    }
+
+    /// [`Self::scan`] compiled with AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn scan_avx(&self, ri: V, vi: V, st: &Stencil<V>) -> (f64, u32, u32) {
+        self.scan_with::<true>(ri, vi, st)
+    }
+
+    #[inline(always)]
+    fn scan_with<const AVX: bool>(&self, ri: V, vi: V, st: &Stencil<V>) -> (f64, u32, u32) {
         let mut best = (f64::INFINITY, NONE, 0u32);
         // Load every head first (independent loads, no branches), and note the non-empty
         // cells in a bit mask, so that empty cells (most of them in a dense gas) cost no
@@ -206,7 +228,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                 batch[len] = MaybeUninit::new((j, s as u8));
                 len += 1;
                 if len == GATHER {
-                    self.test_batch(ri, vi, &batch[..len], st, &mut best);
+                    self.test_batch::<AVX>(ri, vi, &batch[..len], st, &mut best);
                     len = 0;
                 }
                 // SAFETY: list entries are particle indices < N = links.len().
@@ -216,12 +238,12 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                 }
             }
         }
-        self.test_batch(ri, vi, &batch[..len], st, &mut best);
+        self.test_batch::<AVX>(ri, vi, &batch[..len], st, &mut best);
         best
     }
 
     #[inline(always)]
-    pub(super) fn test_batch(
+    pub(super) fn test_batch<const AVX: bool>(
         &self,
         ri: V,
         vi: V,
@@ -237,8 +259,9 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             while rest.len() >= LANES {
                 let (chunk, tail) = rest.split_at(LANES);
                 #[cfg(target_arch = "x86_64")]
-                if self.avx {
-                    // SAFETY: `avx` is set only if the CPU reports AVX at run time.
+                if AVX {
+                    // SAFETY: `AVX` is true only inside `scan_avx`, which runs only if the
+                    // CPU reports AVX at run time.
                     unsafe { self.test_lanes_avx(ri, vi, chunk, st, best) };
                 } else {
                     self.test_lanes(ri, vi, chunk, st, best);
@@ -275,6 +298,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
     /// divisions). No FMA: the results are bit-identical to the SSE2 build.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
+    #[inline]
     pub(super) unsafe fn test_lanes_avx(
         &self,
         ri: V,
