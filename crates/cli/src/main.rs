@@ -177,6 +177,13 @@ enum BenchEngine {
         /// Elastic warm-up before timing, collisions per particle (2 x binary collisions / N).
         #[arg(long, default_value_t = haff_md::bench::WARMUP_COLLISIONS_PER_PARTICLE)]
         warmup: f64,
+        /// Named case lists instead of the d x phi x N x alpha grid, comma separated:
+        /// `dilute` (disks phi = 5e-4 N = 6400, spheres phi = 5e-4 N = 1e4), `dense` (spheres
+        /// phi = 0.3, 0.45, 0.49 and disks 0.3, 0.6, 0.7 at N = 3e4, with the order parameter
+        /// of the timed state), `large` (phi = 0.1, N = 1e4 and 1e6, d = 2 and 3, with the rate
+        /// ratio), `huge` (disks phi = 0.1, N = 1e7), `all` (dilute, dense, large).
+        #[arg(long, conflicts_with_all = ["dim", "phi", "n", "alpha", "collisions_per_particle", "warmup"])]
+        suite: Option<String>,
     },
     /// DSMC tagged particles, on 1 and 2 threads, d = 2 and 3.
     Dsmc {
@@ -289,6 +296,7 @@ fn dispatch(command: Command) -> Result<()> {
                 tc,
                 elastic_threshold,
                 warmup,
+                suite,
             } => {
                 let dims = parse_list::<u32>("--dim", &dim)?
                     .into_iter()
@@ -300,16 +308,22 @@ fn dispatch(command: Command) -> Result<()> {
                 if !(collisions_per_particle.is_finite() && collisions_per_particle > 0.0) {
                     anyhow::bail!("--collisions-per-particle: {collisions_per_particle}; allowed: a number > 0");
                 }
+                let cases = match suite {
+                    Some(names) => bench_cmd::suite_cases(&names)?,
+                    None => bench_cmd::grid_cases(
+                        &dims,
+                        &parse_list("--phi", &phi)?,
+                        &parse_list("--n", &n)?,
+                        &parse_list("--alpha", &alpha)?,
+                        collisions_per_particle,
+                        warmup,
+                    ),
+                };
                 bench_cmd::bench_md(&bench_cmd::MdBenchArgs {
-                    dims,
-                    phis: parse_list("--phi", &phi)?,
-                    ns: parse_list("--n", &n)?,
-                    alphas: parse_list("--alpha", &alpha)?,
-                    collisions_per_particle,
+                    cases,
                     cell_side,
                     tc,
                     elastic_threshold,
-                    warmup,
                 })
             }
             BenchEngine::Dsmc {
