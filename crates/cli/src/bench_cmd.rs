@@ -81,7 +81,10 @@ pub fn suite_cases(names: &str) -> Result<Vec<MdCase>> {
     for name in names.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         let mut add = |list: &[MdCase]| cases.extend_from_slice(list);
         match name {
-            "dilute" => add(&[case(2, 5e-4, 6400, 40.0, 4.0), case(3, 5e-4, 10_000, 10.0, 4.0)]),
+            "dilute" => add(&[
+                case(2, 5e-4, 6400, 40.0, 4.0),
+                case(3, 5e-4, 10_000, 10.0, 4.0),
+            ]),
             "dense" => add(&[
                 case(3, 0.3, 30_000, 40.0, 4.0),
                 case(3, 0.45, 30_000, 40.0, 4.0),
@@ -193,7 +196,8 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
     // Rates by (d, phi, N) for the size ratios printed at the end.
     let mut rates: Vec<(MdCase, f64)> = Vec::new();
     for case in &args.cases {
-        let collisions = haff_theory::binary_collisions(case.collisions_per_particle, case.n) as u64;
+        let collisions =
+            haff_theory::binary_collisions(case.collisions_per_particle, case.n) as u64;
         // Each case's own peak: a cumulative peak would mix in earlier, larger cases.
         let own_peak = reset_peak_rss();
         let options = BenchOptions {
