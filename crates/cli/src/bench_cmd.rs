@@ -8,6 +8,8 @@ use haff_theory::Dim;
 pub struct MdBenchArgs {
     /// The cases, in order.
     pub cases: Vec<MdCase>,
+    /// Event queue.
+    pub queue: QueueKind,
     /// Cell side override (sigma).
     pub cell_side: Option<f64>,
     /// TC model's contact duration (real time units; 0 = off).
@@ -169,6 +171,9 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
         "each case: an elastic warm-up (warmup, collisions per particle), then the timed part \
          (timed, collisions per particle; both partners counted)"
     );
+    if args.queue != QueueKind::Fast {
+        println!("event queue: {:?}", args.queue);
+    }
     if args.tc > 0.0 || args.elastic_threshold > 0.0 {
         println!(
             "collapse protection: tc = {} (real time), elastic_threshold = {} (real velocity)",
@@ -202,7 +207,7 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
         let own_peak = reset_peak_rss();
         let options = BenchOptions {
             cell_side: args.cell_side,
-            queue: QueueKind::Fast,
+            queue: args.queue,
             tc: args.tc,
             elastic_threshold: args.elastic_threshold,
             // The engine's warm-up counts binary collisions / N.

@@ -184,6 +184,9 @@ enum BenchEngine {
         /// ratio), `huge` (disks phi = 0.1, N = 1e7), `all` (dilute, dense, large).
         #[arg(long, conflicts_with_all = ["dim", "phi", "n", "alpha", "collisions_per_particle", "warmup"])]
         suite: Option<String>,
+        /// Event queue: `fast` (the engine's default), `block`, `heap` or `calendar`.
+        #[arg(long, default_value = "fast")]
+        queue: String,
     },
     /// DSMC tagged particles, on 1 and 2 threads, d = 2 and 3.
     Dsmc {
@@ -297,6 +300,7 @@ fn dispatch(command: Command) -> Result<()> {
                 elastic_threshold,
                 warmup,
                 suite,
+                queue,
             } => {
                 let dims = parse_list::<u32>("--dim", &dim)?
                     .into_iter()
@@ -319,8 +323,18 @@ fn dispatch(command: Command) -> Result<()> {
                         warmup,
                     ),
                 };
+                let queue = match queue.as_str() {
+                    "fast" => haff_md::bench::QueueKind::Fast,
+                    "block" => haff_md::bench::QueueKind::Block,
+                    "heap" => haff_md::bench::QueueKind::Heap,
+                    "calendar" => haff_md::bench::QueueKind::Calendar,
+                    other => {
+                        anyhow::bail!("--queue: {other:?}; allowed: fast, block, heap, calendar")
+                    }
+                };
                 bench_cmd::bench_md(&bench_cmd::MdBenchArgs {
                     cases,
+                    queue,
                     cell_side,
                     tc,
                     elastic_threshold,

@@ -32,6 +32,7 @@
 #![deny(missing_docs)]
 
 pub mod bench;
+pub mod calendar;
 pub mod error;
 mod memory;
 pub mod observables;
@@ -42,6 +43,7 @@ pub mod sim;
 pub mod state;
 pub mod vector;
 
+pub use calendar::CalendarQueue;
 pub use error::{CollapseReport, MdError, RangeQuantity, StateError};
 pub use glam::{DVec2, DVec3};
 pub use observer::{

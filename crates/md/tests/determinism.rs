@@ -3,8 +3,8 @@
 //! bits, particles, kind), for disks and spheres, elastic and inelastic.
 
 use haff_md::{
-    BlockQueue, CollisionRecord, CrossingRecord, EventObserver, EventQueue, FastQueue, HeapQueue,
-    MdParams, ReferenceQueue, Simulation, Stop, Vector, Xoshiro256PlusPlus,
+    BlockQueue, CalendarQueue, CollisionRecord, CrossingRecord, EventObserver, EventQueue,
+    FastQueue, HeapQueue, MdParams, ReferenceQueue, Simulation, Stop, Vector, Xoshiro256PlusPlus,
 };
 use haff_md::{DVec2, DVec3};
 use rand::SeedableRng;
@@ -74,12 +74,21 @@ fn same_seed_same_bytes_3d() {
 }
 
 fn queues_agree<V: Vector>() {
-    for (phi, alpha) in [(0.05, 1.0), (0.3, 1.0), (0.05, 0.8), (0.3, 0.8)] {
+    for (phi, alpha) in [
+        (0.05, 1.0),
+        (0.3, 1.0),
+        (0.05, 0.8),
+        (0.3, 0.8),
+        (5e-4, 0.8),
+    ] {
         let p = params(400, phi, alpha);
         let (fast, fast_state) = run::<V, FastQueue>(&p, 17, 3_000);
         let (reference, reference_state) = run::<V, ReferenceQueue>(&p, 17, 3_000);
         let (heap, heap_state) = run::<V, HeapQueue>(&p, 17, 3_000);
         let (block, block_state) = run::<V, BlockQueue>(&p, 17, 3_000);
+        let (calendar, calendar_state) = run::<V, CalendarQueue>(&p, 17, 3_000);
+        assert_eq!(calendar, reference, "calendar vs reference");
+        assert_eq!(calendar_state, reference_state);
         assert_eq!(block, reference, "block vs reference");
         assert_eq!(block_state, reference_state);
         assert_eq!(heap, reference, "heap vs reference");

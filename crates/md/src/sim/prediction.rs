@@ -465,7 +465,15 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             let earlier = (v != 0.0) & (dt < best);
             best = if earlier { dt } else { best };
             axis = if earlier { k as u8 } else { axis };
-            dir = if earlier { if v > 0.0 { 1 } else { -1 } } else { dir };
+            dir = if earlier {
+                if v > 0.0 {
+                    1
+                } else {
+                    -1
+                }
+            } else {
+                dir
+            };
         }
         // Round-off can put a particle a hair outside its cell: cross at once.
         let t = (h.time + best.max(0.0)).max(self.now);
