@@ -36,6 +36,7 @@ pub mod error;
 mod memory;
 pub mod observables;
 pub mod observer;
+pub mod order;
 pub mod params;
 pub mod queue;
 pub mod sim;
