@@ -89,7 +89,9 @@ impl BondOrder {
 pub fn default_cutoff(dim: Dim, density: f64) -> f64 {
     match dim {
         Dim::Two => 0.5 * (1.0 + 3.0f64.sqrt()) * (2.0 / (3.0f64.sqrt() * density)).sqrt(),
-        Dim::Three => 0.5 * (1.0 + std::f64::consts::SQRT_2) * (std::f64::consts::SQRT_2 / density).cbrt(),
+        Dim::Three => {
+            0.5 * (1.0 + std::f64::consts::SQRT_2) * (std::f64::consts::SQRT_2 / density).cbrt()
+        }
     }
 }
 
@@ -196,11 +198,14 @@ impl Q6Sum {
     /// `N_6m^2 = 13/(4 pi) (6-m)!/(6+m)!`, the `m < 0` terms equal to the `m > 0` ones.
     fn value(&self) -> f64 {
         let mut sum = 0.0;
-        for m in 0..7 {
+        for (m, ((norm2, re), im)) in Y6_NORM2_OVER_13
+            .iter()
+            .zip(&self.re)
+            .zip(&self.im)
+            .enumerate()
+        {
             let weight = if m == 0 { 1.0 } else { 2.0 };
-            sum += weight
-                * Y6_NORM2_OVER_13[m]
-                * (self.re[m] * self.re[m] + self.im[m] * self.im[m]);
+            sum += weight * norm2 * (re * re + im * im);
         }
         let nb = self.bonds as f64;
         (sum / (nb * nb)).sqrt()
@@ -238,12 +243,12 @@ impl Psi6Sum {
 /// `(6 - m)! / (6 + m)!`, m = 0..6: the squared normalisation of `Y_6m` over `13 / (4 pi)`.
 const Y6_NORM2_OVER_13: [f64; 7] = [
     1.0,
-    1.0 / 42.0,                 // 5!/7!
-    1.0 / 1680.0,               // 4!/8!
-    1.0 / 60480.0,              // 3!/9!
-    1.0 / 1814400.0,            // 2!/10!
-    1.0 / 39916800.0,           // 1!/11!
-    1.0 / 479001600.0,          // 0!/12!
+    1.0 / 42.0,        // 5!/7!
+    1.0 / 1680.0,      // 4!/8!
+    1.0 / 60480.0,     // 3!/9!
+    1.0 / 1814400.0,   // 2!/10!
+    1.0 / 39916800.0,  // 1!/11!
+    1.0 / 479001600.0, // 0!/12!
 ];
 
 /// The `m = 0..6` terms `P_6^m(z) / (1 - z^2)^(m/2) (x + i y)^m` of a unit vector `(x, y, z)`
@@ -507,16 +512,104 @@ mod tests {
         }
     }
 
+    /// `Q6` of one neighbour shell.
+    fn shell_q6(bonds: &[DVec3]) -> f64 {
+        let mut q6 = Q6Sum::default();
+        for b in bonds {
+            q6.add(b.x, b.y, b.z, b.length_squared());
+        }
+        q6.value()
+    }
+
+    /// Steinhardt et al. (1983), Table I: fcc 0.5745, hcp 0.4848, bcc (8 neighbours)
+    /// 0.6285, simple cubic 0.3536, icosahedron 0.6633, for one shell of each; and the
+    /// perfect hexagonal shell has `|psi6| = 1`, a square one 0.
+    #[test]
+    fn shells_give_steinhardts_values() {
+        let mut fcc = Vec::new();
+        let mut bcc = Vec::new();
+        for x in [-1.0, 0.0, 1.0] {
+            for y in [-1.0, 0.0, 1.0] {
+                for z in [-1.0, 0.0, 1.0] {
+                    let v = DVec3::new(x, y, z);
+                    let zeros = [x, y, z].iter().filter(|c| **c == 0.0).count();
+                    if zeros == 1 {
+                        fcc.push(v);
+                    }
+                    if zeros == 0 {
+                        bcc.push(v);
+                    }
+                }
+            }
+        }
+        let sc = [
+            DVec3::X,
+            -DVec3::X,
+            DVec3::Y,
+            -DVec3::Y,
+            DVec3::Z,
+            -DVec3::Z,
+        ];
+        // hcp: 6 in the plane, 3 above and 3 below at the same azimuths (fcc would turn the
+        // lower triangle by 60 degrees), ideal c/a = sqrt(8/3).
+        let mut hcp = Vec::new();
+        for k in 0..6 {
+            let t = std::f64::consts::FRAC_PI_3 * k as f64;
+            hcp.push(DVec3::new(t.cos(), t.sin(), 0.0));
+        }
+        for k in 0..3 {
+            let t = std::f64::consts::FRAC_PI_6 + 2.0 * std::f64::consts::FRAC_PI_3 * k as f64;
+            let (x, y) = (t.cos() / 3f64.sqrt(), t.sin() / 3f64.sqrt());
+            let h = (2.0f64 / 3.0).sqrt();
+            hcp.push(DVec3::new(x, y, h));
+            hcp.push(DVec3::new(x, y, -h));
+        }
+        let g = 0.5 * (1.0 + 5f64.sqrt());
+        let mut icosahedron = Vec::new();
+        for s1 in [-1.0, 1.0] {
+            for s2 in [-1.0, 1.0] {
+                icosahedron.push(DVec3::new(0.0, s1, s2 * g));
+                icosahedron.push(DVec3::new(s1, s2 * g, 0.0));
+                icosahedron.push(DVec3::new(s2 * g, 0.0, s1));
+            }
+        }
+        for (name, shell, expected) in [
+            ("fcc", fcc, 0.57452),
+            ("hcp", hcp, 0.48476),
+            ("bcc", bcc, 0.62854),
+            ("sc", sc.to_vec(), 0.35355),
+            ("icosahedron", icosahedron, 0.66332),
+        ] {
+            let q6 = shell_q6(&shell);
+            assert!((q6 - expected).abs() < 1e-5, "{name}: {q6} vs {expected}");
+        }
+        let mut hexagon = Psi6Sum::default();
+        let mut square = Psi6Sum::default();
+        for k in 0..6 {
+            let t = std::f64::consts::FRAC_PI_3 * k as f64 + 0.3;
+            hexagon.add(t.cos(), t.sin(), 1.0);
+        }
+        for (x, y) in [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)] {
+            square.add(x, y, 1.0);
+        }
+        assert!((hexagon.value() - 1.0).abs() < 1e-12);
+        assert!(square.value() < 1e-12);
+    }
+
     /// The pair loop finds exactly the pairs of an all-pairs minimum-image loop.
     #[test]
     fn grid_pairs_match_all_pairs() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
         for (n, side, range) in [(300, 7.0, 1.3), (40, 3.5, 1.2), (200, 10.0, 2.5)] {
-            let p: Vec<DVec3> = (0..n).map(|_| DVec3::random_uniform(&mut rng) * side).collect();
+            let p: Vec<DVec3> = (0..n)
+                .map(|_| DVec3::random_uniform(&mut rng) * side)
+                .collect();
             let mut grid = PairGrid::new(3, n, side, range);
             grid.rebuild(&p);
             let mut found = Vec::new();
-            grid.for_each_pair(&p, range * range, |i, j, _, _| found.push((i.min(j), i.max(j))));
+            grid.for_each_pair(&p, range * range, |i, j, _, _| {
+                found.push((i.min(j), i.max(j)))
+            });
             found.sort_unstable();
             let mut expected = Vec::new();
             for i in 0..n {

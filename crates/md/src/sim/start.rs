@@ -115,7 +115,9 @@ pub(super) fn peak_bytes<V: Vector>(n: usize, cells: usize) -> u64 {
     // velocities, and the insertion grid (heads and next links).
     let build = (3 * size_of::<V>() as u64 + size_of::<u32>() as u64) * n as u64
         + size_of::<u32>() as u64 * (INSERTION_CELLS_PER_PARTICLE as u64 * n as u64);
-    engine.saturating_add(build).max(overlap_removal_bytes::<V>(n))
+    engine
+        .saturating_add(build)
+        .max(overlap_removal_bytes::<V>(n))
 }
 
 /// Heap bytes of [`remove_overlaps`] for `n` particles at the largest allowed packing
@@ -718,5 +720,49 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         result?;
         self.reset_origin();
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// Above close packing (0.9069 for disks) no configuration is free of overlaps: the
+    /// overlap removal must stop at its iteration bound with an error, not loop or fall back.
+    #[test]
+    fn overlap_removal_fails_loudly_above_close_packing() {
+        let n = 100;
+        let side = Dim::Two.box_side(n, 0.95, SIGMA);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut positions: Vec<DVec2> = (0..n)
+            .map(|_| DVec2::random_uniform(&mut rng) * side)
+            .collect();
+        match remove_overlaps(&mut positions, side, 0.95) {
+            Err(MdError::Initialisation(message)) => {
+                assert!(message.contains("did not converge"), "{message}")
+            }
+            other => panic!("expected a convergence error, got {other:?}"),
+        }
+    }
+
+    /// From uniform random points (overlaps of any depth) at the densest allowed packing,
+    /// the removal converges to every pair `>= sigma (1 + 2e-9)` (all pairs checked).
+    #[test]
+    fn overlap_removal_separates_random_points() {
+        let n = 400;
+        let side = Dim::Two.box_side(n, 0.70, SIGMA);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        let mut positions: Vec<DVec2> = (0..n)
+            .map(|_| DVec2::random_uniform(&mut rng) * side)
+            .collect();
+        let iterations = remove_overlaps(&mut positions, side, 0.70).expect("converges");
+        assert!(iterations > 0);
+        for i in 0..n {
+            for j in i + 1..n {
+                let r = (positions[i] - positions[j]).minimum_image(side).length();
+                assert!(r >= DENSE_START_SEPARATION * SIGMA, "{i} {j}: {r}");
+            }
+        }
     }
 }
