@@ -5,28 +5,35 @@
 //! - Up to the insertion limit (`phi <= 0.40` disks, `0.25` spheres): random sequential
 //!   insertion ([`random_insertion`]) through a cell grid of side `>= sigma`.
 //! - Above, up to [`crate::params::max_packing_fraction`] (0.70 / 0.50), the dense start
-//!   ([`dense_start`]): insertion at the reduced diameter `sigma (phi_ins/phi)^(1/d)`
-//!   (overlaps of `sigma` of up to a quarter diameter), then the overlap removal
+//!   ([`dense_start`]): insertion at the reduced diameter `sigma (phi_seed/phi)^(1/d)`
+//!   (`phi_seed` = 0.40 disks, 0.15 spheres, [`dense_seed_packing`]; overlaps of up to a
+//!   quarter (disks) or a third (spheres) of a diameter), then the overlap removal
 //!   ([`remove_overlaps`]): FIRE (Bitzek et al., Phys. Rev. Lett. 97, 170201 (2006))
-//!   minimises `U = (1/2) sum (s - r)^2` over pairs closer than `s = 1.01 sigma`, through a
-//!   cell grid of side `>= s`, until no pair is closer than `sigma (1 + 2e-9)`; the engine's
-//!   cell lists then confirm `sigma (1 + 1e-9)`. Below jamming (0.64 spheres, 0.84 disks)
+//!   minimises `U = (1/2) sum (s - r)^2` over pairs closer than `s = 1.01 sigma` (a pair list
+//!   with a skin of `0.35 sigma`, built through a cell grid), until no pair is closer than
+//!   `sigma (1 + 2e-9)`, about 80 iterations at the densest `phi`; the engine's cell lists
+//!   then confirm `sigma (1 + 1e-9)`. Below jamming (0.64 spheres, 0.84 disks)
 //!   the energy goes to zero; a bounded iteration count ends a failure with
 //!   [`MdError::Initialisation`]. The result is amorphous: its global bond-orientational
 //!   order ([`crate::order`]: `Q6`, `|psi6|`) is at the random-fluid level `O(1/sqrt(N_b))`,
 //!   where a lattice has `0.57` (fcc) or `~1` (triangular). Why not the lattice of earlier
 //!   versions: near freezing (hard spheres freeze at 0.494; hard disks are liquid up to
 //!   0.70, E. P. Bernard & W. Krauth, Phys. Rev. Lett. 107, 155704 (2011)) a lattice melts
-//!   only over thousands of collisions per particle, so runs and benchmarks there would
-//!   start in a crystal. The lattice start stays available as [`Simulation::new_lattice`].
+//!   slowly: after the protocol's 20 collisions per particle a lattice start still has
+//!   `Q6 = 0.36` (spheres, 0.49) and `|psi6| = 0.68` (disks, 0.70), against `0.01-0.03` for
+//!   the dense start (`tests/dense_start.rs`), so runs and benchmarks there would time and
+//!   measure a crystal. The lattice start stays available as [`Simulation::new_lattice`].
 //!
-//! Timing (one core, release): `N = 3e4` about 1 s, `N = 1e6` about a minute at
-//! spheres 0.49 / disks 0.70 (see `crates/md/tests/dense_start.rs`, the ignored timing test).
+//! Start time of the dense start (one core of a shared 2-core AMD EPYC, release build):
+//! spheres at 0.49: 0.4 s for `N = 3e4`, 16 s for `N = 1e6`; disks at 0.70: 0.14 s and 8 s
+//! (`crates/md/tests/dense_start.rs`, the ignored `dense_start_timing`). Peak resident memory
+//! of the whole process for `N = 1e6`: 229 (spheres) and 214 (disks) bytes per particle.
 
 #[allow(unused_imports)]
 use super::*;
 
-/// Above this packing fraction the start is a lattice; below, random sequential insertion.
+/// Up to this packing fraction the start is random sequential insertion; above, the dense
+/// start ([`dense_start`]).
 pub(super) fn insertion_limit(d: usize) -> f64 {
     if d == 2 {
         0.40
@@ -85,9 +92,9 @@ pub(super) const INSERTION_CELLS_PER_PARTICLE: f64 = 2.0;
 /// - the engine's buffers ([`Simulation::memory_bytes`] counts the same ones) plus what the
 ///   start holds while it is built: positions (inserted points, or lattice sites, up to
 ///   `2 n` of them) and velocities, and the insertion grid (`n` links, up to `2 n` heads);
-/// - the dense start's overlap removal ([`remove_overlaps`]): positions, velocities, forces
+/// - the dense start's overlap removal (`remove_overlaps`): positions, velocities, forces
 ///   and anchors (`4 d` floats per particle), its grid, and its pair list, reserved for
-///   `n rho V_d(r_list)` pairs (see [`overlap_pair_capacity`]), at the largest allowed
+///   `n rho V_d(r_list)` pairs (twice the ideal-gas count), at the largest allowed
 ///   packing fraction.
 ///
 /// For `N = 1e6` this is 258 bytes per particle for spheres and 234 for disks (the engine
@@ -241,7 +248,7 @@ pub(super) const DENSE_START_SEPARATION: f64 = 1.0 + 2e-9;
 pub(super) const OVERLAP_REMOVAL_SKIN: f64 = 0.35;
 
 /// Most iterations of the overlap removal before [`MdError::Initialisation`].
-pub const OVERLAP_REMOVAL_MAX_ITERATIONS: usize = 20_000;
+pub(super) const OVERLAP_REMOVAL_MAX_ITERATIONS: usize = 20_000;
 
 /// FIRE parameters (E. Bitzek, P. Koskinen, F. Gaehler, M. Moseler & P. Gumbsch, Phys. Rev.
 /// Lett. 97, 170201 (2006): `N_min = 5`, `f_inc = 1.1`, `f_dec = 0.5`, `alpha_start = 0.1`,
@@ -299,13 +306,18 @@ pub(super) fn dense_start<V: Vector>(
 ///
 /// (soft spheres of diameter `s`; `r` the minimum-image distance) by FIRE ([`fire`]; the
 /// semi-implicit Euler step of J. Guenole et al., Comput. Mater. Sci. 175, 109584 (2020)),
-/// pair forces through a cell grid of side `>= s` rebuilt every step (positions kept in
-/// `[0, L)`, sorted once by cell for locality), until every pair is at least
-/// [`DENSE_START_SEPARATION`]` sigma` apart. Below jamming (random close packing, 0.64 for
-/// spheres, 0.84 for disks; `phi <= 0.50` / `0.70` here) the minimum of `U` is zero and
-/// reached. Returns the number of iterations; [`MdError::Initialisation`] after
-/// [`OVERLAP_REMOVAL_MAX_ITERATIONS`] (no silent fallback). Buffers: velocities and forces
-/// (`2 d` floats per particle) and the grid; nothing is allocated per iteration.
+/// pair forces from a pair list of the pairs closer than `s + skin`
+/// ([`OVERLAP_REMOVAL_SKIN`]), built through a cell grid of side `>= s + skin` and rebuilt
+/// when a particle has moved by more than half the skin since (so no pair closer than `s`
+/// is ever missing; positions kept in `[0, L)`, sorted once by cell for locality), until
+/// every pair is at least [`DENSE_START_SEPARATION`]` sigma` apart. Below jamming (random
+/// close packing, 0.64 for spheres, 0.84 for disks; `phi <= 0.50` / `0.70` here) the
+/// minimum of `U` is zero and reached. Returns the number of iterations;
+/// [`MdError::Initialisation`] after [`OVERLAP_REMOVAL_MAX_ITERATIONS`] (no silent
+/// fallback). Buffers: velocities, forces and the anchor positions of the list (`3 d`
+/// floats per particle), the grid and the pair list (reserved once,
+/// [`overlap_pair_capacity`]); nothing is allocated per iteration. Deterministic: a fixed
+/// order of every sum.
 pub(super) fn remove_overlaps<V: Vector>(
     positions: &mut [V],
     side: f64,
@@ -493,14 +505,14 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
     /// - `phi <= 0.40` (disks) / `0.25` (spheres): uniform random non-overlapping positions
     ///   by random sequential insertion through a cell grid;
     /// - above, up to the largest allowed `phi` (0.70 / 0.50): insertion at the reduced
-    ///   diameter `sigma (phi_ins / phi)^(1/d)` (`phi_ins` the insertion limit), then the
-    ///   overlap removal (FIRE minimisation of the harmonic overlap energy of soft spheres
+    ///   diameter `sigma (phi_seed / phi)^(1/d)` (`phi_seed` = 0.40 disks, 0.15 spheres),
+    ///   then the overlap removal (FIRE minimisation of the harmonic overlap energy of soft spheres
     ///   of diameter `1.01 sigma`, until every pair is `>= sigma (1 + 2e-9)` apart), checked
     ///   through the engine's cell lists ([`Simulation::first_overlap`] finds no pair closer
     ///   than `sigma (1 + 1e-9)`). This is an amorphous packing below jamming (a fluid's
     ///   bond-orientational order, [`crate::order`]), not a lattice, so the elastic run
-    ///   starts from a fluid and a crystal need not melt. Start time about 1 s for
-    ///   `N = 3e4` at the densest `phi`.
+    ///   starts from a fluid and no crystal has to melt. Start time at the densest `phi`
+    ///   below 1 s for `N = 3e4`, 8-16 s for `N = 1e6` (module docs).
     ///
     /// Maxwellian velocities with zero total momentum, scaled to `T = m <|v|^2>/d = 1`
     /// exactly. Call [`Simulation::equilibrate`] next for the elastic run of the protocol.
@@ -508,7 +520,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
     ///
     /// Errors: invalid parameters (naming the field and its range), a box smaller than
     /// 3 sigma, a failed insertion, an overlap removal that did not converge in
-    /// [`OVERLAP_REMOVAL_MAX_ITERATIONS`] iterations ([`MdError::Initialisation`]).
+    /// 20 000 iterations ([`MdError::Initialisation`]).
     pub fn new(params: &MdParams, rng: &mut Xoshiro256PlusPlus) -> Result<Self, MdError> {
         let geometry = params.geometry::<V>()?;
         let n = params.n_particles;
