@@ -93,7 +93,8 @@ pub(super) const INSERTION_CELLS_PER_PARTICLE: f64 = 2.0;
 ///   start holds while it is built: positions (inserted points, or lattice sites, up to
 ///   `2 n` of them) and velocities, and the insertion grid (`n` links, up to `2 n` heads);
 /// - the dense start's overlap removal (`remove_overlaps`): positions, velocities, forces
-///   and anchors (`4 d` floats per particle), its grid, and its pair list, reserved for
+///   and anchors (`4 d` floats per particle; the sort by cell before needs only `1.5 d`),
+///   its grid, and its pair list, reserved for
 ///   `n rho V_d(r_list)` pairs (twice the ideal-gas count), at the largest allowed
 ///   packing fraction.
 ///
@@ -330,7 +331,8 @@ pub(super) fn remove_overlaps<V: Vector>(
     let target2 = target * target;
     let list_range = contact + OVERLAP_REMOVAL_SKIN * SIGMA;
     let mut grid = crate::order::PairGrid::new(V::D, n, side, list_range);
-    positions.sort_unstable_by_key(|p| grid.cell_of(*p));
+    // A stable sort: the order within a cell is the insertion order, whatever the algorithm.
+    positions.sort_by_key(|p| grid.cell_of(*p));
     let mut velocity = vec![V::zero(); n];
     let mut force = vec![V::zero(); n];
     let density = n as f64 / V::pow_d(side);
