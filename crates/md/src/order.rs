@@ -98,6 +98,9 @@ pub fn default_cutoff(dim: Dim, density: f64) -> f64 {
 /// Global `Q6` (3D) or `|psi6|` (2D) of the current configuration of `sim`, bonds = pairs
 /// closer than `cutoff` (sigma; [`default_cutoff`] of the density is the usual choice).
 ///
+/// `O(N)`; memory: a copy of the positions and the grid (`8 d + 4` bytes per particle and
+/// at most 8 per particle for the cell heads), freed on return.
+///
 /// Errors: a cutoff that is not finite and positive, or not below half the box side (the
 /// minimum image must be unique), or no bond at all ([`MdError::InvalidParameter`] naming
 /// `cutoff`).
