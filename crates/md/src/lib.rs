@@ -37,6 +37,7 @@ pub mod error;
 mod memory;
 pub mod observables;
 pub mod observer;
+pub mod order;
 pub mod params;
 pub mod queue;
 pub mod sim;
