@@ -88,3 +88,40 @@ fn events_per_collision_is_the_ratio_of_the_rates() {
         assert!(ev_coll >= 1.0 + cross_coll - 0.01, "{row:?}");
     }
 }
+
+#[test]
+fn dense_cases_report_their_bond_order() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = haff(
+        dir.path(),
+        &[
+            "bench",
+            "md",
+            "--dim",
+            "3",
+            "--phi",
+            "0.01,0.45",
+            "--n",
+            "800",
+            "--alpha",
+            "1",
+            "--collisions-per-particle",
+            "2",
+            "--warmup",
+            "2",
+        ],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = rows(&stdout);
+    assert_eq!(table.len(), 2, "{stdout}");
+    // Dilute: no order column value; dense: Q6 in [0, 1] and its S6.
+    assert_eq!(table[0][14], "-", "{stdout}");
+    let q6: f64 = table[1][14].parse().expect("Q6");
+    assert!((0.0..=1.0).contains(&q6), "{stdout}");
+    assert_eq!(table[1][15], "(S6", "{stdout}");
+}

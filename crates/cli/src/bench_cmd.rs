@@ -181,7 +181,7 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
         );
     }
     println!(
-        "{:>2} {:>8} {:>8} {:>5} {:>6} {:>6} {:>7} {:>12} {:>12} {:>8} {:>10} {:>8} {:>10} {:>12} {:>7}",
+        "{:>2} {:>8} {:>8} {:>5} {:>6} {:>6} {:>7} {:>12} {:>12} {:>8} {:>10} {:>8} {:>10} {:>12} {:>16}",
         "d",
         "phi",
         "N",
@@ -218,7 +218,7 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
             Ok(r) => {
                 rates.push((*case, r.collisions_per_s));
                 println!(
-                    "{:>2} {:>8} {:>8} {:>5} {:>6} {:>6} {:>7.2} {:>12.0} {:>12.0} {:>8.2} {:>10.2} {:>8.2} {:>10.1} {:>12} {:>7}",
+                    "{:>2} {:>8} {:>8} {:>5} {:>6} {:>6} {:>7.2} {:>12.0} {:>12.0} {:>8.2} {:>10.2} {:>8.2} {:>10.1} {:>12} {:>16}",
                     u32::from(case.dim),
                     case.phi,
                     case.n,
@@ -237,7 +237,11 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
                         b as f64 / case.n as f64,
                         if own_peak { "" } else { "*" }
                     )),
-                    r.order.map_or("-".to_string(), |q| format!("{q:.3}"))
+                    r.order.map_or("-".to_string(), |q| format!(
+                        "{:.3} (S6 {:.1})",
+                        q.value,
+                        q.correlated_bonds()
+                    ))
                 )
             }
             Err(e) => {
@@ -276,9 +280,11 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
          collision; engine_B/N: bytes of the engine's arrays per particle; peak_rss_B/N: the \
          peak resident memory of the process during the case (start, warm-up and timed run, the \
          binary included), over N; * = the kernel refused to reset the peak, so it is the \
-         process's peak so far; order: for phi > 0.25, the bond-orientational order of the timed \
-         state, Q6 (spheres; fcc 0.575) or |psi6| (disks; a triangular crystal 1), a fluid of N \
-         particles O(1/sqrt(N)))"
+         process's peak so far; order: for phi > 0.25, the global bond-orientational order of the \
+         timed state, Q6 (spheres; fcc 0.575) or |psi6| (disks; a triangular crystal 1), bonds \
+         between the first and second neighbour shells (haff_md::order), and S6 = bonds x \
+         order^2, the bonds per orientationally correlated region: of order 1-10 in a fluid \
+         whatever N, growing like N in a crystal)"
     );
     if failed > 0 {
         anyhow::bail!("{failed} benchmark case(s) could not run (see the table)");

@@ -3,6 +3,7 @@
 use crate::calendar::CalendarQueue;
 use crate::error::MdError;
 use crate::observer::{NoObserver, Stop};
+use crate::order::{bond_order, default_cutoff, BondOrder};
 use crate::params::MdParams;
 use crate::queue::{BlockQueue, EventQueue, FastQueue, HeapQueue};
 use crate::sim::Simulation;
@@ -39,8 +40,9 @@ pub struct BenchResult {
     /// Cell side used (sigma).
     pub cell_side: f64,
     /// Bond-orientational order of the state at the end of the timed part, if asked for
-    /// ([`BenchOptions::order`]): Q6 for spheres, |psi6| for disks ([`crate::order`]).
-    pub order: Option<f64>,
+    /// ([`BenchOptions::order`]): Q6 for spheres, |psi6| for disks ([`crate::order`], bonds
+    /// within [`crate::order::default_cutoff`]).
+    pub order: Option<BondOrder>,
 }
 
 /// Elastic warm-up before timing, in collisions per particle.
@@ -157,12 +159,11 @@ fn run<V: Vector, Q: EventQueue>(
         invalidated_per_collision: (after.invalidated - before.invalidated) as f64
             / done.max(1) as f64,
         cell_side: sim.cell_side(),
-        order: options.order.then(|| bond_order(&sim)),
+        order: if options.order {
+            let cutoff = default_cutoff(V::DIM, sim.number_density());
+            Some(bond_order(&sim, cutoff)?)
+        } else {
+            None
+        },
     })
-}
-
-/// Bond-orientational order of the state (Q6 in 3D, |psi6| in 2D).
-fn bond_order<V: Vector, Q: EventQueue>(sim: &Simulation<V, Q>) -> f64 {
-    let _ = sim;
-    f64::NAN
 }
