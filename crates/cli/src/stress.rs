@@ -140,7 +140,7 @@ enum Require {
 /// How the particles start.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Start {
-    /// The paper's protocol: random insertion or lattice, Maxwellian, elastic equilibration
+    /// The paper's protocol: random insertion or the dense start, Maxwellian, elastic equilibration
     /// of this many collisions per particle.
     Protocol(f64),
     /// Pairs exactly at contact (approaching, receding, sliding) and pairs meeting at an

@@ -12,7 +12,8 @@ use haff_theory::Dim;
 pub const SIGMA: f64 = 1.0;
 
 /// Largest packing fraction accepted: 0.70 for disks, 0.50 for spheres
-/// (well below close packing, 0.9069 and 0.7405, so the lattice start has room).
+/// (well below close packing, 0.9069 and 0.7405, and below random close packing, about 0.84
+/// and 0.64, so the dense start of `Simulation::new` reaches every allowed packing fraction).
 pub fn max_packing_fraction(dim: Dim) -> f64 {
     match dim {
         Dim::Two => 0.70,

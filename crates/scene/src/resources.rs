@@ -12,7 +12,7 @@
 //! in memory, and building it is what made the DSMC runner panic).
 //!
 //! The MD engine's own limits are checked here too, not in the config validator (`haff-io`
-//! knows no engine): the largest packing fraction of its lattice start
+//! knows no engine): the largest packing fraction of its start protocol
 //! ([`haff_md::params::max_packing_fraction`]), the smallest box ([`MIN_BOX_SIDE`]) and the
 //! smallest `rescale_below` ([`MIN_RESCALE_BELOW`]).
 
@@ -365,7 +365,7 @@ fn md_samples(md: &MdScene, alpha: f64) -> (f64, bool) {
 
 /// The MD engine's limits that the config validator leaves to the scene layer (module docs),
 /// with the messages `haff check` has always given: the largest packing fraction of the
-/// engine's lattice start, the smallest `rescale_below`, and the smallest box.
+/// engine's start protocol, the smallest `rescale_below`, and the smallest box.
 fn md_engine_limits(md: &MdScene) -> Vec<Violation> {
     let mut problems = Vec::new();
     let phi = md.packing_fraction;
@@ -376,7 +376,7 @@ fn md_engine_limits(md: &MdScene) -> Vec<Violation> {
             format_number(phi),
             format!(
                 "0 < phi <= {phi_max} for dim = {} (close packing is {:.4}; the MD engine's \
-                 lattice start needs room)",
+                 start protocol is built and checked up to this)",
                 u32::from(md.dim),
                 md.dim.close_packing_fraction()
             ),
@@ -1249,7 +1249,7 @@ mod tests {
     }
 
     /// The MD engine's limits, which the config validator (haff-io, no engine) leaves to this
-    /// check, keep their messages: the lattice start's largest packing fraction, the smallest
+    /// check, keep their messages: the start protocol's largest packing fraction, the smallest
     /// box and the smallest rescale_below. A packing fraction between the engine's limit and
     /// close packing passes the config validator and is refused here.
     #[test]
