@@ -240,52 +240,189 @@ impl EventQueue for HeapQueue {
     }
 }
 
-/// Particles per block of the [`BlockQueue`].
-pub const BLOCK: usize = 32;
+/// Particles per block of the [`BlockQueue`] (a multiple of 8: the block scan works on
+/// groups of eight keys).
+pub const BLOCK: usize = 16;
 
 /// Heap bytes per particle of the default queue, rounded up: 8 for its keys, and per
-/// block of [`BLOCK`] particles a 4-byte minimum and a 16-byte heap entry with its 4-byte
-/// position (for resource estimates; [`EventQueue::memory_bytes`] is the exact figure).
-pub(crate) const BYTES_PER_PARTICLE: usize = 10;
+/// block of [`BLOCK`] particles at most four 16-byte tree nodes (the tree has two nodes
+/// per leaf, and its leaves are the blocks rounded up to a power of two), so 4 more for
+/// `BLOCK = 16` (for resource estimates; [`EventQueue::memory_bytes`] is the exact figure).
+pub(crate) const BYTES_PER_PARTICLE: usize = 8 + 4 * 16 / BLOCK;
 
-/// A two-level queue: particles in blocks of [`BLOCK`] consecutive indices, each
-/// block's minimum `(key, index)` kept, and a [`HeapQueue`] over the block minima.
+/// A node of the [`BlockQueue`]'s tree: a particle and its key's order-preserving bits.
+/// 16 bytes, aligned: a node and its sibling share a cache line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(C, align(16))]
+struct Node {
+    key: u64,
+    id: u32,
+}
+
+impl Node {
+    /// Pads the tree past the last block: after every real node in the order (a `+inf`
+    /// key has bits below `u64::MAX`); its particle `u32::MAX` means "none".
+    const PAD: Node = Node {
+        key: u64::MAX,
+        id: u32::MAX,
+    };
+
+    /// `-0.0` and `0.0` get the same bits (`+ 0.0` turns the one into the other): they
+    /// are equal keys, ordered by index, as in the block scan and the [`ReferenceQueue`].
+    #[inline(always)]
+    fn new(key: f64, id: u32) -> Node {
+        Node {
+            key: key_bits(key + 0.0),
+            id,
+        }
+    }
+}
+
+/// `winner` becomes `sibling` if `sibling`'s key bits are below `limit` (a plain
+/// comparison of the key bits, or a `<=` expressed as `<` of the bits minus one).
 ///
-/// An update touches its block's keys (one contiguous 256-byte run, rescanned only
-/// when the block's minimum got later) and sifts in a heap `BLOCK` times smaller,
-/// which stays in cache even for `N = 1e5`, where a per-particle heap's lower
-/// levels miss the cache at every sift. Exact `(time, index)` order: blocks hold
-/// increasing index ranges, so ties between block minima broken by block index are
-/// broken by particle index.
+/// A conditional move, not a branch: which of two subtrees holds the smaller key is a coin
+/// toss near the root, so a branch there mispredicts every other time. (LLVM turns a
+/// select on the loop-carried winner into a branch, hence the `asm!`.)
+#[inline(always)]
+fn take_if_below(winner: &mut Node, sibling: Node, limit: u64) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: register-only instructions (a compare and two conditional moves).
+    unsafe {
+        std::arch::asm!(
+            "cmp {limit}, {wk}",
+            "cmovb {wk}, {sk}",
+            "cmovb {wi:e}, {si:e}",
+            limit = in(reg) limit,
+            sk = in(reg) sibling.key,
+            si = in(reg) sibling.id,
+            wk = inout(reg) winner.key,
+            wi = inout(reg) winner.id,
+            options(pure, nomem, nostack),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    if limit < winner.key {
+        *winner = sibling;
+    }
+}
+
+/// The keys of one block, on whole cache lines (aligned loads in the block scan).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct KeyBlock([f64; BLOCK]);
+
+/// A two-level queue: particles in blocks of [`BLOCK`] consecutive indices, and a
+/// winner (tournament) tree over the blocks whose leaves hold each block's minimum
+/// `(key, index)` and whose every inner node holds the smaller of its two children.
+///
+/// Why this shape: nearly every update is of the top particle, whose key grows (a cell
+/// crossing or a collision moves its next event on). That update rescans its block (one
+/// or two cache lines, branch-free) and replays the path from the block's leaf to the
+/// root: one comparison of the path's entry with the sibling per level. The path is
+/// known from the block index alone, so all its loads issue at once (a heap's sift-down
+/// path depends on each comparison: at `N = 1e6`, where the lower levels miss the cache,
+/// its misses come one after the other), and a replay has no data-dependent branch.
+/// An update of a particle that is not its block's minimum and stays so touches only
+/// its key.
+///
+/// Exact `(time, index)` order: blocks hold increasing index ranges, left subtrees lower
+/// ones, so a tie of keys won by the left child and, within a block, by the first position
+/// is won by the lower particle index.
 #[derive(Clone, Debug, Default)]
 pub struct BlockQueue {
     /// Keys, padded with `+inf` to whole blocks.
-    keys: Vec<f64>,
-    /// Per block: the particle with the smallest `(key, index)`.
-    block_min: Vec<u32>,
-    /// Heap over the blocks, keyed by their minimum.
-    heap: HeapQueue,
+    keys: Vec<KeyBlock>,
+    /// The winner tree: node 1 the root, node `k`'s children `2k` and `2k + 1`, the leaf of
+    /// block `b` node `leaves + b`; leaves past the last block are [`Node::PAD`] (node 0 is
+    /// unused). A node is the smaller of its children by `(key, index)`: by key, and on a
+    /// tie the left child (lower indices), so it is the smallest of its subtree.
+    tree: Vec<Node>,
+    /// Number of leaves (a power of two, at least 1).
+    leaves: usize,
+    /// Tree depth: `leaves = 1 << depth`.
+    depth: u32,
     n: usize,
 }
 
-impl BlockQueue {
-    /// The smallest `(key, index)` of block `b`: the smallest key, then its first index.
-    #[inline(always)]
-    fn scan_block(&self, b: usize) -> u32 {
-        let keys = &self.keys[b * BLOCK..(b + 1) * BLOCK];
-        // Two passes: the minimum with four independent running minima (a short
-        // dependency chain, and packed `min` instructions), then its first position.
-        let mut m = [f64::INFINITY; 4];
-        for chunk in keys.chunks_exact(4) {
-            for l in 0..4 {
-                m[l] = if chunk[l] < m[l] { chunk[l] } else { m[l] };
+/// The smallest `(key, index)` of `keys`, the block starting at particle `first`.
+///
+/// Two passes over the block, both branch-free: the minimum key (eight independent running
+/// minima), then the first position holding it (a bit mask of equal keys).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn scan_block(keys: &KeyBlock, first: usize) -> Node {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE2 is part of the x86-64 baseline; every load reads two keys inside `keys`,
+    // whose start is 64-byte aligned (`KeyBlock`), so each aligned 16-byte load is aligned.
+    unsafe {
+        let p = keys.0.as_ptr();
+        let load = |j: usize| _mm_load_pd(p.add(j));
+        // `minpd(a, b)` is `a < b ? a : b`: no NaN is ever stored, so this is the minimum.
+        let mut m = [load(0), load(2), load(4), load(6)];
+        for g in (8..BLOCK).step_by(8) {
+            for (l, ml) in m.iter_mut().enumerate() {
+                *ml = _mm_min_pd(load(g + 2 * l), *ml);
             }
         }
-        let m01 = if m[1] < m[0] { m[1] } else { m[0] };
-        let m23 = if m[3] < m[2] { m[3] } else { m[2] };
-        let min = if m23 < m01 { m23 } else { m01 };
-        let at = keys.iter().position(|&k| k == min).unwrap_or(0);
-        (b * BLOCK + at) as u32
+        let m01 = _mm_min_pd(m[0], m[1]);
+        let m23 = _mm_min_pd(m[2], m[3]);
+        let pair = _mm_min_pd(m01, m23);
+        let low = _mm_min_sd(pair, _mm_unpackhi_pd(pair, pair));
+        let min = _mm_unpacklo_pd(low, low);
+        // One bit per key equal to the minimum: compare eight keys (four 2-lane masks),
+        // keep one 32-bit half of each 64-bit lane, narrow to bytes, take the sign bits.
+        let mut mask = 0u64;
+        for g in (0..BLOCK).step_by(16) {
+            let eq = |j: usize| _mm_castpd_ps(_mm_cmpeq_pd(load(g + j), min));
+            let q0 = _mm_castps_si128(_mm_shuffle_ps::<0b10_00_10_00>(eq(0), eq(2)));
+            let q1 = _mm_castps_si128(_mm_shuffle_ps::<0b10_00_10_00>(eq(4), eq(6)));
+            let q2 = _mm_castps_si128(_mm_shuffle_ps::<0b10_00_10_00>(eq(8), eq(10)));
+            let q3 = _mm_castps_si128(_mm_shuffle_ps::<0b10_00_10_00>(eq(12), eq(14)));
+            let bytes = _mm_packs_epi16(_mm_packs_epi32(q0, q1), _mm_packs_epi32(q2, q3));
+            mask |= (_mm_movemask_epi8(bytes) as u32 as u64) << g;
+        }
+        let at = mask.trailing_zeros() as usize;
+        Node::new(_mm_cvtsd_f64(low), (first + at) as u32)
+    }
+}
+
+/// The smallest `(key, index)` of `keys`, the block starting at particle `first`
+/// (portable version: the minimum key, then its first position).
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn scan_block(keys: &KeyBlock, first: usize) -> Node {
+    let mut m = [f64::INFINITY; 8];
+    for chunk in keys.0.chunks_exact(8) {
+        for (ml, &k) in m.iter_mut().zip(chunk) {
+            *ml = if k < *ml { k } else { *ml };
+        }
+    }
+    let min = m
+        .iter()
+        .fold(f64::INFINITY, |a, &b| if b < a { b } else { a });
+    let at = keys.0.iter().position(|&k| k == min).unwrap_or(0);
+    Node::new(min, (first + at) as u32)
+}
+
+impl BlockQueue {
+    /// Set the leaf of block `b` to `leaf` and replay the path to the root: every node on
+    /// it becomes the smaller of its child on the path and that child's sibling.
+    #[inline(always)]
+    fn replay(&mut self, b: usize, leaf: Node) {
+        let mut k = self.leaves + b;
+        let mut winner = leaf;
+        self.tree[k] = winner;
+        for _ in 0..self.depth {
+            let sibling = self.tree[k ^ 1];
+            // A left sibling (`k` odd) wins ties: `sibling.key <= winner.key` is
+            // `sibling.key - 1 < winner.key` (no key but a NaN has bits 0: `-inf` has
+            // `2^52 - 1`).
+            let limit = sibling.key.wrapping_sub(k as u64 & 1);
+            take_if_below(&mut winner, sibling, limit);
+            k >>= 1;
+            self.tree[k] = winner;
+        }
     }
 }
 
@@ -293,7 +430,8 @@ impl EventQueue for BlockQueue {
     const NAME: &'static str = "block";
 
     fn key_of(&self, i: u32) -> f64 {
-        self.keys[i as usize]
+        let i = i as usize;
+        self.keys[i / BLOCK].0[i % BLOCK]
     }
 
     fn from_keys(keys: &[f64]) -> Self {
@@ -307,43 +445,49 @@ impl EventQueue for BlockQueue {
         let blocks = n.div_ceil(BLOCK);
         self.n = n;
         self.keys.clear();
-        if self.keys.capacity() < blocks * BLOCK {
-            self.keys.reserve_exact(blocks * BLOCK);
+        if self.keys.capacity() < blocks {
+            self.keys.reserve_exact(blocks);
             crate::memory::advise_huge_pages(&self.keys);
         }
-        self.keys.extend_from_slice(keys);
-        self.keys.resize(blocks * BLOCK, f64::INFINITY);
-        self.block_min.clear();
-        let mut minima = Vec::with_capacity(blocks);
-        for b in 0..blocks {
-            let m = self.scan_block(b);
-            self.block_min.push(m);
-            minima.push(self.keys[m as usize]);
+        self.keys.extend(keys.chunks(BLOCK).map(|chunk| {
+            let mut block = KeyBlock([f64::INFINITY; BLOCK]);
+            block.0[..chunk.len()].copy_from_slice(chunk);
+            block
+        }));
+        self.leaves = blocks.max(1).next_power_of_two();
+        self.depth = self.leaves.trailing_zeros();
+        self.tree.clear();
+        self.tree.resize(2 * self.leaves, Node::PAD);
+        for (b, block) in self.keys.iter().enumerate() {
+            self.tree[self.leaves + b] = scan_block(block, b * BLOCK);
         }
-        self.heap.rebuild(&minima);
+        for k in (1..self.leaves).rev() {
+            let (left, right) = (self.tree[2 * k], self.tree[2 * k + 1]);
+            self.tree[k] = if right.key < left.key { right } else { left };
+        }
     }
 
     #[inline]
     fn update(&mut self, i: u32, key: f64) {
-        let b = i as usize / BLOCK;
-        let old = std::mem::replace(&mut self.keys[i as usize], key);
-        let m = self.block_min[b];
-        if m == i {
-            if key > old {
-                // The minimum got later: it may have passed another particle of the block.
-                let m2 = self.scan_block(b);
-                self.block_min[b] = m2;
-                self.heap.update(b as u32, self.keys[m2 as usize]);
+        let (b, slot) = (i as usize / BLOCK, i as usize % BLOCK);
+        let old = std::mem::replace(&mut self.keys[b].0[slot], key);
+        let leaf = self.tree[self.leaves + b];
+        let new = Node::new(key, i);
+        let new_leaf = if leaf.id == i {
+            if key <= old {
+                // The minimum got earlier (or stayed): it stays the block's minimum.
+                new
             } else {
-                self.heap.update(b as u32, key);
+                // The minimum got later: it may have passed another particle of the block.
+                scan_block(&self.keys[b], b * BLOCK)
             }
+        } else if (new.key, new.id) < (leaf.key, leaf.id) {
+            new
         } else {
-            let km = self.keys[m as usize];
-            if key < km || (key == km && i < m) {
-                self.block_min[b] = i;
-                self.heap.update(b as u32, key);
-            }
-        }
+            // Not the block's minimum before nor after: the tree is unchanged.
+            return;
+        };
+        self.replay(b, new_leaf);
     }
 
     #[inline]
@@ -351,21 +495,29 @@ impl EventQueue for BlockQueue {
         if self.n == 0 {
             return None;
         }
-        let (b, key) = self.heap.top()?;
-        Some((self.block_min[b as usize], key))
+        let root = self.tree[1];
+        Some((root.id, key_from_bits(root.key)))
     }
 
     #[inline]
     fn runners_up(&self) -> [u32; 4] {
-        self.heap
-            .runners_up()
-            .map(|b| self.block_min.get(b as usize).copied().unwrap_or(u32::MAX))
+        // The winners of the siblings of the top's path below the root: the second-smallest
+        // entry is in the sibling subtree at depth `d` with probability about `2^-d` (its
+        // share of the particles), so these four hold it nearly always (15 in 16).
+        let mut out = [u32::MAX; 4];
+        if self.n == 0 {
+            return out;
+        }
+        let leaf = self.leaves + self.tree[1].id as usize / BLOCK;
+        for (d, o) in (1..=self.depth.min(4)).zip(out.iter_mut()) {
+            *o = self.tree[(leaf >> (self.depth - d)) ^ 1].id;
+        }
+        out
     }
 
     fn memory_bytes(&self) -> usize {
-        self.keys.capacity() * std::mem::size_of::<f64>()
-            + self.block_min.capacity() * std::mem::size_of::<u32>()
-            + self.heap.memory_bytes()
+        self.keys.capacity() * std::mem::size_of::<KeyBlock>()
+            + self.tree.capacity() * std::mem::size_of::<Node>()
     }
 }
 
@@ -468,6 +620,74 @@ mod tests {
         for w in a.windows(2) {
             let (ka, kb) = (f64::from_bits(w[0].1), f64::from_bits(w[1].1));
             assert!(ka < kb || (ka == kb && w[0].0 < w[1].0));
+        }
+    }
+
+    /// A key drawn from a mix that exercises ties (a coarse grid), `0`, `+inf` and
+    /// continuous values; `negative_zero` adds `-0.0`, equal to `0.0`.
+    fn mixed_key<R: Rng>(rng: &mut R, base: f64, negative_zero: bool) -> f64 {
+        match rng.random_range(0..10u32) {
+            0 => f64::INFINITY,
+            1 => 0.0,
+            2 if negative_zero => -0.0,
+            3..=5 => base + f64::from(rng.random_range(0..8u32)),
+            _ => base + 8.0 * rng.random::<f64>(),
+        }
+    }
+
+    /// An engine-like run: the top's key moves on (a crossing or a collision), now and
+    /// then another particle's key changes either way; returns every top, compared by key
+    /// value (so `-0.0` and `0.0` agree) and particle.
+    fn event_run<Q: EventQueue>(n: usize, seed: u64, negative_zero: bool) -> Vec<(u32, f64)> {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let keys: Vec<f64> = (0..n)
+            .map(|_| mixed_key(&mut rng, 0.0, negative_zero))
+            .collect();
+        let mut q = Q::from_keys(&keys);
+        let mut tops = Vec::new();
+        for step in 0..20 * n {
+            let (i, t) = q.top().expect("n > 0");
+            assert_eq!(q.key_of(i), t);
+            tops.push((i, t));
+            let base = if t.is_finite() { t } else { 0.0 };
+            q.update(i, base + mixed_key(&mut rng, 0.0, false).min(8.0));
+            if step % 3 == 0 {
+                let j = rng.random_range(0..n as u32);
+                q.update(j, mixed_key(&mut rng, base, negative_zero));
+            }
+            if step % 997 == 0 {
+                // A rebuild from the current keys (as after a rebase) keeps the order.
+                let now: Vec<f64> = (0..n as u32).map(|j| q.key_of(j)).collect();
+                q.rebuild(&now);
+            }
+        }
+        tops
+    }
+
+    #[test]
+    fn queues_agree_top_for_top_in_engine_like_runs() {
+        // Sizes around one block and around powers of two of blocks (padding leaves).
+        for (s, n) in [1, 2, 3, 15, 16, 17, 31, 32, 33, 64, 65, 200, 513, 2049]
+            .into_iter()
+            .enumerate()
+        {
+            let reference = event_run::<ReferenceQueue>(n, s as u64, false);
+            assert_eq!(
+                event_run::<BlockQueue>(n, s as u64, false),
+                reference,
+                "n = {n}"
+            );
+            assert_eq!(
+                event_run::<HeapQueue>(n, s as u64, false),
+                reference,
+                "n = {n}"
+            );
+            let with_zeros = event_run::<ReferenceQueue>(n, 100 + s as u64, true);
+            assert_eq!(
+                event_run::<BlockQueue>(n, 100 + s as u64, true),
+                with_zeros,
+                "n = {n} with -0.0"
+            );
         }
     }
 
