@@ -307,6 +307,11 @@ fn take_if_below(winner: &mut Node, sibling: Node, limit: u64) {
     }
 }
 
+/// Four tree nodes on one cache line: two sibling pairs (a replay step reads one line).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct NodeLine([Node; 4]);
+
 /// The keys of one block, on whole cache lines (aligned loads in the block scan).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
@@ -336,8 +341,9 @@ pub struct BlockQueue {
     /// The winner tree: node 1 the root, node `k`'s children `2k` and `2k + 1`, the leaf of
     /// block `b` node `leaves + b`; leaves past the last block are [`Node::PAD`] (node 0 is
     /// unused). A node is the smaller of its children by `(key, index)`: by key, and on a
-    /// tie the left child (lower indices), so it is the smallest of its subtree.
-    tree: Vec<Node>,
+    /// tie the left child (lower indices), so it is the smallest of its subtree. Node `k`
+    /// is entry `k % 4` of line `k / 4`.
+    tree: Vec<NodeLine>,
     /// Number of leaves (a power of two, at least 1).
     leaves: usize,
     /// Tree depth: `leaves = 1 << depth`.
@@ -406,24 +412,81 @@ fn scan_block(keys: &KeyBlock, first: usize) -> Node {
 }
 
 impl BlockQueue {
+    #[inline(always)]
+    fn node(&self, k: usize) -> Node {
+        self.tree[k >> 2].0[k & 3]
+    }
+
+    #[inline(always)]
+    fn set_node(&mut self, k: usize, node: Node) {
+        self.tree[k >> 2].0[k & 3] = node;
+    }
+
     /// Set the leaf of block `b` to `leaf` and replay the path to the root: every node on
     /// it becomes the smaller of its child on the path and that child's sibling.
     #[inline(always)]
     fn replay(&mut self, b: usize, leaf: Node) {
         let mut k = self.leaves + b;
+        assert!(k < 4 * self.tree.len(), "block {b} out of range");
+        let tree = self.tree.as_mut_ptr().cast::<Node>();
         let mut winner = leaf;
-        self.tree[k] = winner;
-        for _ in 0..self.depth {
-            let sibling = self.tree[k ^ 1];
-            // A left sibling (`k` odd) wins ties: `sibling.key <= winner.key` is
-            // `sibling.key - 1 < winner.key` (no key but a NaN has bits 0: `-inf` has
-            // `2^52 - 1`).
-            let limit = sibling.key.wrapping_sub(k as u64 & 1);
-            take_if_below(&mut winner, sibling, limit);
-            k >>= 1;
-            self.tree[k] = winner;
+        // SAFETY: the lines hold `4 * tree.len() >= 2 * leaves` nodes contiguously
+        // (`NodeLine` is an array of four without padding) and `k < 4 * tree.len()`
+        // (checked above); `k ^ 1` stays below `2 * leaves` (a power of two) and `k` only
+        // shrinks.
+        unsafe {
+            *tree.add(k) = winner;
+            for _ in 0..self.depth {
+                let sibling = *tree.add(k ^ 1);
+                // A left sibling (`k` odd) wins ties: `sibling.key <= winner.key` is
+                // `sibling.key - 1 < winner.key` (no key but a NaN has bits 0: `-inf`
+                // has `2^52 - 1`).
+                let limit = sibling.key.wrapping_sub(k as u64 & 1);
+                take_if_below(&mut winner, sibling, limit);
+                k >>= 1;
+                *tree.add(k) = winner;
+            }
         }
     }
+
+    /// Start loading what the update of block `b` will read: its keys and the lowest
+    /// [`PREFETCH_LEVELS`] nodes of its path (the upper levels stay cached).
+    #[inline(always)]
+    fn prefetch_block(&self, b: usize) {
+        prefetch(&self.keys, b, 0);
+        prefetch(&self.keys, b, 64);
+        let mut k = self.leaves + b;
+        for _ in 0..PREFETCH_LEVELS {
+            prefetch(&self.tree, k >> 2, 0);
+            k >>= 1;
+        }
+    }
+}
+
+/// Trees with this many leaves (blocks) or more prefetch the top's block and path in
+/// [`EventQueue::top`]: by its update (after the event's prediction) the loads have
+/// landed. Smaller trees (up to `N = 64 Ki` particles, 128 KiB of nodes) stay in cache.
+const PREFETCH_FROM_LEAVES: usize = 1 << 12;
+
+/// Path levels prefetched: the levels of more than 2 Ki nodes (32 KiB) for `N = 1e6`.
+const PREFETCH_LEVELS: usize = 6;
+
+/// A hint to load the cache line at byte `offset` of `data[j]` (nothing if `j` is out
+/// of range). No effect on results.
+#[inline(always)]
+fn prefetch<T>(data: &[T], j: usize, offset: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(p) = data.get(j) {
+        // SAFETY: a prefetch has no architectural effect, even of an invalid address;
+        // this one is inside (or one line past the start of) a live element.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                (p as *const T).cast::<i8>().wrapping_add(offset),
+            );
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (data, j, offset);
 }
 
 impl EventQueue for BlockQueue {
@@ -457,13 +520,15 @@ impl EventQueue for BlockQueue {
         self.leaves = blocks.max(1).next_power_of_two();
         self.depth = self.leaves.trailing_zeros();
         self.tree.clear();
-        self.tree.resize(2 * self.leaves, Node::PAD);
-        for (b, block) in self.keys.iter().enumerate() {
-            self.tree[self.leaves + b] = scan_block(block, b * BLOCK);
+        self.tree
+            .resize((2 * self.leaves).div_ceil(4), NodeLine([Node::PAD; 4]));
+        for b in 0..blocks {
+            let leaf = scan_block(&self.keys[b], b * BLOCK);
+            self.set_node(self.leaves + b, leaf);
         }
         for k in (1..self.leaves).rev() {
-            let (left, right) = (self.tree[2 * k], self.tree[2 * k + 1]);
-            self.tree[k] = if right.key < left.key { right } else { left };
+            let (left, right) = (self.node(2 * k), self.node(2 * k + 1));
+            self.set_node(k, if right.key < left.key { right } else { left });
         }
     }
 
@@ -471,7 +536,7 @@ impl EventQueue for BlockQueue {
     fn update(&mut self, i: u32, key: f64) {
         let (b, slot) = (i as usize / BLOCK, i as usize % BLOCK);
         let old = std::mem::replace(&mut self.keys[b].0[slot], key);
-        let leaf = self.tree[self.leaves + b];
+        let leaf = self.node(self.leaves + b);
         let new = Node::new(key, i);
         let new_leaf = if leaf.id == i {
             if key <= old {
@@ -495,7 +560,10 @@ impl EventQueue for BlockQueue {
         if self.n == 0 {
             return None;
         }
-        let root = self.tree[1];
+        let root = self.node(1);
+        if self.leaves >= PREFETCH_FROM_LEAVES {
+            self.prefetch_block(root.id as usize / BLOCK);
+        }
         Some((root.id, key_from_bits(root.key)))
     }
 
@@ -508,16 +576,16 @@ impl EventQueue for BlockQueue {
         if self.n == 0 {
             return out;
         }
-        let leaf = self.leaves + self.tree[1].id as usize / BLOCK;
+        let leaf = self.leaves + self.node(1).id as usize / BLOCK;
         for (d, o) in (1..=self.depth.min(4)).zip(out.iter_mut()) {
-            *o = self.tree[(leaf >> (self.depth - d)) ^ 1].id;
+            *o = self.node((leaf >> (self.depth - d)) ^ 1).id;
         }
         out
     }
 
     fn memory_bytes(&self) -> usize {
         self.keys.capacity() * std::mem::size_of::<KeyBlock>()
-            + self.tree.capacity() * std::mem::size_of::<Node>()
+            + self.tree.capacity() * std::mem::size_of::<NodeLine>()
     }
 }
 
