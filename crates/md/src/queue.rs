@@ -759,6 +759,41 @@ mod tests {
         }
     }
 
+    /// Nanoseconds per event of a dilute-gas-like load: the top's key moves on by a
+    /// uniform fraction of the key spread (a cell crossing), every tenth event another
+    /// particle's too (a collision partner); the sum of the tops keeps the work alive.
+    fn time_events<Q: EventQueue>(n: usize, events: usize) -> (f64, f64) {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let keys: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
+        let mut q = Q::from_keys(&keys);
+        let mut sum = 0.0;
+        let start = std::time::Instant::now();
+        for e in 0..events {
+            let (i, t) = q.top().expect("n > 0");
+            sum += t;
+            q.update(i, t + rng.random::<f64>());
+            if e % 10 == 0 {
+                let j = rng.random_range(0..n as u32);
+                q.update(j, t + rng.random::<f64>());
+            }
+        }
+        (start.elapsed().as_secs_f64() * 1e9 / events as f64, sum)
+    }
+
+    /// Not a check: the queues' speed for the record
+    /// (`cargo test --release -p haff-md --lib queue_speed -- --ignored --nocapture`).
+    #[test]
+    #[ignore = "a benchmark: run by hand"]
+    fn queue_speed() {
+        for n in [10_000, 100_000, 1_000_000] {
+            let events = 4_000_000;
+            let (block, a) = time_events::<BlockQueue>(n, events);
+            let (heap, b) = time_events::<HeapQueue>(n, events);
+            assert_eq!(a, b);
+            println!("N = {n:>8}: BlockQueue {block:6.1} ns/event, HeapQueue {heap:6.1} ns/event");
+        }
+    }
+
     #[test]
     fn empty_queue_has_no_top() {
         assert!(HeapQueue::from_keys(&[]).top().is_none());
