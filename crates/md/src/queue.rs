@@ -240,9 +240,11 @@ impl EventQueue for HeapQueue {
     }
 }
 
-/// Particles per block of the [`BlockQueue`] (a multiple of 8: the block scan works on
-/// groups of eight keys).
+/// Particles per block of the [`BlockQueue`] (a multiple of 16: the block scan works on
+/// groups of sixteen keys). 16 counted fewer instructions per event than 8 or 32 in the
+/// dilute benchmarks (a scan of 8 more keys costs more than one more tree level).
 pub const BLOCK: usize = 16;
+const _: () = assert!(BLOCK % 16 == 0 && BLOCK <= 64);
 
 /// Heap bytes per particle of the default queue, rounded up: 8 for its keys, and per
 /// block of [`BLOCK`] particles at most four 16-byte tree nodes (the tree has two nodes
@@ -713,7 +715,7 @@ mod tests {
             .collect();
         let mut q = Q::from_keys(&keys);
         let mut tops = Vec::new();
-        for step in 0..20 * n {
+        for step in 0..(20 * n).min(200_000) {
             let (i, t) = q.top().expect("n > 0");
             assert_eq!(q.key_of(i), t);
             tops.push((i, t));
@@ -735,9 +737,12 @@ mod tests {
     #[test]
     fn queues_agree_top_for_top_in_engine_like_runs() {
         // Sizes around one block and around powers of two of blocks (padding leaves).
-        for (s, n) in [1, 2, 3, 15, 16, 17, 31, 32, 33, 64, 65, 200, 513, 2049]
-            .into_iter()
-            .enumerate()
+        // 70_000 particles: a tree large enough to prefetch (PREFETCH_FROM_LEAVES).
+        for (s, n) in [
+            1, 2, 3, 15, 16, 17, 31, 32, 33, 64, 65, 200, 513, 2049, 70_000,
+        ]
+        .into_iter()
+        .enumerate()
         {
             let reference = event_run::<ReferenceQueue>(n, s as u64, false);
             assert_eq!(
