@@ -1,9 +1,9 @@
 //! The event calendar: one pending event per particle (its earliest), keyed
 //! by particle index.
 //!
-//! Both implementations order events by the same deterministic total order:
+//! All implementations order events by the same deterministic total order:
 //! by time, then by particle index. So for the same inputs they yield the
-//! identical event sequence, which a test checks.
+//! identical event sequence, which tests check.
 //!
 //! Keys are engine times (finite, `>= 0`, or `+inf` for "no event"); NaN is never stored.
 
@@ -41,10 +41,13 @@ pub trait EventQueue {
     fn key_of(&self, i: u32) -> f64;
 }
 
-/// The default queue of the engine: the two-level [`BlockQueue`] (the 4-ary heap is
-/// as fast for `N = 1e4`, and 20-60% slower for `N = 1e5`, where its lower levels
-/// miss the cache; a calendar (bucket) queue, which touches a random node per bucket
-/// entry, measured slower than both and was dropped).
+/// The default queue of the engine: the two-level [`BlockQueue`] (blocks under a winner
+/// tree). Measured with `haff bench md` against the former blocks of 32 under a 4-ary
+/// heap: 18% more collisions/s for dilute gases (`phi = 5e-4`, where the queue was a
+/// quarter of the time, now an eighth), 8-11% for dense ones (`phi = 0.45` in 3D, `0.7` in
+/// 2D), 18-26% at `N = 1e6`. The 4-ary [`HeapQueue`] alone is slower still for `N >= 1e5`,
+/// where its lower levels miss the cache; a calendar (bucket) queue, which touches a
+/// random node per bucket entry, measured slower than both and was dropped.
 pub type FastQueue = BlockQueue;
 
 /// A heap entry: the key's order-preserving bits and the particle, packed into one
