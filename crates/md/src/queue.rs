@@ -441,15 +441,22 @@ impl BlockQueue {
         // shrinks.
         unsafe {
             *tree.add(k) = winner;
-            for _ in 0..self.depth {
-                let sibling = *tree.add(k ^ 1);
+            let step = |k: &mut usize, winner: &mut Node| {
+                let sibling = *tree.add(*k ^ 1);
                 // A left sibling (`k` odd) wins ties: `sibling.key <= winner.key` is
                 // `sibling.key - 1 < winner.key` (no key but a NaN has bits 0: `-inf`
                 // has `2^52 - 1`).
-                let limit = sibling.key.wrapping_sub(k as u64 & 1);
-                take_if_below(&mut winner, sibling, limit);
-                k >>= 1;
-                *tree.add(k) = winner;
+                let limit = sibling.key.wrapping_sub(*k as u64 & 1);
+                take_if_below(winner, sibling, limit);
+                *k >>= 1;
+                *tree.add(*k) = *winner;
+            };
+            if self.depth & 1 == 1 {
+                step(&mut k, &mut winner);
+            }
+            for _ in 0..self.depth / 2 {
+                step(&mut k, &mut winner);
+                step(&mut k, &mut winner);
             }
         }
     }
