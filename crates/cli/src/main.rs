@@ -184,7 +184,7 @@ enum BenchEngine {
         /// ratio), `huge` (disks phi = 0.1, N = 1e7), `all` (dilute, dense, large).
         #[arg(long, conflicts_with_all = ["dim", "phi", "n", "alpha", "collisions_per_particle", "warmup"])]
         suite: Option<String>,
-        /// Event queue: `fast` (the engine's default), `block`, `heap` or `calendar`.
+        /// Event queue: `fast` (the engine's default), `block` or `heap`.
         #[arg(long, default_value = "fast")]
         queue: String,
     },
@@ -327,9 +327,8 @@ fn dispatch(command: Command) -> Result<()> {
                     "fast" => haff_md::bench::QueueKind::Fast,
                     "block" => haff_md::bench::QueueKind::Block,
                     "heap" => haff_md::bench::QueueKind::Heap,
-                    "calendar" => haff_md::bench::QueueKind::Calendar,
                     other => {
-                        anyhow::bail!("--queue: {other:?}; allowed: fast, block, heap, calendar")
+                        anyhow::bail!("--queue: {other:?}; allowed: fast, block, heap")
                     }
                 };
                 bench_cmd::bench_md(&bench_cmd::MdBenchArgs {

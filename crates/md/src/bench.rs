@@ -1,6 +1,5 @@
 //! Throughput benchmark of the engine (wired into `haff bench` by the CLI).
 
-use crate::calendar::CalendarQueue;
 use crate::error::MdError;
 use crate::observer::{NoObserver, Stop};
 use crate::order::{bond_order, default_cutoff, BondOrder};
@@ -96,8 +95,6 @@ pub fn run_case_with(
         (Dim::Three, Heap) => run::<DVec3, HeapQueue>(n, phi, alpha, collisions, options),
         (Dim::Two, Block) => run::<DVec2, BlockQueue>(n, phi, alpha, collisions, options),
         (Dim::Three, Block) => run::<DVec3, BlockQueue>(n, phi, alpha, collisions, options),
-        (Dim::Two, Calendar) => run::<DVec2, CalendarQueue>(n, phi, alpha, collisions, options),
-        (Dim::Three, Calendar) => run::<DVec3, CalendarQueue>(n, phi, alpha, collisions, options),
     }
 }
 
@@ -111,8 +108,6 @@ pub enum QueueKind {
     Heap,
     /// [`BlockQueue`].
     Block,
-    /// [`CalendarQueue`].
-    Calendar,
 }
 
 fn run<V: Vector, Q: EventQueue>(

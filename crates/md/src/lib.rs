@@ -5,8 +5,8 @@
 //! - [`Simulation`]: the engine (algorithm and units in its module docs, [`sim`]).
 //! - [`MdParams`]: parameters and their ranges.
 //! - [`Vector`]: the single place that knows the dimension (`DVec2`, `DVec3`).
-//! - [`EventQueue`]: the event calendar: [`BlockQueue`] (blocks of particles under an
-//!   indexed 4-ary heap, the default [`FastQueue`]), [`HeapQueue`] (indexed 4-ary
+//! - [`EventQueue`]: the event calendar: [`BlockQueue`] (blocks of 16 particles under a
+//!   winner tree, the default [`FastQueue`]), [`HeapQueue`] (indexed 4-ary
 //!   heap) or [`ReferenceQueue`] (`priority-queue` crate), all giving the same event
 //!   sequence.
 //! - [`EventObserver`]: read-only hooks on events; [`NoObserver`] costs nothing.
@@ -32,7 +32,6 @@
 #![deny(missing_docs)]
 
 pub mod bench;
-pub mod calendar;
 pub mod error;
 mod memory;
 pub mod observables;
@@ -44,7 +43,6 @@ pub mod sim;
 pub mod state;
 pub mod vector;
 
-pub use calendar::CalendarQueue;
 pub use error::{CollapseReport, MdError, RangeQuantity, StateError};
 pub use glam::{DVec2, DVec3};
 pub use observer::{

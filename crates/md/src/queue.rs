@@ -46,8 +46,13 @@ pub trait EventQueue {
 /// heap: 18% more collisions/s for dilute gases (`phi = 5e-4`, where the queue was a
 /// quarter of the time, now an eighth), 8-11% for dense ones (`phi = 0.45` in 3D, `0.7` in
 /// 2D), 18-26% at `N = 1e6`. The 4-ary [`HeapQueue`] alone is slower still for `N >= 1e5`,
-/// where its lower levels miss the cache; a calendar (bucket) queue, which touches a
-/// random node per bucket entry, measured slower than both and was dropped.
+/// where its lower levels miss the cache. A calendar (bucket) queue (Brown, Commun. ACM 31,
+/// 1220 (1988): intrusive bucket lists, O(1) updates, width from the spread of the keys)
+/// measured slower than both twice: in an earlier version, and again against this one
+/// (issue 11, `haff bench md`, three alternating runs on an AMD EPYC: 142 k vs 172 k
+/// collisions/s for disks at `phi = 5e-4`, 43 k vs 53 k for spheres, 230 k vs 400 k at
+/// `N = 1e6`): 16% fewer instructions, but its bucket-list walks mispredict, and every
+/// scanned entry's key is a random load. It was dropped again.
 pub type FastQueue = BlockQueue;
 
 /// A heap entry: the key's order-preserving bits and the particle, packed into one

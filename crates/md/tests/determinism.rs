@@ -3,8 +3,8 @@
 //! bits, particles, kind), for disks and spheres, elastic and inelastic.
 
 use haff_md::{
-    BlockQueue, CalendarQueue, CollisionRecord, CrossingRecord, EventObserver, EventQueue,
-    FastQueue, HeapQueue, MdParams, ReferenceQueue, Simulation, Stop, Vector, Xoshiro256PlusPlus,
+    BlockQueue, CollisionRecord, CrossingRecord, EventObserver, EventQueue, FastQueue, HeapQueue,
+    MdParams, ReferenceQueue, Simulation, Stop, Vector, Xoshiro256PlusPlus,
 };
 use haff_md::{DVec2, DVec3};
 use rand::SeedableRng;
@@ -86,9 +86,6 @@ fn queues_agree<V: Vector>() {
         let (reference, reference_state) = run::<V, ReferenceQueue>(&p, 17, 3_000);
         let (heap, heap_state) = run::<V, HeapQueue>(&p, 17, 3_000);
         let (block, block_state) = run::<V, BlockQueue>(&p, 17, 3_000);
-        let (calendar, calendar_state) = run::<V, CalendarQueue>(&p, 17, 3_000);
-        assert_eq!(calendar, reference, "calendar vs reference");
-        assert_eq!(calendar_state, reference_state);
         assert_eq!(block, reference, "block vs reference");
         assert_eq!(block_state, reference_state);
         assert_eq!(heap, reference, "heap vs reference");

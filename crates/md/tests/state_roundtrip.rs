@@ -6,8 +6,8 @@
 //! overlap are refused naming the first pair.
 
 use haff_md::{
-    BlockQueue, CalendarQueue, EventQueue, HeapQueue, MdError, MdParams, NoObserver,
-    ReferenceQueue, Simulation, StateError, Stop, Vector,
+    BlockQueue, EventQueue, HeapQueue, MdError, MdParams, NoObserver, ReferenceQueue, Simulation,
+    StateError, Stop, Vector,
 };
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -78,7 +78,6 @@ fn dense_disks_each_queue() {
     restored_run_is_identical::<glam::DVec2, BlockQueue>(600, 0.3, 0.7);
     restored_run_is_identical::<glam::DVec2, HeapQueue>(600, 0.3, 0.7);
     restored_run_is_identical::<glam::DVec2, ReferenceQueue>(600, 0.3, 0.7);
-    restored_run_is_identical::<glam::DVec2, CalendarQueue>(600, 0.3, 0.7);
 }
 
 #[test]
@@ -93,8 +92,6 @@ fn dilute_disks_and_spheres() {
     restored_run_is_identical::<glam::DVec2, ReferenceQueue>(400, 1e-3, 0.8);
     restored_run_is_identical::<glam::DVec3, BlockQueue>(400, 1e-3, 0.8);
     restored_run_is_identical::<glam::DVec3, ReferenceQueue>(400, 1e-3, 0.8);
-    restored_run_is_identical::<glam::DVec2, CalendarQueue>(400, 1e-3, 0.8);
-    restored_run_is_identical::<glam::DVec3, CalendarQueue>(400, 1e-3, 0.8);
 }
 
 fn saved_state() -> Vec<u8> {

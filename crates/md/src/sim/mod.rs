@@ -442,9 +442,9 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                 });
             }
             self.now = t;
-            // The next event is most likely one of the top's heap children: fetch their
-            // data while this event is processed (the first touch of an event's particle
-            // is otherwise a cache miss).
+            // The next event is most likely one of the queue's runners-up (the winners of the
+            // subtrees next to the top's path): fetch their data while this event is
+            // processed (the first touch of an event's particle is otherwise a cache miss).
             for r in self.queue.runners_up() {
                 prefetch(&self.cold, r);
                 prefetch(&self.hot, r);
