@@ -15,6 +15,22 @@ fn rows(stdout: &str) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// Runs `haff bench md ARGS` in a fresh directory; it must succeed. Returns stdout and its rows.
+fn bench_ok(args: &[&str]) -> (String, Vec<Vec<String>>) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut all = vec!["bench", "md"];
+    all.extend_from_slice(args);
+    let out = haff(dir.path(), &all);
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = rows(&stdout);
+    (stdout, table)
+}
+
 #[test]
 fn unknown_suite_is_refused_with_the_allowed_names() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -46,34 +62,21 @@ fn suite_and_grid_options_do_not_mix() {
 
 #[test]
 fn events_per_collision_is_the_ratio_of_the_rates() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let out = haff(
-        dir.path(),
-        &[
-            "bench",
-            "md",
-            "--dim",
-            "2,3",
-            "--phi",
-            "0.01",
-            "--n",
-            "600",
-            "--alpha",
-            "1",
-            "--collisions-per-particle",
-            "4",
-            "--warmup",
-            "1",
-        ],
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let (stdout, table) = bench_ok(&[
+        "--dim",
+        "2,3",
+        "--phi",
+        "0.01",
+        "--n",
+        "600",
+        "--alpha",
+        "1",
+        "--collisions-per-particle",
+        "4",
+        "--warmup",
+        "1",
+    ]);
     assert!(stdout.contains("machine: "), "{stdout}");
-    let table = rows(&stdout);
     assert_eq!(table.len(), 2, "{stdout}");
     for row in table {
         let num = |k: usize| row[k].parse::<f64>().expect("number");
@@ -91,33 +94,20 @@ fn events_per_collision_is_the_ratio_of_the_rates() {
 
 #[test]
 fn dense_cases_report_their_bond_order() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let out = haff(
-        dir.path(),
-        &[
-            "bench",
-            "md",
-            "--dim",
-            "3",
-            "--phi",
-            "0.01,0.45",
-            "--n",
-            "800",
-            "--alpha",
-            "1",
-            "--collisions-per-particle",
-            "2",
-            "--warmup",
-            "2",
-        ],
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let table = rows(&stdout);
+    let (stdout, table) = bench_ok(&[
+        "--dim",
+        "3",
+        "--phi",
+        "0.01,0.45",
+        "--n",
+        "800",
+        "--alpha",
+        "1",
+        "--collisions-per-particle",
+        "2",
+        "--warmup",
+        "2",
+    ]);
     assert_eq!(table.len(), 2, "{stdout}");
     // Dilute: no order column value; dense: Q6 in [0, 1] and its S6.
     assert_eq!(table[0][14], "-", "{stdout}");
