@@ -40,7 +40,8 @@ pub struct BenchResult {
     pub cell_side: f64,
     /// Bond-orientational order of the state at the end of the timed part, if asked for
     /// ([`BenchOptions::order`]): Q6 for spheres, |psi6| for disks ([`crate::order`], bonds
-    /// within [`crate::order::default_cutoff`]).
+    /// within [`crate::order::default_cutoff`]); `None` also when that cutoff is not below
+    /// half the box side (boxes of a few sigma).
     pub order: Option<BondOrder>,
 }
 
@@ -154,11 +155,35 @@ fn run<V: Vector, Q: EventQueue>(
         invalidated_per_collision: (after.invalidated - before.invalidated) as f64
             / done.max(1) as f64,
         cell_side: sim.cell_side(),
-        order: if options.order {
-            let cutoff = default_cutoff(V::DIM, sim.number_density());
-            Some(bond_order(&sim, cutoff)?)
-        } else {
-            None
+        // The bond cutoff must be below half the box side (a unique minimum image): a box of a
+        // few sigma (`N` of a few) has no order column rather than a failed case.
+        order: match default_cutoff(V::DIM, sim.number_density()) {
+            cutoff if options.order && cutoff < 0.5 * sim.box_side() => {
+                Some(bond_order(&sim, cutoff)?)
+            }
+            _ => None,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A box too small for the bond cutoff (4 disks at phi = 0.3: side 3.24 sigma, cutoff
+    /// 2.38 sigma) still gives its rates, without the order, instead of failing the case.
+    #[test]
+    fn tiny_box_times_without_the_order() {
+        let options = BenchOptions {
+            warmup: Some(1.0),
+            order: true,
+            ..BenchOptions::default()
+        };
+        let r = run_case_with(Dim::Two, 4, 0.3, 1.0, 20, options).expect("tiny box runs");
+        assert_eq!(r.collisions, 20);
+        assert!(r.order.is_none());
+        // Large enough: the order is there.
+        let r = run_case_with(Dim::Two, 400, 0.3, 1.0, 200, options).expect("runs");
+        assert!(r.order.is_some_and(|o| (0.0..=1.0).contains(&o.value)));
+    }
 }
