@@ -750,6 +750,74 @@ mod tests {
     use glam::{DVec2, DVec3};
     use rand::SeedableRng;
 
+    /// The skip of a packed group ([`may_beat`]) never drops a pair that would have won:
+    /// whenever it says no, the branch-free contact time is not below the best so far.
+    /// Adversarial inputs: bests within a few ulps of the pair's own time and of the bound
+    /// `c / (2 |b|)`, grazing pairs (`v^2 = b^2 / r^2`, `disc = 0` up to round-off), pairs at
+    /// contact and overlapping (`c <= 0`), `b = -0.0`, NaN, `best = 0`, `+inf` and subnormal,
+    /// `|b|` over the whole range where `b^2` is a normal number.
+    #[test]
+    fn skipped_groups_hold_no_winner() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let ulps = |x: f64, k: i64| f64::from_bits((x.to_bits() as i64 + k) as u64);
+        let mut checked = 0u64;
+        let mut check = |b: f64, r2: f64, v2: f64, best: f64| {
+            let t = contact_time_from(b, r2, v2);
+            if !may_beat(b, r2, skip_bound(best)) {
+                assert!(
+                    !(t < best),
+                    "skipped a winner: b = {b:e}, r2 = {r2:e}, v2 = {v2:e}, t = {t:e}, best = {best:e}"
+                );
+            }
+            checked += 1;
+        };
+        for _ in 0..200_000 {
+            // |b| log-uniform over [1e-150, 1e150]; c from overlapping to far.
+            let b = -(10f64).powf(rng.random_range(-150.0..150.0));
+            let c = match rng.random_range(0..6u32) {
+                0 => -rng.random::<f64>() * 0.5,
+                1 => 0.0,
+                2 => f64::EPSILON * f64::from(rng.random_range(1..8u32)),
+                3 => CONTACT_SLACK * rng.random::<f64>() * 2.0,
+                _ => 10.0 * rng.random::<f64>(),
+            };
+            let r2 = SIGMA2 + c;
+            // Cauchy-Schwarz: v^2 >= b^2 / r^2 (equality: a head-on pair, disc = b^2 - ...).
+            let grazing = b * b / r2;
+            let v2 = match rng.random_range(0..3u32) {
+                0 => grazing,
+                1 => grazing * (1.0 + rng.random::<f64>()),
+                _ => grazing * (1.0 + 1e3 * rng.random::<f64>()),
+            };
+            let t = contact_time_from(b, r2, v2);
+            let bound_time = c / (2.0 * -b);
+            for base in [t, bound_time] {
+                if base.is_finite() {
+                    for k in -4..=4 {
+                        check(b, r2, v2, ulps(base, k).max(0.0));
+                    }
+                }
+            }
+            for best in [0.0, f64::INFINITY, 5e-324, f64::MIN_POSITIVE, 1.0] {
+                check(b, r2, v2, best);
+            }
+        }
+        for best in [0.0, 1.0, f64::INFINITY] {
+            for (b, r2, v2) in [
+                (-0.0, 2.0, 1.0),
+                (0.0, 2.0, 1.0),
+                (f64::NAN, 2.0, 1.0),
+                (-1.0, f64::NAN, 1.0),
+                (-1.0, 2.0, f64::NAN),
+                (-1.0, 0.5, 1.0),
+                (-1.0, SIGMA2, 1.0),
+            ] {
+                check(b, r2, v2, best);
+            }
+        }
+        assert!(checked > 2_000_000);
+    }
+
     /// The branch-free and the packed (AVX) contact times agree bit for bit (so a dense
     /// gas's results do not depend on the CPU), and with the branchy (dilute) one to
     /// round-off, including overlapping, receding, grazing and missing pairs.

@@ -175,6 +175,28 @@ pub(super) fn contact_time_from(b: f64, r2: f64, v2: f64) -> f64 {
     }
 }
 
+/// The bound of [`may_beat`] for the best time so far `best` (`>= 0` or `+inf`):
+/// `-2 best (1 + 1e-12)`.
+#[inline(always)]
+pub(super) fn skip_bound(best: f64) -> f64 {
+    -2.0 * best * (1.0 + 1e-12)
+}
+
+/// Whether a pair with `b = r.v` and `r2 = r^2` may have a contact time below `best`, given
+/// `bound = `[`skip_bound`]`(best)`: `b < 0` and `r^2 - sigma^2 <= 2 best |b| (1 + 1e-12)`.
+/// A `false` is exact: then [`contact_time_from`] is not below `best` (its denominator
+/// `sqrt(disc) - b` is at most `2 |b|`, as `fl(sqrt(fl(b^2))) = |b|`, so its time is at least
+/// `c / (2 |b|)`; the margin covers the rounding of the bound), for `|b|` in the range where
+/// `b^2` neither underflows nor overflows (`1.5e-154 < |b| < 1.3e154`). Outside it the bound
+/// can fail (a subnormal `b^2` has a large relative rounding error), but no engine pair gets there: engine
+/// speeds are of order 1 (rescaled to `T = 1` whenever `T` fell by `rescale_below >= 1e-12`),
+/// and a partner a few sigma away with `|b| < 1.5e-154` would meet after `c / (2 |b|) ~ 1e138`
+/// time units or more.
+#[inline(always)]
+pub(super) fn may_beat(b: f64, r2: f64, bound: f64) -> bool {
+    (b < 0.0) & (r2 - SIGMA2 <= bound * b)
+}
+
 impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
     /// Earliest collision of `i` (at `ri`, velocity `vi`, at the current clock) with
     /// the particles of the stencil's cells: `(dt, partner, partner counter)`.
@@ -386,10 +408,10 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         // best so far skips the square roots and divisions (Smallenburg's EDMD, EPJ E 45, 22
         // (2022), discards pairs the same way). The margin `1 + 1e-12` covers the rounding of
         // both sides, so a skipped pair could not have won: the same result bit for bit.
-        let bound = -2.0 * best.0 * (1.0 + 1e-12);
+        let bound = skip_bound(best.0);
         let mut may_win = false;
         for l in 0..LANES {
-            may_win |= (b[l] < 0.0) & (r2[l] - SIGMA2 <= bound * b[l]);
+            may_win |= may_beat(b[l], r2[l], bound);
         }
         if !may_win {
             return;
