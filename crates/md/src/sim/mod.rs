@@ -750,6 +750,101 @@ mod tests {
     use glam::{DVec2, DVec3};
     use rand::SeedableRng;
 
+    /// The branch-free crossing time of `predict_crossing` equals, bit for bit and with the
+    /// same axis and direction, the branchy form it replaced (kept here as the reference),
+    /// for positions on, inside and a hair outside the cell walls (the last cell's upper wall
+    /// is `L`), velocity components `+-0.0`, subnormal, ordinary and huge, and ties of two axes.
+    #[test]
+    fn branch_free_crossing_matches_the_branchy_form() {
+        fn reference<V: Vector, Q: EventQueue>(sim: &Simulation<V, Q>, i: u32) -> (f64, u8, i8) {
+            let h = sim.hot[i as usize];
+            let cs = sim.geometry.cell_side;
+            let (mut best, mut axis, mut dir) = (f64::INFINITY, 0u8, 1i8);
+            for (k, &ck) in sim.cold[i as usize].coords.as_ref().iter().enumerate() {
+                let v = h.vel.get(k);
+                let x = h.pos.get(k);
+                let dt = if v > 0.0 {
+                    let wall = if ck + 1 == sim.m {
+                        sim.geometry.side
+                    } else {
+                        f64::from(ck + 1) * cs
+                    };
+                    (wall - x) / v
+                } else if v < 0.0 {
+                    (f64::from(ck) * cs - x) / v
+                } else {
+                    continue;
+                };
+                if dt < best {
+                    best = dt;
+                    axis = k as u8;
+                    dir = if v > 0.0 { 1 } else { -1 };
+                }
+            }
+            ((h.time + best.max(0.0)).max(sim.now), axis, dir)
+        }
+        let p = MdParams {
+            n_particles: 300,
+            packing_fraction: 0.05,
+            ..MdParams::default()
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(21);
+        let mut sim: Simulation<DVec3> = Simulation::new(&p, &mut rng).expect("start");
+        let (cs, side, m) = (sim.geometry.cell_side, sim.geometry.side, sim.m);
+        for trial in 0..200_000u32 {
+            let mut coords = sim.cold[0].coords;
+            let mut pos = DVec3::ZERO;
+            let mut vel = DVec3::ZERO;
+            for k in 0..3 {
+                let ck = rng.random_range(0..m);
+                coords.as_mut()[k] = ck;
+                let lower = f64::from(ck) * cs;
+                let upper = if ck + 1 == m {
+                    side
+                } else {
+                    f64::from(ck + 1) * cs
+                };
+                let x = match rng.random_range(0..6u32) {
+                    0 => lower,
+                    1 => upper,
+                    2 => f64::from_bits(lower.to_bits().saturating_sub(1)),
+                    3 => f64::from_bits(upper.to_bits() + 1),
+                    // Ties: the same offset from the wall on every axis.
+                    4 => lower + 0.25 * cs,
+                    _ => lower + rng.random::<f64>() * (upper - lower),
+                };
+                let v = match rng.random_range(0..8u32) {
+                    0 => 0.0,
+                    1 => -0.0,
+                    2 => 5e-324,
+                    3 => -5e-324,
+                    4 => 1e300,
+                    5 => {
+                        if trial % 2 == 0 {
+                            1.0
+                        } else {
+                            -1.0
+                        }
+                    }
+                    _ => rng.random::<f64>() * 4.0 - 2.0,
+                };
+                pos.set(k, x);
+                vel.set(k, v);
+            }
+            sim.cold[0].coords = coords;
+            sim.hot[0].pos = pos;
+            sim.hot[0].vel = vel;
+            let expected = reference(&sim, 0);
+            sim.predict_crossing(0);
+            let c = &sim.cold[0];
+            assert_eq!(
+                (c.t_cross.to_bits(), c.cross_axis, c.cross_dir),
+                (expected.0.to_bits(), expected.1, expected.2),
+                "x = {pos:?}, v = {vel:?}, cell {coords:?}"
+            );
+        }
+    }
+
     /// The skip of a packed group ([`may_beat`]) never drops a pair that would have won:
     /// whenever it says no, the branch-free contact time is not below the best so far.
     /// Adversarial inputs: bests within a few ulps of the pair's own time and of the bound
