@@ -34,12 +34,14 @@ cases=(
     "3 0.1 1000000 0.4 0.4"
 )
 
-# Collisions per second of one run: the column headed coll/s of the data row.
+# Collisions per second of one run: the column headed coll/s of the data row. awk reads to
+# the end (no `exit`): a reader that quits early would make haff's later lines fail with a
+# broken pipe, and with `pipefail` abort the script.
 rate() {
     "$1" bench md --dim "$2" --phi "$3" --n "$4" --alpha 1 \
         --collisions-per-particle "$5" --warmup "$6" |
         awk '/coll\/s/ { for (k = 1; k <= NF; k++) if ($k == "coll/s") c = k; next }
-             c && $1 ~ /^[23]$/ { print $c; exit }'
+             c && !done && $1 ~ /^[23]$/ { print $c; done = 1 }'
 }
 
 median() { sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
