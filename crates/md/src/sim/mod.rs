@@ -852,6 +852,8 @@ mod tests {
     /// contact and overlapping (`c <= 0`), `b = -0.0`, NaN, `best = 0`, `+inf` and subnormal,
     /// `|b|` over the whole range where `b^2` is a normal number.
     #[test]
+    // `!(t < best)`: "not a winner", NaN included.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     fn skipped_groups_hold_no_winner() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
         let ulps = |x: f64, k: i64| f64::from_bits((x.to_bits() as i64 + k) as u64);
