@@ -23,8 +23,9 @@
 //! a multiple `k sqrt(S_max)` of the random level `1/sqrt(N_b)`. With `XI_MAX = sigma`
 //! (correlations gone beyond the first neighbour shell) this is `value <= 0.15` (spheres,
 //! `S_max = 120`) and `0.14` (disks, `S_max = 17`) at `N = 4000`, where a crystal has
-//! `0.55` (fcc) and `~1` (triangular). The dense starts measure `S6 = 2-3` (spheres) and
-//! `0.4-10` (disks), i.e. `value = 1-2` times the random level.
+//! `0.55` (fcc) and `~1` (triangular). The dense starts measure `S6 = 1.9-3.4` (spheres) and
+//! `0.04-6` (disks, after the start and after the equilibration), i.e. `value = 0.2-2.4` times
+//! the random level.
 
 use haff_md::order::{
     bond_order, bond_order_of_positions, default_cutoff, hexatic_psi6, steinhardt_q6, BondOrder,
