@@ -86,9 +86,11 @@ fn key_from_bits(bits: u64) -> f64 {
     })
 }
 
+/// `-0.0` and `0.0` get the same bits (`+ 0.0`), as in the [`ReferenceQueue`] (equal keys,
+/// ordered by index).
 #[inline(always)]
 fn entry(key: f64, id: u32) -> Entry {
-    (u128::from(key_bits(key)) << 32) | u128::from(id)
+    (u128::from(key_bits(key + 0.0)) << 32) | u128::from(id)
 }
 
 #[inline(always)]
@@ -775,6 +777,11 @@ mod tests {
                 event_run::<BlockQueue>(n, 100 + s as u64, true),
                 with_zeros,
                 "n = {n} with -0.0"
+            );
+            assert_eq!(
+                event_run::<HeapQueue>(n, 100 + s as u64, true),
+                with_zeros,
+                "n = {n} with -0.0 (heap)"
             );
         }
     }
