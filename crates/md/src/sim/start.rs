@@ -98,8 +98,9 @@ pub(super) const INSERTION_CELLS_PER_PARTICLE: f64 = 2.0;
 ///   `n rho V_d(r_list)` pairs (twice the ideal-gas count), at the largest allowed
 ///   packing fraction.
 ///
-/// For `N = 1e6` this is 258 bytes per particle for spheres and 234 for disks (the engine
-/// phase; the overlap removal needs 184 / 113); the measured peak resident memory of a dense
+/// For `N = 1e6` this is 260 bytes per particle for spheres and 236 for disks, plus 4 per grid
+/// cell (264 / 240 at `phi = 0.49` / `0.70` with the default cell side; the engine phase; the
+/// overlap removal needs 184 / 113); the measured peak resident memory of a dense
 /// start (`phi = 0.49` / `0.70`) is 229 / 214. For resource checks before a run; the bench
 /// (`haff bench md`) measures the real peak.
 pub fn estimated_peak_bytes(dim: Dim, n: usize, cells: usize) -> u64 {
