@@ -2,6 +2,7 @@
 
 mod bench_cmd;
 mod bench_dsmc;
+mod export;
 mod plan;
 mod stress;
 mod theory_cmd;
@@ -143,6 +144,21 @@ enum Command {
         #[command(subcommand)]
         engine: BenchEngine,
     },
+    /// Write the frames of an MD trajectory file as extended XYZ or a LAMMPS text dump (for
+    /// OVITO, VMD and other viewers; reduced units, every number exact).
+    Export {
+        /// The H5MD file of an MD trajectory (written with a [trajectory] table).
+        file: PathBuf,
+        /// `xyz` (extended XYZ) or `lammps-dump`.
+        #[arg(long)]
+        format: String,
+        /// Output file (default: standard output); an existing file is not replaced.
+        #[arg(short, long, value_name = "FILE")]
+        output: Option<PathBuf>,
+        /// Replace an existing output file.
+        #[arg(long)]
+        force: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -251,6 +267,17 @@ fn dispatch(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Check { configs } => check(&configs),
+        Command::Export {
+            file,
+            format,
+            output,
+            force,
+        } => export::run(&export::ExportArgs {
+            file,
+            format: export::ExportFormat::parse(&format)?,
+            output,
+            force,
+        }),
         Command::Run {
             config,
             out,

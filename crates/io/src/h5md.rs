@@ -1615,6 +1615,18 @@ impl H5mdReader {
         Ok(names)
     }
 
+    /// Names of the members of `/particles/<group>` (`box`, and the time-dependent elements
+    /// written: `position`, `image`, `velocity`), sorted.
+    pub fn particle_fields(&self, group: &str) -> Result<Vec<String>> {
+        let path = format!("/particles/{group}");
+        let g = self.group(&path)?;
+        let mut names = g
+            .member_names()
+            .map_err(self.ctx.h5(&format!("group {path}")))?;
+        names.sort();
+        Ok(names)
+    }
+
     /// `/particles/<group>/box/edges`.
     pub fn box_edges(&self, group: &str) -> Result<Vec<f64>> {
         let path = format!("/particles/{group}/box/edges");
