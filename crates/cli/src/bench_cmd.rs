@@ -284,7 +284,8 @@ pub fn bench_md(args: &MdBenchArgs) -> Result<()> {
          timed state, Q6 (spheres; fcc 0.575) or |psi6| (disks; a triangular crystal 1), bonds \
          between the first and second neighbour shells (haff_md::order), and S6 = bonds x \
          order^2, the bonds per orientationally correlated region: of order 1-10 in a fluid \
-         whatever N, growing like N in a crystal)"
+         whatever N, growing like N in a crystal; - for phi <= 0.25 and for boxes smaller than \
+         twice the bond cutoff)"
     );
     if failed > 0 {
         anyhow::bail!("{failed} benchmark case(s) could not run (see the table)");
