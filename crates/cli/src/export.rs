@@ -143,6 +143,19 @@ fn read(path: &Path) -> Result<Trajectory> {
     })
 }
 
+/// Writes particle `i`'s three components of a frame row (`d` per particle), each after a
+/// space; disks get a third component of zero.
+fn write_xyz<T: std::fmt::Display + Default + Copy>(
+    out: &mut impl Write,
+    row: &[T],
+    d: usize,
+    i: usize,
+) -> Result<()> {
+    let c = |q: usize| if q < d { row[i * d + q] } else { T::default() };
+    write!(out, " {} {} {}", c(0), c(1), c(2))?;
+    Ok(())
+}
+
 /// Writes every frame of `traj` in `format` to `out`.
 fn write_frames(traj: &Trajectory, format: ExportFormat, out: &mut impl Write) -> Result<()> {
     let d = traj.dimension;
@@ -155,7 +168,6 @@ fn write_frames(traj: &Trajectory, format: ExportFormat, out: &mut impl Write) -
         let img = traj.images.as_ref().map(|f| f.frame(k));
         let time = traj.positions.time[k];
         let step = traj.positions.step[k];
-        let component = |row: &[f64], i: usize, c: usize| if c < d { row[i * d + c] } else { 0.0 };
         match format {
             ExportFormat::Xyz => {
                 writeln!(out, "{n}")?;
@@ -166,25 +178,6 @@ fn write_frames(traj: &Trajectory, format: ExportFormat, out: &mut impl Write) -
                     if vel.is_some() { ":velo:R:3" } else { "" },
                     if d == 3 { "T" } else { "F" }
                 )?;
-                for i in 0..n {
-                    write!(
-                        out,
-                        "A {} {} {}",
-                        component(pos, i, 0),
-                        component(pos, i, 1),
-                        component(pos, i, 2)
-                    )?;
-                    if let Some(v) = vel {
-                        write!(
-                            out,
-                            " {} {} {}",
-                            component(v, i, 0),
-                            component(v, i, 1),
-                            component(v, i, 2)
-                        )?;
-                    }
-                    writeln!(out)?;
-                }
             }
             ExportFormat::LammpsDump => {
                 writeln!(out, "ITEM: TIME\n{time}")?;
@@ -195,39 +188,27 @@ fn write_frames(traj: &Trajectory, format: ExportFormat, out: &mut impl Write) -
                 } else {
                     writeln!(out, "ITEM: BOX BOUNDS pp pp ff\n0 {lx}\n0 {ly}\n-0.5 0.5")?;
                 }
-                write!(out, "ITEM: ATOMS id type x y z")?;
-                if vel.is_some() {
-                    write!(out, " vx vy vz")?;
-                }
-                if img.is_some() {
-                    write!(out, " ix iy iz")?;
-                }
-                writeln!(out)?;
-                for i in 0..n {
-                    write!(
-                        out,
-                        "{} 1 {} {} {}",
-                        i + 1,
-                        component(pos, i, 0),
-                        component(pos, i, 1),
-                        component(pos, i, 2)
-                    )?;
-                    if let Some(v) = vel {
-                        write!(
-                            out,
-                            " {} {} {}",
-                            component(v, i, 0),
-                            component(v, i, 1),
-                            component(v, i, 2)
-                        )?;
-                    }
-                    if let Some(m) = img {
-                        let c = |q: usize| if q < d { m[i * d + q] } else { 0 };
-                        write!(out, " {} {} {}", c(0), c(1), c(2))?;
-                    }
-                    writeln!(out)?;
-                }
+                writeln!(
+                    out,
+                    "ITEM: ATOMS id type x y z{}{}",
+                    if vel.is_some() { " vx vy vz" } else { "" },
+                    if img.is_some() { " ix iy iz" } else { "" }
+                )?;
             }
+        }
+        for i in 0..n {
+            match format {
+                ExportFormat::Xyz => write!(out, "A")?,
+                ExportFormat::LammpsDump => write!(out, "{} 1", i + 1)?,
+            }
+            write_xyz(out, pos, d, i)?;
+            if let Some(v) = vel {
+                write_xyz(out, v, d, i)?;
+            }
+            if let (ExportFormat::LammpsDump, Some(m)) = (format, img) {
+                write_xyz(out, m, d, i)?;
+            }
+            writeln!(out)?;
         }
     }
     Ok(())
