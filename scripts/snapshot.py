@@ -25,11 +25,14 @@ What is drawn:
 - `--colour density`: each particle coloured by the packing fraction of its cell on a coarse
   grid of G cells per axis (x, y and, for spheres, z) (`--grid`, default G = round((N/16)^(1/d)), between 2 and 64, about
   16 particles per cell), phi_cell = (particles in the cell) v_d (sigma/2)^d / (cell volume),
-  v_d = pi (d = 2), 4 pi / 3 (d = 3); the colour bar and the title state the grid.
+  v_d = pi (d = 2), 4 pi / 3 (d = 3); the colour bar states the grid. The scale runs from 0 to
+  the frame's largest value, or to `--phi-max` (fixed, so frames compare).
 - `--flow`: streamlines of the coarse-grained flow field over the disks: per cell of the same
   grid the particle count and momentum (x, y components of the drawn particles), each smoothed
   with a periodic Gaussian of one cell's standard deviation, u = momentum / count; line width
-  grows with |u|. Vortices show here, not in the speed colouring (thermal speeds dominate it).
+  and shade grow with |u|/v0, from light grey to black at |u| = 0.3 v0 (a fixed scale, so
+  frames compare; the mean velocity of a homogeneous gas's cells is thermal noise, faint
+  lines). Vortices show here, not in the speed colouring (thermal speeds dominate it).
 - Title: the frame index (of the file's frames), the time t in sigma sqrt(m/T(0)), and, when
   the file has them at the frame's step, collisions per particle (2 x binary collisions / N) and
   tau (E 36) from /observables.
@@ -51,6 +54,7 @@ import sys
 import numpy as np
 
 SPEED_MAX = 2.5  # top of the fixed colour scale of c = |v|/v0
+FLOW_FULL = 0.3  # |u|/v0 at which a streamline is drawn black and widest
 
 
 class UsageError(Exception):
@@ -73,6 +77,8 @@ def parse_args(argv):
                    help="speed (|v|/v0, needs velocities) or density (local packing fraction); default speed")
     p.add_argument("--grid", default=None,
                    help="cells per axis of the density grid (2 .. 256; default about 16 particles per cell)")
+    p.add_argument("--phi-max", default=None,
+                   help="top of the density colour scale (0 < PHI <= 1; default the frame's largest)")
     p.add_argument("--slab", default=None,
                    help="spheres only: draw the spheres with Z0 <= z < Z1, given as Z0:Z1 in sigma")
     p.add_argument("--flow", action="store_true",
@@ -223,7 +229,7 @@ def title_of(traj, k, slab, shown):
 class Figure:
     """One matplotlib figure with the box; `draw(k)` replaces the particles."""
 
-    def __init__(self, traj, colour, grid, slab, size, dpi, flow=False):
+    def __init__(self, traj, colour, grid, slab, size, dpi, flow=False, phi_max=None):
         import matplotlib
 
         matplotlib.use("Agg")
@@ -233,11 +239,15 @@ class Figure:
         self.plt = plt
         self.traj, self.colour, self.grid, self.slab = traj, colour, grid, slab
         self.flow = flow
+        self.phi_max = phi_max
+        # Streamline shades: light grey (weak flow) to black (|u| >= FLOW_FULL v0).
+        self.greys = colors.LinearSegmentedColormap.from_list("flow", ["0.75", "0.0"])
         lx, ly = traj.edges[0], traj.edges[1]
-        # Axes of the box's aspect ratio, 0.74 of the width; 0.5 in below for the labels and
-        # 0.6 in above for the two-line title (0.75 in for three lines, with --flow). Even pixel
-        # counts (H.264 needs them).
-        ax_w = 0.74 * size
+        # Axes of the box's aspect ratio: 0.7 in left of it for the y labels, the colour bar
+        # (0.15 in) 0.15 in right of it and 0.8 in for its labels; 0.5 in below for the x
+        # labels and 0.6 in above for the two-line title (0.75 in for three lines, with
+        # --flow). Even pixel counts (H.264 needs them).
+        ax_w = max(size - 1.8, 0.2)
         ax_h = ax_w * ly / lx
         width_px = 2 * max(1, round(size * dpi / 2))
         height_px = 2 * max(1, round((ax_h + 0.5 + (0.75 if flow else 0.6)) * dpi / 2))
@@ -245,14 +255,14 @@ class Figure:
         fig_w, fig_h = (width_px + 0.25) / dpi, (height_px + 0.25) / dpi
         self.fig = plt.figure(figsize=(fig_w, fig_h), dpi=dpi)
         bottom = 0.5 / fig_h
-        self.ax = self.fig.add_axes([0.1, bottom, ax_w / fig_w, ax_h / fig_h])
-        self.cax = self.fig.add_axes([0.87, bottom, 0.025, ax_h / fig_h])
+        self.ax = self.fig.add_axes([0.7 / fig_w, bottom, ax_w / fig_w, ax_h / fig_h])
+        self.cax = self.fig.add_axes([(0.85 + ax_w) / fig_w, bottom, 0.15 / fig_w, ax_h / fig_h])
         if colour == "speed":
             self.cmap = matplotlib.colormaps["viridis"]
             self.norm = colors.Normalize(0.0, SPEED_MAX)
             label = "$c = |v|/v_0$, $v_0 = \\sqrt{2T/m}$ of the frame"
         else:
-            self.cmap = matplotlib.colormaps["magma_r"]
+            self.cmap = matplotlib.colormaps["plasma"]
             self.norm = None  # set per frame in draw()
             cells = " x ".join([str(grid)] * traj.dim)
             side = " x ".join(f"{e / grid:.3g}" for e in traj.edges)
@@ -298,6 +308,8 @@ class Figure:
         pts, vals = np.concatenate(pts), np.concatenate(vals)
         if self.colour == "density":
             top = max(float(values.max()) if values.size else 0.0, 1e-12)
+            if self.phi_max is not None:
+                top = self.phi_max
             self.norm = colors.Normalize(0.0, top)
         ones = np.ones(len(pts))
         disks = EllipseCollection(ones, ones, np.zeros(len(pts)), units="xy", offsets=pts,
@@ -314,8 +326,8 @@ class Figure:
         title = title_of(traj, k, self.slab, len(idx))
         if self.flow:
             self.artists.extend(self.streamlines(k, x, idx))
-            title += (f"\nlines: flow field on the {self.grid} x {self.grid} grid, "
-                      "Gaussian-smoothed over one cell")
+            title += (f"\nlines: flow on the {self.grid} x {self.grid} grid, black at "
+                      f"|u| = {FLOW_FULL:g} $v_0$")
         ax.set_xlim(0, lx)
         ax.set_ylim(0, ly)
         ax.set_aspect("equal")
@@ -335,8 +347,9 @@ class Figure:
     def streamlines(self, k, x, idx):
         """Streamlines of the coarse-grained flow of the drawn particles (x, y components):
         per cell of the G x G grid the particle count n and momentum p, both smoothed with a
-        periodic Gaussian of one cell's standard deviation (by FFT), u = p / n; line width
-        grows with |u| / v0. Returns the artists added."""
+        periodic Gaussian of one cell's standard deviation (by FFT), u = p / n; shade and width
+        grow with |u| / v0 up to FLOW_FULL (fixed, so frames compare: in a homogeneous gas the
+        lines are faint, the thermal noise of the cell means). Returns the artists added."""
         traj, g = self.traj, self.grid
         v = traj.velocities(k)
         v0 = math.sqrt(2.0 * float(np.sum(v * v)) / (traj.dim * traj.n))
@@ -356,13 +369,14 @@ class Figure:
         ux = smooth(v[idx, 0]) / np.maximum(n, n_floor) / v0
         uy = smooth(v[idx, 1]) / np.maximum(n, n_floor) / v0
         speed = np.hypot(ux, uy)
-        top = max(float(np.percentile(speed, 95)), 1e-12)
-        widths = 0.3 + 1.2 * np.minimum(speed / top, 1.0)
+        strength = np.minimum(speed / FLOW_FULL, 1.0)
+        widths = 0.3 + 1.2 * strength
         centres_x = (np.arange(g) + 0.5) / g * lx
         centres_y = (np.arange(g) + 0.5) / g * ly
         before_c, before_p = list(self.ax.collections), list(self.ax.patches)
-        self.ax.streamplot(centres_x, centres_y, ux, uy, density=1.6, color="black",
-                           linewidth=widths, arrowsize=0.7, zorder=6)
+        self.ax.streamplot(centres_x, centres_y, ux, uy, density=1.2, color=strength,
+                           cmap=self.greys, norm=self.plt.Normalize(0.0, 1.0), linewidth=widths,
+                           arrowsize=0.7, zorder=6)
         return ([c for c in self.ax.collections if c not in before_c]
                 + [p for p in self.ax.patches if p not in before_p])
 
@@ -393,6 +407,11 @@ def main(argv):
         fail(f"FILE {args.file!r}: the trajectory has no frames")
     grid = (parse_int("--grid", args.grid, 2, 256) if args.grid is not None
             else default_grid(traj.n, traj.dim))
+    phi_max = None
+    if args.phi_max is not None:
+        if colour != "density":
+            fail(f"--phi-max {args.phi_max}: only with --colour density")
+        phi_max = parse_float("--phi-max", args.phi_max, 1e-9, 1.0)
     slab = None
     if args.slab is not None:
         if traj.dim != 3:
@@ -432,7 +451,7 @@ def main(argv):
     if args.movie and shutil.which("ffmpeg") is None:
         fail("--movie: ffmpeg not found on PATH (run ./scripts/setup)")
 
-    fig = Figure(traj, colour, grid, slab, size, dpi, args.flow)
+    fig = Figure(traj, colour, grid, slab, size, dpi, args.flow, phi_max)
     tmp = out + ".partial" + want
     if args.movie:
         from matplotlib.animation import FFMpegWriter

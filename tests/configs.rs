@@ -109,7 +109,13 @@ fn version_1_configs_are_read_with_notes() {
 fn good_configs_validate() {
     let mut files = toml_files("tests/configs/good");
     // The shipped scenes must validate too (configs/ and its folders of scenes).
-    for dir in ["configs", "configs/paper", "configs/studies", "configs/hcs", "configs/showcase"] {
+    for dir in [
+        "configs",
+        "configs/paper",
+        "configs/studies",
+        "configs/hcs",
+        "configs/showcase",
+    ] {
         if let Ok(entries) = std::fs::read_dir(repo_root().join(dir)) {
             files.extend(
                 entries
