@@ -37,6 +37,10 @@ What is drawn:
   the file has them at the frame's step, collisions per particle (2 x binary collisions / N) and
   tau (E 36) from /observables.
 
+A picture also prints one line with the frame's time, collisions per particle, tau and the
+homogeneity observables at its step (/observables/homogeneity/{density_rms,flow_energy_ratio}
+and their ideal-gas values, when the file has them).
+
 `--movie` writes every frame, in order, to an MP4 (matplotlib's FFMpegWriter, H.264, the ffmpeg
 of Debian installed by ./scripts/setup), one video frame per file frame.
 
@@ -54,6 +58,8 @@ import sys
 import numpy as np
 
 SPEED_MAX = 2.5  # top of the fixed colour scale of c = |v|/v0
+HOMOGENEITY = tuple(f"homogeneity/{name}" for name in (
+    "density_rms", "density_rms_ideal", "flow_energy_ratio", "flow_energy_ratio_ideal"))
 FLOW_FULL = 0.3  # |u|/v0 at which a streamline is drawn black and widest
 
 
@@ -145,7 +151,7 @@ class Trajectory:
                  f"{self.time.size} entries for {self.frames} frames")
         self.velocity = group.get("velocity/value")
         self.observables = {}
-        for name in ("collisions_per_particle", "tau"):
+        for name in ("collisions_per_particle", "tau", *HOMOGENEITY):
             obs = self.h5.get(f"observables/{name}")
             if obs is not None and "step" in obs and "value" in obs:
                 self.observables[name] = (np.asarray(obs["step"][()]).reshape(-1),
@@ -389,6 +395,21 @@ class Figure:
         return x0, h - y0, x1, h - y1
 
 
+def indicators(traj, k):
+    """One line: the frame's time, collisions per particle, tau and, if the file has them at
+    the frame's step, the homogeneity observables with their ratios to the ideal-gas values."""
+    line = f"frame {k}: t = {traj.time[k]:.6g}"
+    for name, label in (("collisions_per_particle", "collisions per particle"), ("tau", "tau")):
+        value = traj.observable_at(name, k)
+        if value is not None:
+            line += f", {label} = {value:.6g}"
+    h = [traj.observable_at(name, k) for name in HOMOGENEITY]
+    if all(value is not None for value in h):
+        line += (f", density_rms = {h[0]:.4g} ({h[0] / h[1]:.3g} x ideal {h[1]:.4g}), "
+                 f"flow_energy_ratio = {h[2]:.4g} ({h[2] / h[3]:.3g} x ideal {h[3]:.4g})")
+    return line
+
+
 def default_output(path, k, colour, movie):
     stem = os.path.splitext(path)[0]
     return f"{stem}_{colour}.mp4" if movie else f"{stem}_frame{k}_{colour}.png"
@@ -479,6 +500,7 @@ def main(argv):
             if os.path.exists(tmp):
                 os.remove(tmp)
         print(f"snapshot.py: wrote {out}: frame {k} of {traj.frames}, {drawn} circles")
+        print(indicators(traj, k))
     return 0
 
 
