@@ -231,13 +231,13 @@ fn points(list: &[(f64, f64)]) -> Vec<String> {
 }
 
 /// Three disks in a 10 x 10 box: A inside, B across the left edge (x = 0.3, its copy at 10.3
-/// is drawn at the right edge), C given outside the box (13, 2): drawn wrapped at (3, 2).
+/// is drawn at the right edge), C given outside the box (-17, 22): drawn wrapped at (3, 2).
 #[test]
 fn disks_are_drawn_to_scale_where_and_in_the_colour_the_data_say() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
     let (l, sigma) = (10.0, 1.0);
-    let pos = [2.5, 7.5, 0.3, 5.0, 13.0, 2.0];
+    let pos = [2.5, 7.5, 0.3, 5.0, -17.0, 22.0];
     let vel = [1.0, 0.0, -1.0, 0.0, 0.0, 0.0];
     known_file(&d.join("disks.h5"), &[l, l], &pos, Some(&vel));
     // T = m sum |v|^2 / (d N) = 2 / 6; v0 = sqrt(2 T / m); c = |v| / v0.
