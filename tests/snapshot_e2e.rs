@@ -440,122 +440,129 @@ fn mp4_frames(path: &Path) -> usize {
 }
 
 #[test]
-fn runs_give_pictures_and_movies_and_bad_arguments_are_refused() {
-    require_ffmpeg();
-    for dim in [2u32, 3] {
-        let dir = tempfile::tempdir().expect("tempdir");
-        let d = dir.path();
-        let file = run_scene(d, dim);
-        let frames = H5mdReader::open(&file)
-            .expect("open")
-            .particle_frames("all", "position")
-            .expect("positions")
-            .len();
-        assert!(frames >= 4, "{frames} frames");
-        let f = file.to_str().expect("utf-8 path");
-        let colour = if dim == 2 { "speed" } else { "density" };
-        let other = "density";
-        // Both colourings, 400 x even pixels at --size 4 --dpi 100.
-        // Spheres: density here, speed in the projection test above.
-        let mut pictures = vec![(colour, "a.png", false)];
-        if dim == 2 {
-            pictures.push((other, "b.png", false));
-            pictures.push(("speed", "f.png", true));
-        }
-        let mut dark_a = usize::MAX;
-        for (c, name, flow) in pictures {
-            let mut args = vec![f, "--frame", "1", "--colour", c, "--size", "4", "-o", name];
-            if flow {
-                args.push("--flow");
-            }
-            snapshot_ok(d, &args);
-            let p = probe(&d.join(name), (1.0, 1.0), &[]);
-            assert_eq!(p.size.0, 400, "{name}: width");
-            assert!(p.size.1 > 300 && p.size.1 % 2 == 0, "{name}: {:?}", p.size);
-            if flow {
-                // The streamlines add black pixels, which a disk in viridis never has (its darkest
-                // colour has a channel at 0.33): more than the same picture without them.
-                assert!(
-                    p.dark > dark_a,
-                    "{name}: {} dark pixels vs {dark_a}",
-                    p.dark
-                );
-            } else if name == "a.png" {
-                dark_a = p.dark;
-            }
-            assert!(
-                p.colours > 50,
-                "{name}: {} colours: not a picture",
-                p.colours
-            );
-            let drawn: usize = p.meta("haff:drawn_circles").parse().expect("count");
-            assert!(drawn >= 120, "{name}: {drawn} circles for 120 particles");
-            assert_eq!(p.meta("haff:frame"), "1");
-        }
-        // The movie: one video frame per file frame.
-        let said = snapshot_ok(d, &[f, "--movie", "--size", "3", "-o", "m.mp4"]);
-        assert!(said.contains(&format!("{frames} frames")), "{said}");
-        assert_eq!(mp4_frames(&d.join("m.mp4")), frames);
+fn disk_runs_give_pictures_and_movies_and_bad_arguments_are_refused() {
+    runs_give_pictures_and_movies_and_bad_arguments_are_refused(2);
+}
 
-        // Refusals: by name, exit status 2, nothing written or replaced.
-        let before = std::fs::read(d.join("a.png")).expect("png");
-        let mtime = std::fs::metadata(d.join("a.png"))
-            .and_then(|m| m.modified())
-            .expect("mtime");
-        let mut refusals = vec![
-            (
-                vec![f, "--frame", "99", "-o", "c.png"],
-                vec![
-                    "--frame 99".to_string(),
-                    format!("0 .. {}", frames - 1),
-                    format!("{frames} frames"),
-                ],
-            ),
-            (
-                vec![f, "--frame", "x", "-o", "c.png"],
-                vec!["--frame 'x'".to_string()],
-            ),
-            (
-                vec![f, "--colour", "temperature", "-o", "c.png"],
-                vec!["--colour 'temperature'".into(), "speed, density".into()],
-            ),
-            (
-                vec![
-                    f, "--frame", "1", "--colour", colour, "--size", "4", "-o", "a.png",
-                ],
-                vec!["'a.png'".into(), "--force".into()],
-            ),
-            (
-                vec![f, "--movie", "-o", "m.mp4"],
-                vec!["'m.mp4'".into(), "--force".into()],
-            ),
-        ];
-        if dim == 3 {
-            refusals.truncate(1);
+#[test]
+fn sphere_runs_give_pictures_and_movies_and_bad_arguments_are_refused() {
+    runs_give_pictures_and_movies_and_bad_arguments_are_refused(3);
+}
+
+fn runs_give_pictures_and_movies_and_bad_arguments_are_refused(dim: u32) {
+    require_ffmpeg();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let file = run_scene(d, dim);
+    let frames = H5mdReader::open(&file)
+        .expect("open")
+        .particle_frames("all", "position")
+        .expect("positions")
+        .len();
+    assert!(frames >= 4, "{frames} frames");
+    let f = file.to_str().expect("utf-8 path");
+    let colour = if dim == 2 { "speed" } else { "density" };
+    let other = "density";
+    // Both colourings, 400 x even pixels at --size 4 --dpi 100.
+    // Spheres: density here, speed in the projection test above.
+    let mut pictures = vec![(colour, "a.png", false)];
+    if dim == 2 {
+        pictures.push((other, "b.png", false));
+        pictures.push(("speed", "f.png", true));
+    }
+    let mut dark_a = usize::MAX;
+    for (c, name, flow) in pictures {
+        let mut args = vec![f, "--frame", "1", "--colour", c, "--size", "4", "-o", name];
+        if flow {
+            args.push("--flow");
         }
-        for (args, needles) in refusals {
-            let out = snapshot(d, &args);
-            let err = String::from_utf8_lossy(&out.stderr);
-            assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-            for n in needles {
-                assert!(err.contains(&n), "{args:?}: {n:?} not in {err}");
-            }
-            assert!(!d.join("c.png").exists());
-        }
-        assert_eq!(std::fs::read(d.join("a.png")).expect("png"), before);
-        assert_eq!(
-            std::fs::metadata(d.join("a.png"))
-                .and_then(|m| m.modified())
-                .expect("mtime"),
-            mtime
-        );
-        if dim == 2 {
-            // --force replaces it.
-            snapshot_ok(
-                d,
-                &[f, "--frame", "2", "--size", "4", "-o", "a.png", "--force"],
+        snapshot_ok(d, &args);
+        let p = probe(&d.join(name), (1.0, 1.0), &[]);
+        assert_eq!(p.size.0, 400, "{name}: width");
+        assert!(p.size.1 > 300 && p.size.1 % 2 == 0, "{name}: {:?}", p.size);
+        if flow {
+            // The streamlines add black pixels, which a disk in viridis never has (its darkest
+            // colour has a channel at 0.33): more than the same picture without them.
+            assert!(
+                p.dark > dark_a,
+                "{name}: {} dark pixels vs {dark_a}",
+                p.dark
             );
-            assert_ne!(std::fs::read(d.join("a.png")).expect("png"), before);
+        } else if name == "a.png" {
+            dark_a = p.dark;
         }
+        assert!(
+            p.colours > 50,
+            "{name}: {} colours: not a picture",
+            p.colours
+        );
+        let drawn: usize = p.meta("haff:drawn_circles").parse().expect("count");
+        assert!(drawn >= 120, "{name}: {drawn} circles for 120 particles");
+        assert_eq!(p.meta("haff:frame"), "1");
+    }
+    // The movie: one video frame per file frame.
+    let said = snapshot_ok(d, &[f, "--movie", "--size", "3", "-o", "m.mp4"]);
+    assert!(said.contains(&format!("{frames} frames")), "{said}");
+    assert_eq!(mp4_frames(&d.join("m.mp4")), frames);
+
+    // Refusals: by name, exit status 2, nothing written or replaced.
+    let before = std::fs::read(d.join("a.png")).expect("png");
+    let mtime = std::fs::metadata(d.join("a.png"))
+        .and_then(|m| m.modified())
+        .expect("mtime");
+    let mut refusals = vec![
+        (
+            vec![f, "--frame", "99", "-o", "c.png"],
+            vec![
+                "--frame 99".to_string(),
+                format!("0 .. {}", frames - 1),
+                format!("{frames} frames"),
+            ],
+        ),
+        (
+            vec![f, "--frame", "x", "-o", "c.png"],
+            vec!["--frame 'x'".to_string()],
+        ),
+        (
+            vec![f, "--colour", "temperature", "-o", "c.png"],
+            vec!["--colour 'temperature'".into(), "speed, density".into()],
+        ),
+        (
+            vec![
+                f, "--frame", "1", "--colour", colour, "--size", "4", "-o", "a.png",
+            ],
+            vec!["'a.png'".into(), "--force".into()],
+        ),
+        (
+            vec![f, "--movie", "-o", "m.mp4"],
+            vec!["'m.mp4'".into(), "--force".into()],
+        ),
+    ];
+    if dim == 3 {
+        refusals.truncate(1);
+    }
+    for (args, needles) in refusals {
+        let out = snapshot(d, &args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(&n), "{args:?}: {n:?} not in {err}");
+        }
+        assert!(!d.join("c.png").exists());
+    }
+    assert_eq!(std::fs::read(d.join("a.png")).expect("png"), before);
+    assert_eq!(
+        std::fs::metadata(d.join("a.png"))
+            .and_then(|m| m.modified())
+            .expect("mtime"),
+        mtime
+    );
+    if dim == 2 {
+        // --force replaces it.
+        snapshot_ok(
+            d,
+            &[f, "--frame", "2", "--size", "4", "-o", "a.png", "--force"],
+        );
+        assert_ne!(std::fs::read(d.join("a.png")).expect("png"), before);
     }
 }
