@@ -77,7 +77,7 @@ def parse_args(argv):
         description="Draw a frame of an MD trajectory (H5MD) to PNG, or all frames to MP4.",
     )
     p.add_argument("file", metavar="FILE", help="H5MD trajectory file of `haff run`")
-    p.add_argument("--frame", default="-1",
+    p.add_argument("--frame", default=None,
                    help="frame index (0 .. frames-1; negative counts from the end; default -1, the last)")
     p.add_argument("--colour", "--color", dest="colour", default="speed",
                    help="speed (|v|/v0, needs velocities) or density (local packing fraction); default speed")
@@ -452,10 +452,12 @@ def main(argv):
         fail(f"--flow: FILE {args.file!r} has no /particles/all/velocity/value "
              "(run with [output.trajectory] velocity = true)")
     if args.movie:
+        if args.frame is not None:
+            fail(f"--frame {args.frame}: not with --movie (the movie has every frame)")
         k = None
     else:
         try:
-            k = int(args.frame)
+            k = int(args.frame if args.frame is not None else -1)
         except ValueError:
             fail(f"--frame {args.frame!r}: not an integer; allowed: 0 .. {traj.frames - 1} "
                  f"(or -{traj.frames} .. -1 from the end; the file has {traj.frames} frames)")
