@@ -11,10 +11,16 @@ For each file it checks:
   - every time-dependent element (a group with a `value` dataset) under /particles and
     /observables: step, time and value exist, step and time are 1-D, len(step) == len(time) ==
     value.shape[0], step is an integer and non-decreasing, time is finite and non-decreasing,
-    value is numeric;
+    value is numeric; the attributes unit and reduced_unit, where present, are strings;
   - every group under /particles: box with integer attribute dimension in {2, 3}, boundary of
-    that length ("periodic" or "none"), dataset edges of that length, finite and positive;
-    position/velocity values are float (n, N, dimension), image values integer (n, N, dimension);
+    that length ("periodic" or "none"), edges of that length, finite and positive: either a
+    fixed dataset (d,) or a time-dependent element with value (n, d) whose rows are all equal
+    (haff's box is fixed; it writes one row per frame because MDAnalysis reads the box only
+    from box/edges/value); position/velocity values are float (n, N, dimension), image values
+    integer (n, N, dimension), all with the same number of frames;
+  - H5MD 1.1's hard links: the step and time of image and of a time-dependent box/edges are
+    the same datasets as those of position; velocity's are equal to them (haff links them
+    too: one clock per particles group);
   - no object carries creation/modification times (haff turns time tracking off so that files
     are byte reproducible).
 
@@ -186,8 +192,10 @@ def check_element(problems, g):
             problems.add(time.name, "time decreases")
     if not (is_int(value.dtype) or is_float(value.dtype)):
         problems.add(value.name, f"dtype {value.dtype} is not numeric")
-    if "unit" in value.attrs and as_str(value.attrs["unit"]) is None:
-        problems.add(value.name, "attribute unit is not a string")
+    for ds in (time, value):
+        for name in ("unit", "reduced_unit"):
+            if name in ds.attrs and as_str(ds.attrs[name]) is None:
+                problems.add(ds.name, f"attribute {name} is not a string")
     return value.shape
 
 
@@ -204,16 +212,17 @@ def find_elements(g):
 
 
 def check_box(problems, g):
+    """Checks g/box; returns (dimension or None, the time-dependent edges element or None)."""
     bx = group(problems, g, "box")
     if bx is None:
-        return None
+        return None, None
     dim = attr(problems, bx, "dimension")
     if dim is None:
-        return None
+        return None, None
     d = np.asarray(dim)
     if d.shape != () or not is_int(d.dtype) or int(d) not in (2, 3):
         problems.add(bx.name, f"attribute dimension is {dim!r}, expected 2 or 3")
-        return None
+        return None, None
     d = int(d)
     boundary = attr(problems, bx, "boundary")
     if boundary is not None:
@@ -222,15 +231,31 @@ def check_box(problems, g):
         if b.shape != (d,) or any(n not in ("periodic", "none") for n in names):
             problems.add(bx.name, f"attribute boundary is {boundary!r}, expected {d} of 'periodic'/'none'")
     edges = bx.get("edges")
+    if isinstance(edges, h5py.Group):
+        # Time-dependent: one row per frame, all equal (a fixed box).
+        shape = check_element(problems, edges)
+        if shape is None:
+            return d, None
+        value = edges["value"]
+        e = value[()]
+        if shape[1:] != (d,) or not is_float(value.dtype):
+            problems.add(value.name, f"expected (n, {d}) floats, found shape {shape} dtype {value.dtype}")
+        elif shape[0] == 0:
+            problems.add(value.name, "no rows: the box is not known")
+        elif not (np.all(np.isfinite(e)) and np.all(e > 0)):
+            problems.add(value.name, f"edges must be finite and positive: {e}")
+        elif not np.all(e == e[0]):
+            problems.add(value.name, "the box changes between frames (haff writes a fixed box)")
+        return d, edges
     if not isinstance(edges, h5py.Dataset):
-        problems.add(f"{bx.name}/edges", "dataset is missing (haff writes a fixed box)")
+        problems.add(f"{bx.name}/edges", "is missing")
     else:
         e = edges[()]
         if edges.shape != (d,) or not is_float(edges.dtype):
             problems.add(edges.name, f"expected {d} floats, found shape {edges.shape} dtype {edges.dtype}")
         elif not (np.all(np.isfinite(e)) and np.all(e > 0)):
             problems.add(edges.name, f"edges must be finite and positive: {e}")
-    return d
+    return d, None
 
 
 def check_particles(problems, f, summary):
@@ -244,14 +269,40 @@ def check_particles(problems, f, summary):
         if not isinstance(g, h5py.Group):
             problems.add(f"/particles/{name}", "is not a group")
             continue
-        d = check_box(problems, g)
+        d, box_edges = check_box(problems, g)
         parts = []
         n_particles = set()
-        for el in find_elements(g):
-            shape = check_element(problems, el)
-            if shape is None:
+        fields = {}
+        for member, obj in g.items():
+            if member == "box" or not isinstance(obj, h5py.Group):
                 continue
-            field = el.name.rsplit("/", 1)[-1]
+            for el in [obj] if isinstance(obj.get("value"), h5py.Dataset) else find_elements(obj):
+                shape = check_element(problems, el)
+                if shape is not None:
+                    fields[el.name.rsplit("/", 1)[-1]] = (el, shape)
+        # One clock: position's step/time (else the first field's) shared by hard links.
+        clock_name = next((n for n in ("position", "image", "velocity") if n in fields), None)
+        if clock_name is not None:
+            clock = fields[clock_name][0]
+            linked = [(n, el) for n, (el, _) in fields.items() if n != clock_name]
+            if box_edges is not None:
+                linked.append(("box/edges", box_edges))
+            for n, el in linked:
+                for ds in ("step", "time"):
+                    if el.get(ds) is None or el[ds] == clock[ds]:
+                        continue
+                    if n in ("image", "box/edges"):
+                        problems.add(f"{el.name}/{ds}", f"is not a hard link to {clock.name}/{ds} "
+                                     "(H5MD 1.1 requires one for image and a time-dependent box)")
+                    elif not np.array_equal(el[ds][()], clock[ds][()]):
+                        problems.add(f"{el.name}/{ds}", f"differs from {clock.name}/{ds} "
+                                     "(haff samples all fields at the same frames)")
+            frames = {n: shape[0] for n, (_, shape) in fields.items()}
+            if box_edges is not None:
+                frames["box/edges"] = box_edges["value"].shape[0]
+            if len(set(frames.values())) > 1:
+                problems.add(g.name, f"fields disagree on the number of frames: {frames}")
+        for field, (el, shape) in fields.items():
             value = el["value"]
             if field in ("position", "velocity", "image"):
                 if len(shape) != 3 or (d is not None and shape[2] != d):
@@ -267,7 +318,8 @@ def check_particles(problems, f, summary):
         if len(n_particles) > 1:
             problems.add(g.name, f"fields disagree on the number of particles: {sorted(n_particles)}")
         n = next(iter(n_particles)) if n_particles else "?"
-        summary.append(f"particles/{name} (N={n}, d={d}): " + (", ".join(parts) or "box only"))
+        box = "time-dependent box" if box_edges is not None else "fixed box"
+        summary.append(f"particles/{name} (N={n}, d={d}, {box}): " + (", ".join(parts) or "no fields"))
 
 
 def check_observables(problems, f, summary):

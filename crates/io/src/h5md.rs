@@ -84,6 +84,9 @@ pub fn observable_chunk_rows(width: usize) -> usize {
 }
 /// Boundary condition written for every box axis.
 pub const BOUNDARY_PERIODIC: &str = "periodic";
+/// The attribute that states a dataset's reduced unit (see "Units" in the module docs). haff
+/// writes no H5MD `unit` attribute: that one takes SI unit strings.
+pub const REDUCED_UNIT_ATTR: &str = "reduced_unit";
 
 /// Errors of H5MD writing and reading. Every message starts with the file path, and names the
 /// HDF5 object (group, dataset or attribute path) involved.
@@ -494,66 +497,89 @@ impl H5mdWriter {
             .create("boundary")
             .and_then(|a| a.write_raw(&vec![periodic; d]))
             .map_err(self.ctx.h5(attr_object("boundary", &bobject)))?;
-        let eobject = format!("dataset {bpath}/edges");
-        bx.new_dataset_builder()
-            .obj_track_times(false)
-            .with_data(edges)
-            .create("edges")
-            .map_err(self.ctx.h5(eobject))?;
 
+        // The first requested field owns `step` and `time`; the others and `box/edges` link to
+        // them (all are sampled at the same frames).
         let row = [n_particles, d];
-        let element = |on: bool, name: &str, is_int: bool| -> Result<Option<Series>> {
+        let mut clock: Option<Series> = None;
+        let mut element = |on: bool, name: &str, is_int: bool| -> Result<Option<Series>> {
             if !on {
                 return Ok(None);
             }
             let path = format!("{gpath}/{name}");
             let series = if is_int {
-                self.new_series::<i32>(&g, name, &path, &row, 1)?
+                self.new_series::<i32>(&g, name, &path, &row, 1, clock.as_ref())?
             } else {
-                self.new_series::<f64>(&g, name, &path, &row, 1)?
+                self.new_series::<f64>(&g, name, &path, &row, 1, clock.as_ref())?
             };
+            if clock.is_none() {
+                clock = Some(series.shallow());
+            }
             Ok(Some(series))
         };
         let position = element(fields.position, "position", false)?;
         let image = element(fields.image, "image", true)?;
         let velocity = element(fields.velocity, "velocity", false)?;
+        let eobject = format!("dataset {bpath}/edges");
+        let box_edges = match clock.as_ref() {
+            // A time-dependent box (one row per frame, the same edges in every row): MDAnalysis
+            // reads the box only from `box/edges/value` (see "Other tools" in the module docs).
+            Some(c) => {
+                let rows = OBSERVABLE_CHUNK.min(self.expected_rows.unwrap_or(usize::MAX));
+                let epath = format!("{bpath}/edges");
+                Some(self.new_series::<f64>(&bx, "edges", &epath, &[d], rows, Some(c))?)
+            }
+            // No frames will be written: the fixed box, a time-independent element.
+            None => {
+                bx.new_dataset_builder()
+                    .obj_track_times(false)
+                    .with_data(edges)
+                    .create("edges")
+                    .map_err(self.ctx.h5(eobject))?;
+                None
+            }
+        };
         Ok(ParticlesWriter {
             ctx: self.ctx.clone(),
             group: gpath,
             n_particles,
             dimension: d,
+            edges: edges.to_vec(),
             position,
             image,
             velocity,
+            box_edges,
         })
     }
 
     /// Creates the scalar observable `/observables/<name>` (value shape (n,)). `name` may contain
-    /// '/' to nest it in groups.
+    /// '/' to nest it in groups. `reduced_unit`, if given, is written to the value dataset's
+    /// attribute [`REDUCED_UNIT_ATTR`] (see "Units" in the module docs).
     pub fn add_scalar_observable(
         &self,
         name: &str,
-        unit: Option<&str>,
+        reduced_unit: Option<&str>,
     ) -> Result<ObservableWriter> {
-        self.add_observable(name, None, unit)
+        self.add_observable(name, None, reduced_unit)
     }
 
     /// Creates the vector observable `/observables/<name>` of `width` components (value shape
-    /// (n, width)). `name` may contain '/' to nest it in groups.
+    /// (n, width)). `name` may contain '/' to nest it in groups. `reduced_unit` as for
+    /// [`Self::add_scalar_observable`].
     pub fn add_vector_observable(
         &self,
         name: &str,
         width: usize,
-        unit: Option<&str>,
+        reduced_unit: Option<&str>,
     ) -> Result<ObservableWriter> {
-        self.add_observable(name, Some(width), unit)
+        self.add_observable(name, Some(width), reduced_unit)
     }
 
     fn add_observable(
         &self,
         name: &str,
         width: Option<usize>,
-        unit: Option<&str>,
+        reduced_unit: Option<&str>,
     ) -> Result<ObservableWriter> {
         let path = format!("/observables/{name}");
         let object = format!("group {path}");
@@ -585,9 +611,9 @@ impl H5mdWriter {
         let row: Vec<usize> = width.into_iter().collect();
         let rows = observable_chunk_rows(row.iter().product())
             .min(self.expected_rows.unwrap_or(usize::MAX));
-        let series = self.new_series::<f64>(&parent, leaf, &path, &row, rows)?;
-        if let Some(unit) = unit {
-            series.set_unit(&self.ctx, unit)?;
+        let series = self.new_series::<f64>(&parent, leaf, &path, &row, rows, None)?;
+        if let Some(unit) = reduced_unit {
+            series.set_reduced_unit(&self.ctx, false, unit)?;
         }
         Ok(ObservableWriter {
             ctx: self.ctx.clone(),
@@ -710,6 +736,9 @@ impl H5mdWriter {
     }
 
     /// A time-dependent element `full` (group `name` in `parent`) with value rows of shape `row`.
+    /// With a `clock`, its `step` and `time` are hard links to the clock's datasets (H5MD: elements
+    /// sampled at equal times may share them, and `image` and `box/edges` must share those of
+    /// `position`); the clock's appends then write them, this series' appends only its values.
     fn new_series<T: H5Type>(
         &self,
         parent: &Group,
@@ -717,13 +746,39 @@ impl H5mdWriter {
         full: &str,
         row: &[usize],
         value_chunk_rows: usize,
+        clock: Option<&Series>,
     ) -> Result<Series> {
         let g = self.new_group(parent, name, full)?;
-        let scalar_rows = OBSERVABLE_CHUNK.min(self.expected_rows.unwrap_or(usize::MAX));
-        let step =
-            self.new_extendible::<i64>(&g, "step", &format!("{full}/step"), &[], scalar_rows)?;
-        let time =
-            self.new_extendible::<f64>(&g, "time", &format!("{full}/time"), &[], scalar_rows)?;
+        let (step, time) = match clock {
+            None => {
+                let scalar_rows = OBSERVABLE_CHUNK.min(self.expected_rows.unwrap_or(usize::MAX));
+                (
+                    self.new_extendible::<i64>(
+                        &g,
+                        "step",
+                        &format!("{full}/step"),
+                        &[],
+                        scalar_rows,
+                    )?,
+                    self.new_extendible::<f64>(
+                        &g,
+                        "time",
+                        &format!("{full}/time"),
+                        &[],
+                        scalar_rows,
+                    )?,
+                )
+            }
+            Some(c) => {
+                let link = |what: &str| -> Result<Dataset> {
+                    let object = format!("dataset {full}/{what} (hard link to {}/{what})", c.path);
+                    g.link_hard(&format!("{}/{what}", c.path), what)
+                        .and_then(|()| g.dataset(what))
+                        .map_err(self.ctx.h5(object))
+                };
+                (link("step")?, link("time")?)
+            }
+        };
         let value =
             self.new_extendible::<T>(&g, "value", &format!("{full}/value"), row, value_chunk_rows)?;
         Ok(Series {
@@ -734,6 +789,7 @@ impl H5mdWriter {
             row: row.to_vec(),
             len: 0,
             last: None,
+            owns_clock: clock.is_none(),
         })
     }
 }
@@ -750,6 +806,9 @@ struct Series {
     row: Vec<usize>,
     len: usize,
     last: Option<(i64, f64)>,
+    /// False when `step` and `time` are hard links to another series' (its clock), which
+    /// writes them: this series' appends write only `value` (and check the same order rules).
+    owns_clock: bool,
 }
 
 impl Series {
@@ -757,22 +816,26 @@ impl Series {
         self.row.iter().product()
     }
 
-    fn set_unit(&self, ctx: &Ctx, unit: &str) -> Result<()> {
-        let owner = format!("dataset {}/value", self.path);
-        let object = attr_object("unit", &owner);
-        let v = to_varlen(ctx, &object, unit)?;
-        if self
-            .value
+    /// Sets the attribute [`REDUCED_UNIT_ATTR`] of the `value` dataset (`of_time`: of `time`).
+    fn set_reduced_unit(&self, ctx: &Ctx, of_time: bool, text: &str) -> Result<()> {
+        let (ds, what) = if of_time {
+            (&self.time, "time")
+        } else {
+            (&self.value, "value")
+        };
+        let owner = format!("dataset {}/{what}", self.path);
+        let object = attr_object(REDUCED_UNIT_ATTR, &owner);
+        let v = to_varlen(ctx, &object, text)?;
+        if ds
             .attr_names()
             .map_err(ctx.h5(&owner))?
             .iter()
-            .any(|n| n == "unit")
+            .any(|n| n == REDUCED_UNIT_ATTR)
         {
             return Err(ctx.input(object, "is already set"));
         }
-        self.value
-            .new_attr::<VarLenUnicode>()
-            .create("unit")
+        ds.new_attr::<VarLenUnicode>()
+            .create(REDUCED_UNIT_ATTR)
             .and_then(|a| a.write_scalar(&v))
             .map_err(ctx.h5(object))
     }
@@ -833,8 +896,10 @@ impl Series {
                 let mut value_shape = vec![n];
                 value_shape.extend_from_slice(&self.row);
                 let _ = self.value.resize(value_shape);
-                let _ = self.time.resize(n);
-                let _ = self.step.resize(n);
+                if self.owns_clock {
+                    let _ = self.time.resize(n);
+                    let _ = self.step.resize(n);
+                }
                 Err(e)
             }
         }
@@ -888,8 +953,10 @@ impl Series {
                 let mut value_shape = vec![n];
                 value_shape.extend_from_slice(&self.row);
                 let _ = self.value.resize(value_shape);
-                let _ = self.time.resize(n);
-                let _ = self.step.resize(n);
+                if self.owns_clock {
+                    let _ = self.time.resize(n);
+                    let _ = self.step.resize(n);
+                }
                 Err(e)
             }
         }
@@ -905,6 +972,7 @@ impl Series {
             row: self.row.clone(),
             len: self.len,
             last: self.last,
+            owns_clock: self.owns_clock,
         }
     }
 
@@ -948,6 +1016,9 @@ impl Series {
             }
         };
         written.map_err(ctx.h5(object))?;
+        if !self.owns_clock {
+            return Ok(());
+        }
         grow(&self.time, "time", &[])?;
         self.time
             .write_slice(times, range())
@@ -975,6 +1046,9 @@ impl Series {
             &self.row,
             row,
         )?;
+        if !self.owns_clock {
+            return Ok(());
+        }
         write_row(
             ctx,
             &self.time,
@@ -1123,9 +1197,13 @@ pub struct ParticlesWriter {
     group: String,
     n_particles: usize,
     dimension: usize,
+    /// The fixed box, appended to `box_edges` with every frame.
+    edges: Vec<f64>,
     position: Option<Series>,
     image: Option<Series>,
     velocity: Option<Series>,
+    /// `box/edges` as a time-dependent element (present whenever a field is).
+    box_edges: Option<Series>,
 }
 
 impl ParticlesWriter {
@@ -1181,22 +1259,30 @@ impl ParticlesWriter {
         if let (Some(s), Some(v)) = (self.velocity.as_mut(), velocity) {
             s.append(ctx, step, time, v)?;
         }
+        if let Some(s) = self.box_edges.as_mut() {
+            s.append(ctx, step, time, &self.edges)?;
+        }
         Ok(())
     }
 
-    /// Sets the `unit` attribute of `<field>/value` (field: "position", "image" or "velocity").
-    pub fn set_unit(&self, field: &str, unit: &str) -> Result<()> {
-        let series = match field {
-            "position" => self.position.as_ref(),
-            "image" => self.image.as_ref(),
-            "velocity" => self.velocity.as_ref(),
-            _ => None,
+    /// Sets the attribute [`REDUCED_UNIT_ATTR`] (see "Units" in the module docs) of the dataset
+    /// `what` names: "position", "velocity" (their `value`), "box" (`box/edges/value`) or
+    /// "time" (the `time` dataset the fields and the box share).
+    pub fn set_reduced_unit(&self, what: &str, text: &str) -> Result<()> {
+        let fields = [&self.position, &self.image, &self.velocity];
+        let (series, of_time) = match what {
+            "position" => (self.position.as_ref(), false),
+            "velocity" => (self.velocity.as_ref(), false),
+            "box" => (self.box_edges.as_ref(), false),
+            "time" => (fields.into_iter().flatten().next(), true),
+            _ => (None, false),
         };
         match series {
-            Some(s) => s.set_unit(&self.ctx, unit),
+            Some(s) => s.set_reduced_unit(&self.ctx, of_time, text),
             None => Err(self.ctx.input(
-                format!("group {}/{field}", self.group),
-                "no such field in this particles group",
+                format!("group {}/{what}", self.group),
+                "no such time-dependent dataset in this particles group (allowed: position, \
+                 velocity, box, time of the fields written)",
             )),
         }
     }
@@ -1627,10 +1713,53 @@ impl H5mdReader {
         Ok(names)
     }
 
-    /// `/particles/<group>/box/edges`.
+    /// The fixed box of `/particles/<group>`: `box/edges`, either a time-independent (d,)
+    /// dataset or a time-dependent element whose rows (one per frame) must all be equal (haff
+    /// writes the same edges with every frame). A box that changes between frames, or a
+    /// time-dependent one without rows, is a [`H5mdError::Format`] error.
     pub fn box_edges(&self, group: &str) -> Result<Vec<f64>> {
         let path = format!("/particles/{group}/box/edges");
         let object = format!("dataset {path}");
+        let kind = if self.file.link_exists(&path) {
+            self.file
+                .loc_type_by_name(&path)
+                .map_err(self.ctx.h5(format!("object {path}")))?
+        } else {
+            return Err(self.ctx.not_found(object));
+        };
+        if kind == LocationType::Group {
+            let (_, _, value, shape) = self.element::<f64>(&path)?;
+            let vobject = format!("dataset {path}/value");
+            let d = match shape[..] {
+                [_, d] => d,
+                _ => {
+                    return Err(self.ctx.format(
+                        vobject,
+                        format!("expected shape (n, d) of a cuboid box, found {shape:?}"),
+                    ))
+                }
+            };
+            let (first, rest) = match value.split_at_checked(d) {
+                Some(split) if d > 0 => split,
+                _ => return Err(self.ctx.format(vobject, "no frames: the box is not known")),
+            };
+            if let Some(k) = rest.chunks_exact(d).position(|row| {
+                row.iter()
+                    .zip(first)
+                    .any(|(a, b)| a.to_bits() != b.to_bits())
+            }) {
+                return Err(self.ctx.format(
+                    vobject,
+                    format!(
+                        "the box changes between frames (row {} is {:?}, row 0 {first:?}); \
+                         only fixed boxes are read",
+                        k + 1,
+                        &rest[k * d..(k + 1) * d]
+                    ),
+                ));
+            }
+            return Ok(first.to_vec());
+        }
         let ds = self.dataset(&path)?;
         if ds.ndim() != 1 {
             return Err(self.ctx.format(

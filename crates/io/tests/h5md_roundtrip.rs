@@ -96,8 +96,18 @@ fn write_fixture(path: &Path, d: usize) -> Written {
     let mut particles = w
         .add_particles("all", &edges, ParticleFields::ALL, N)
         .expect("particles");
-    particles.set_unit("position", "sigma").expect("unit");
-    particles.set_unit("velocity", "sqrt(T0/m)").expect("unit");
+    particles
+        .set_reduced_unit("position", "sigma")
+        .expect("unit");
+    particles
+        .set_reduced_unit("velocity", "sqrt(T0/m)")
+        .expect("unit");
+    particles.set_reduced_unit("box", "sigma").expect("unit");
+    particles
+        .set_reduced_unit("time", "sigma sqrt(m/T0)")
+        .expect("unit");
+    assert!(particles.set_reduced_unit("image", "1").is_err());
+    assert!(particles.set_reduced_unit("time", "again").is_err());
     let mut temperature = w
         .add_scalar_observable("temperature", Some("T0"))
         .expect("temperature");
@@ -233,6 +243,120 @@ fn roundtrip(d: usize) {
     let path = dir.path().join(format!("traj_{d}d.h5"));
     let written = write_fixture(&path, d);
     check_fixture(&path, d, &written);
+}
+
+/// The string attribute `name` of the dataset `path`, if there is one.
+fn str_attr(f: &hdf5::File, path: &str, name: &str) -> Option<String> {
+    let ds = f.dataset(path).unwrap();
+    let names = ds.attr_names().unwrap();
+    names.iter().any(|n| n == name).then(|| {
+        ds.attr(name)
+            .unwrap()
+            .read_scalar::<hdf5::types::VarLenUnicode>()
+            .unwrap()
+            .as_str()
+            .to_owned()
+    })
+}
+
+/// The layout other tools need (README "Opening the files in other tools"): `box/edges` is a
+/// time-dependent element with one row of the fixed edges per frame; `image`, `velocity` and
+/// the box share position's `step` and `time` through hard links (H5MD 1.1 requires them for
+/// `image` and the box); units are stated in `reduced_unit`, never in H5MD's `unit`. The reader
+/// still takes a fixed `edges` dataset (files written before), and refuses a box that changes.
+#[test]
+fn box_per_frame_shared_clock_and_reduced_units() {
+    let _children = children_lock();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("traj.h5");
+    let wr = write_fixture(&path, 3);
+    {
+        let f = hdf5::File::open(&path).unwrap();
+        let rows = f
+            .dataset("/particles/all/box/edges/value")
+            .unwrap()
+            .read_raw::<f64>()
+            .unwrap();
+        assert_eq!(rows.len(), FRAMES * 3);
+        for row in rows.chunks_exact(3) {
+            assert_eq!(bits(row), bits(&wr.edges));
+        }
+        let token = |p: &str| f.dataset(p).unwrap().loc_info().unwrap().token;
+        for what in ["step", "time"] {
+            let clock = token(&format!("/particles/all/position/{what}"));
+            for other in ["image", "velocity", "box/edges"] {
+                assert_eq!(
+                    token(&format!("/particles/all/{other}/{what}")),
+                    clock,
+                    "{other}/{what} is not a hard link to position/{what}"
+                );
+            }
+        }
+        for (ds, unit) in [
+            ("/particles/all/position/value", "sigma"),
+            ("/particles/all/velocity/value", "sqrt(T0/m)"),
+            ("/particles/all/box/edges/value", "sigma"),
+            ("/particles/all/position/time", "sigma sqrt(m/T0)"),
+            ("/observables/temperature/value", "T0"),
+        ] {
+            assert_eq!(
+                str_attr(&f, ds, "reduced_unit").as_deref(),
+                Some(unit),
+                "{ds}"
+            );
+            assert_eq!(str_attr(&f, ds, "unit"), None, "{ds}");
+        }
+    }
+
+    // A file of the earlier layout: a fixed `edges` dataset.
+    let fixed = dir.path().join("fixed.h5");
+    std::fs::copy(&path, &fixed).unwrap();
+    {
+        let f = hdf5::File::open_rw(&fixed).unwrap();
+        let bx = f.group("/particles/all/box").unwrap();
+        bx.unlink("edges").unwrap();
+        bx.new_dataset_builder()
+            .with_data(&[4.0, 5.0, 6.0])
+            .create("edges")
+            .unwrap();
+    }
+    let r = H5mdReader::open(&fixed).unwrap();
+    assert_eq!(r.box_edges("all").unwrap(), [4.0, 5.0, 6.0]);
+    drop(r);
+
+    // A box that changes between frames is refused, naming the dataset.
+    let moving = dir.path().join("moving.h5");
+    std::fs::copy(&path, &moving).unwrap();
+    {
+        let f = hdf5::File::open_rw(&moving).unwrap();
+        let ds = f.dataset("/particles/all/box/edges/value").unwrap();
+        let mut rows = ds.read_raw::<f64>().unwrap();
+        rows[FRAMES * 3 - 1] += 1.0;
+        ds.write_raw(&rows).unwrap();
+    }
+    let e = H5mdReader::open(&moving)
+        .unwrap()
+        .box_edges("all")
+        .unwrap_err();
+    assert!(matches!(e, H5mdError::Format { .. }), "{e:?}");
+    let msg = err_text(&e);
+    assert!(msg.contains("/particles/all/box/edges/value"), "{msg}");
+    assert!(msg.contains("changes between frames"), "{msg}");
+
+    // Without frames there is no row, and no box to report.
+    let empty = dir.path().join("empty.h5");
+    {
+        let w = H5mdWriter::create(&empty, &info()).unwrap();
+        let _p = w
+            .add_particles("all", &[3.0, 3.0], ParticleFields::ALL, N)
+            .unwrap();
+        w.flush().unwrap();
+    }
+    let e = H5mdReader::open(&empty)
+        .unwrap()
+        .box_edges("all")
+        .unwrap_err();
+    assert!(err_text(&e).contains("no frames"), "{e}");
 }
 
 #[test]
@@ -585,6 +709,27 @@ fn h5py_cross_check() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("broken.h5"), "{stderr}");
     assert!(stderr.contains("/observables/temperature"), "{stderr}");
+
+    // ... and image step/time that are copies, not hard links to position's (H5MD 1.1).
+    let unlinked = dir.path().join("unlinked.h5");
+    std::fs::copy(&f3, &unlinked).unwrap();
+    {
+        let f = hdf5::File::open_rw(&unlinked).unwrap();
+        let g = f.group("/particles/all/image").unwrap();
+        let steps = g.dataset("step").unwrap().read_raw::<i64>().unwrap();
+        g.unlink("step").unwrap();
+        g.new_dataset_builder()
+            .with_data(&steps)
+            .create("step")
+            .unwrap();
+    }
+    let out = run_checker(&[&unlinked]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("/particles/all/image/step: is not a hard link"),
+        "{stderr}"
+    );
 }
 
 #[allow(dead_code)]

@@ -1284,12 +1284,17 @@ fn write_trajectory_file(
             };
             let edges = vec![p.box_side; p.dim];
             let w = writer.add_particles("all", &edges, fields, p.n)?;
+            // Reduced units (README "Units and conventions"), in `reduced_unit`: H5MD's `unit`
+            // takes SI strings, which reduced units have none of (haff_io::h5md "Units").
             if t.position {
-                w.set_unit("position", "sigma")?;
+                w.set_reduced_unit("position", "sigma")?;
             }
             if t.velocity {
-                w.set_unit("velocity", "sqrt(T(0)/m)")?;
+                w.set_reduced_unit("velocity", "sqrt(T(0)/m)")?;
             }
+            // The config asks for at least one of the two, so box and time are there.
+            w.set_reduced_unit("box", "sigma")?;
+            w.set_reduced_unit("time", "sigma sqrt(m/T(0))")?;
             Some(w)
         }
         None => None,
