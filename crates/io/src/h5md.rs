@@ -11,7 +11,8 @@
 //!   config                     scalar variable-length UTF-8 string: the scene's TOML; attr format = "toml"
 //! /particles/<group>           one group per particle set (haff uses "all")
 //!   /box                       attr dimension: int32 scalar d; attr boundary: d fixed-length strings "periodic"
-//!     edges                    f64 (d,): the fixed box lengths
+//!     /edges                   time-dependent element: value f64 (n, d), the fixed box lengths
+//!                              once per frame; step, time: hard links to the clock's (below)
 //!   /position                  time-dependent element (optional): step int64 (n,), time f64 (n,),
 //!                              value f64 (n, N, d): positions folded into the box
 //!   /image                     time-dependent element (optional): value int32 (n, N, d): periodic
@@ -22,16 +23,49 @@
 //!                              (names may contain '/': "msd/tagged" is /observables/msd/tagged)
 //! ```
 //!
-//! Every `value` dataset may carry a string attribute `unit`. Each time-dependent element has its
-//! own `step` and `time` datasets (H5MD allows sharing them through hard links; haff does not).
-//! Within one element `step` and `time` are non-decreasing; the writer enforces it.
+//! A particles group has one clock: the first field written (position, else image, else
+//! velocity) owns `step` and `time`, and the other fields and `box/edges` hold hard links to
+//! them (H5MD 1.1 requires the links for `image` and for a time-dependent box, and allows them
+//! for any elements sampled at equal times). A group created without fields has no frames and
+//! keeps the time-independent form, `box/edges` f64 (d,); [`H5mdReader::box_edges`] reads both
+//! forms (files written before the per-frame box have the fixed one). Each observable has its
+//! own `step` and `time`. Within one element `step` and `time` are non-decreasing; the writer
+//! enforces it.
 //!
 //! # Units
 //!
-//! The numbers are the caller's: this module stores what it is given and writes a `unit` string
-//! only where the caller passes one. haff works in reduced units: particle diameter σ = 1,
-//! particle mass m = 1, initial granular temperature T(0) = 1 and k_B = 1, so lengths are in σ,
-//! times in σ·sqrt(m/T(0)) and velocities in sqrt(T(0)/m).
+//! haff works in reduced units: particle diameter σ = 1, particle mass m = 1, initial granular
+//! temperature T(0) = 1 and k_B = 1, so lengths are in σ, times in σ·sqrt(m/T(0)) and
+//! velocities in sqrt(T(0)/m). The numbers are the caller's: this module stores what it is
+//! given.
+//!
+//! H5MD's units module defines the attribute `unit` as a string of SI-system unit symbols
+//! ("nm", "ps", "nm ps-1"), and makes it optional ("may carry"). A length in σ has no SI value
+//! (σ is any grain's diameter), so no true `unit` string exists for it and haff writes none,
+//! nor declares the units module. The reduced unit of a dataset is stated instead in the string
+//! attribute [`REDUCED_UNIT_ATTR`] (`reduced_unit`), an application attribute that H5MD allows:
+//! [`ParticlesWriter::set_reduced_unit`] for positions ("sigma"), velocities ("sqrt(T(0)/m)"),
+//! the box ("sigma") and the frames' time ("sigma sqrt(m/T(0))"), and the `reduced_unit`
+//! argument of [`H5mdWriter::add_scalar_observable`] for observables.
+//!
+//! # Other tools
+//!
+//! MDAnalysis' H5MD reader (`MDAnalysis.coordinates.H5MD`, version 2.11.0, checked by the test
+//! `tests/interop_e2e.rs`) opens haff's 3D files with `convert_units=False`, the call the
+//! README gives ("Opening the files in other tools"). What its source requires, by line of
+//! `MDAnalysis/coordinates/H5MD.py` 2.11.0:
+//! - `box@dimension` = 3 (457–460): 2D files are refused; the README gives an h5py recipe.
+//! - `box/edges/value[frame]` (688–689): the box must be time-dependent, hence one row per frame.
+//! - units: a `unit` attribute must be one of its tables' SI strings or absent (517–583), and with
+//!   the default `convert_units=True` absent units are an error (585–603), starting with the
+//!   time's; no reduced unit is in the tables (349–388). So no honest file opens without the flag.
+//! - `parse_n_atoms` looks only in `/particles/trajectory` (613–625): haff's group is `all`, so the
+//!   call passes `topology_format="MINIMAL"` and `n_atoms`; `.h5` is no extension it maps to H5MD,
+//!   so it passes `format="H5MD"`.
+//! - every `/observables/<key>[/<subkey>]/value` is read at the frame's index (716–739): an
+//!   observable with fewer samples than there are frames stops the reader with an `IndexError`,
+//!   and `ts.data` holds observable sample k at frame k (the same time only with
+//!   `every_samples = 1`).
 //!
 //! # Writing: chunks, flushing and crash safety
 //!
