@@ -39,8 +39,9 @@
 //! velocities in sqrt(T(0)/m). The numbers are the caller's: this module stores what it is
 //! given.
 //!
-//! H5MD's units module defines the attribute `unit` as a string of SI-system unit symbols
-//! ("nm", "ps", "nm ps-1"), and makes it optional ("may carry"). A length in σ has no SI value
+//! H5MD's units module (<https://www.nongnu.org/h5md/modules/units.html>) defines the attribute
+//! `unit` as a string of the symbols of a unit system, and defines one system, "SI" ("nm",
+//! "ps", "nm ps-1"); datasets "may carry" it, so it is optional. A length in σ has no SI value
 //! (σ is any grain's diameter), so no true `unit` string exists for it and haff writes none,
 //! nor declares the units module. The reduced unit of a dataset is stated instead in the string
 //! attribute [`REDUCED_UNIT_ATTR`] (`reduced_unit`), an application attribute that H5MD allows:
@@ -485,7 +486,9 @@ impl H5mdWriter {
 
     /// Creates `/particles/<group>` with a fixed periodic box of the given edge lengths (the
     /// dimension d is `edges.len()`, 2 or 3) and the requested time-dependent elements for
-    /// `n_particles` particles.
+    /// `n_particles` particles. With at least one field, `box/edges` is a time-dependent element
+    /// that gets the same edges with every frame, and all of them share one `step` and `time`
+    /// (hard links; see "Layout" in the module docs); without fields it is a fixed dataset.
     pub fn add_particles(
         &self,
         group: &str,
@@ -1241,9 +1244,9 @@ pub struct ParticlesWriter {
 }
 
 impl ParticlesWriter {
-    /// Appends one frame. Each field that was requested must be given (and only those), as a
-    /// flattened N·d array in particle-major order (`x0, y0, [z0,] x1, ...`). On an input error
-    /// nothing is appended.
+    /// Appends one frame, and the box's row for it. Each field that was requested must be given
+    /// (and only those), as a flattened N·d array in particle-major order (`x0, y0, [z0,] x1,
+    /// ...`). On an input error nothing is appended.
     pub fn append_frame(
         &mut self,
         step: i64,
