@@ -68,7 +68,7 @@ ELASTIC_SOURCE = "Alder, Gass & Wainwright, J. Chem. Phys. 53, 3813 (1970)"
 THEORY_RTOL = 1e-9
 
 
-# --- Theory (Brey et al. 2000; physics.md) -------------------------------------------------
+# --- Theory (Brey et al. 2000; docs/physics.md) -------------------------------------------------
 
 
 def c_star(alpha, d):

@@ -4,7 +4,7 @@
 //! - every `tests/configs/bad/*.toml` states on a `# expect: ...` line the message it must
 //!   produce; `haff check` must fail (non-zero exit) with that message on stderr;
 //! - every bad fixture is refused by `haff check` and by `haff run`, which create nothing;
-//! - `haff theory` prints the values of the table in physics.md;
+//! - `haff theory` prints the values of the table in docs/physics.md;
 //! - `haff run` refuses to touch an existing output without `--force`, changing no byte and no
 //!   modification time;
 //! - the resource estimates of `haff check` bound what a run takes (samples, peak memory);
@@ -238,7 +238,7 @@ fn bad_configs_are_refused_by_check_and_run_and_create_nothing() {
     }
 }
 
-/// The physics.md table (first Sonine): alpha, c*, D*, zeta* for d = 3.
+/// The docs/physics.md table (first Sonine): alpha, c*, D*, zeta* for d = 3.
 const TABLE_D3: [(f64, f64, f64, f64); 2] = [
     (0.5, 0.10492, 1.78755, 0.25246),
     (0.9, -0.02912, 1.10734, 0.06316),

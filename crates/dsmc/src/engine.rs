@@ -525,7 +525,7 @@ fn stream_to<const D: usize>(p: &mut Particle<D>, t: f64) {
 
 /// A candidate collision with partner `v1` (of speed `v1_norm`): accepted with probability
 /// `|v - v1| / (|v| + bound_factor |v1|)` (compared squared, so a rejection needs no root); on
-/// acceptance the restitution rule `v' = v - (1+alpha)/2 (s.g) s` (physics.md) is applied to the
+/// acceptance the restitution rule `v' = v - (1+alpha)/2 (s.g) s` (docs/physics.md) is applied to the
 /// tagged particle. Every square is of a velocity times `inv_scale`, a power of two near
 /// `1/sqrt(T/m)` (module docs, "Exact scaling"): the same test and the same new speed, bit for
 /// bit, as unscaled arithmetic, without underflow at any temperature the engine accepts.

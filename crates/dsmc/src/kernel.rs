@@ -5,7 +5,7 @@
 //! `Omega_d = integral ds Theta(s.g)(s.g) / |g|` over unit vectors (Brey et al. (E 2); the
 //! Boltzmann–Lorentz collision operator). Averaging over two Maxwellians gives the collision
 //! frequency `nu0` of (E 35) (tested). The impact direction `s` has the density
-//! `Theta(s.g)(s.g)`; the tagged velocity changes by the restitution rule of physics.md applied to
+//! `Theta(s.g)(s.g)`; the tagged velocity changes by the restitution rule of docs/physics.md applied to
 //! one particle: `v' = v - (1+alpha)/2 (s.g) s`.
 
 use haff_theory::{nu0, reduced_length_factor, Dim, HaffCooling};

@@ -57,7 +57,7 @@ fn check_plain_sampler<const D: usize>(dim: Dim) {
             "d={} alpha {alpha}: <c^2> = {m2:.5} +- {e2:.5} (d), a2 = {k:.5} +- {ek:.5} (c*/2 = {expected_a2:.5})",
             D
         );
-        // <v^2> = d T/m and a2 = c*/2 (physics.md) within 4 standard errors...
+        // <v^2> = d T/m and a2 = c*/2 (docs/physics.md) within 4 standard errors...
         assert!((m2 - D as f64).abs() < 4.0 * e2);
         assert!((k - expected_a2).abs() < 4.0 * ek);
         // ... and the kurtosis is resolved: a2 differs from the Maxwellian's 0 by > 10 s.e.
@@ -183,7 +183,7 @@ fn impact_direction_has_the_hard_particle_weight() {
 #[test]
 fn collision_rule_conserves_momentum_and_loses_the_stated_energy() {
     // Applying w to both partners, v' = v - (1+alpha)/2 w, v1' = v1 + (1+alpha)/2 w, conserves
-    // momentum and loses (m/4)(1 - alpha^2)(s.g)^2 (physics.md), with |w| = |s.g|.
+    // momentum and loses (m/4)(1 - alpha^2)(s.g)^2 (docs/physics.md), with |w| = |s.g|.
     let mut rng = block_rng(8, 0, 0);
     let alpha: f64 = 0.7;
     let v = [0.5, -0.2, 1.1];

@@ -50,7 +50,7 @@ impl<V: Vector> VelocityMoments<V> {
         }
     }
 
-    /// Granular temperature `T = m <|v - u|^2> / d` (physics.md, Notation; `m = 1`).
+    /// Granular temperature `T = m <|v - u|^2> / d` (docs/physics.md, Notation; `m = 1`).
     pub fn temperature(&self) -> f64 {
         self.mean_c2 / V::DIM.as_f64()
     }
@@ -65,7 +65,7 @@ impl<V: Vector> VelocityMoments<V> {
         self.mean * self.n as f64
     }
 
-    /// Excess kurtosis `a2 = d <c^4> / ((d+2) <c^2>^2) - 1` (physics.md, kurtosis check of
+    /// Excess kurtosis `a2 = d <c^4> / ((d+2) <c^2>^2) - 1` (docs/physics.md, Kurtosis check of
     /// (E 11); van Noije & Ernst, Granular Matter 1, 57 (1998)); 0 for a Maxwellian.
     pub fn a2(&self) -> f64 {
         let d = V::DIM.as_f64();

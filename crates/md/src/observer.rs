@@ -19,7 +19,7 @@ pub struct CollisionRecord {
     pub normal_speed: f64,
     /// The restitution coefficient applied (1 when collapse protection made it elastic).
     pub alpha: f64,
-    /// Kinetic energy lost, `(m/4)(1 - alpha^2)(s . g)^2` (physics.md), engine units.
+    /// Kinetic energy lost, `(m/4)(1 - alpha^2)(s . g)^2` (docs/physics.md), engine units.
     pub energy_loss: f64,
     /// Total collisions so far, this one included.
     pub collisions: u64,

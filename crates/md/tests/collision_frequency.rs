@@ -1,5 +1,5 @@
 //! Dilute elastic gas: the measured collision frequency per particle,
-//! `2 C / (N t)`, against the Enskog value `g_e nu0` (physics.md: (E 35) times
+//! `2 C / (N t)`, against the Enskog value `g_e nu0` (docs/physics.md: (E 35) times
 //! the contact value), at `phi = 0.01`, for disks and spheres.
 //!
 //! Tolerance 1%. The statistical error is estimated from 40 consecutive blocks

@@ -134,7 +134,7 @@ impl Dim {
     }
 
     /// Packing (solid) fraction `phi = n v_d (sigma/2)^d` of particles of
-    /// diameter `sigma` at number density `n` (physics.md, Notation).
+    /// diameter `sigma` at number density `n` (docs/physics.md, Notation).
     /// Units: `n` in length^-d, `sigma` in length; `phi` dimensionless.
     #[inline]
     pub fn packing_fraction(self, number_density: f64, sigma: f64) -> f64 {
@@ -149,7 +149,7 @@ impl Dim {
     }
 
     /// Side `L` of the cubic (square) periodic box holding `n_particles` particles of diameter
-    /// `sigma` at packing fraction `phi`: `L^d = N v_d (sigma/2)^d / phi` (physics.md,
+    /// `sigma` at packing fraction `phi`: `L^d = N v_d (sigma/2)^d / phi` (docs/physics.md,
     /// Notation), i.e. `L = (N / n)^(1/d)` with the number density of [`Dim::number_density`].
     /// Units: `sigma` in length, `L` in length. The MD engine and the config checks both use
     /// this one formula.
@@ -280,7 +280,7 @@ mod tests {
 
     #[test]
     fn packing_fraction_round_trip_and_known_values() {
-        // physics.md: phi = pi n sigma^2 / 4 (d = 2), pi n sigma^3 / 6 (d = 3).
+        // docs/physics.md: phi = pi n sigma^2 / 4 (d = 2), pi n sigma^3 / 6 (d = 3).
         let (n, sigma) = (0.3, 1.7);
         assert!((Dim::Two.packing_fraction(n, sigma) - PI * n * sigma * sigma / 4.0).abs() < 1e-15);
         assert!(
@@ -302,7 +302,7 @@ mod tests {
 
     #[test]
     fn contact_values() {
-        // physics.md: g_e(5e-4) = 1.00078 for disks (the paper quotes 1.0008).
+        // docs/physics.md: g_e(5e-4) = 1.00078 for disks (the paper quotes 1.0008).
         assert!((Dim::Two.contact_value(5e-4) - 1.00078).abs() < 1e-5);
         for dim in Dim::ALL {
             assert_eq!(dim.contact_value(0.0), 1.0);

@@ -285,7 +285,7 @@ mod tests {
 
     #[test]
     fn nu0_closed_forms() {
-        // physics.md: K_2 = 2 sqrt(pi), K_3 = 4 sqrt(pi).
+        // docs/physics.md: K_2 = 2 sqrt(pi), K_3 = 4 sqrt(pi).
         let (n, t, s, m): (f64, f64, f64, f64) = (0.2, 2.5, 1.3, 0.7);
         let sp = std::f64::consts::PI.sqrt();
         let v = (t / m).sqrt();

@@ -178,7 +178,7 @@ fn nu_d_closed_form_matches_the_collision_integral() {
                 "<v^2>_H = {}",
                 fine[3]
             );
-            // a2 = d <v^4> / ((d+2) <v^2>^2) - 1 = c*/2 (physics.md, E 11).
+            // a2 = d <v^4> / ((d+2) <v^2>^2) - 1 = c*/2 (docs/physics.md, E 11).
             let kurtosis = d * fine[4] / ((d + 2.0) * fine[3] * fine[3]) - 1.0;
             assert!(
                 (kurtosis - 0.5 * c).abs() < 1e-12,

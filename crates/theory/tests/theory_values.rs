@@ -1,4 +1,4 @@
-//! Closed-form theory values and limits: the physics.md table, the elastic
+//! Closed-form theory values and limits: the docs/physics.md table, the elastic
 //! limit, Enskog factors, and the mutual consistency of (E 30)-(E 32),
 //! (E 38)-(E 42) and (E 46).
 
@@ -11,7 +11,7 @@ use haff_theory::{
 };
 use std::f64::consts::PI;
 
-/// physics.md, "Theory values": alpha, c*(2), c*(3), D*(2), D*(3), zeta*(2), zeta*(3).
+/// docs/physics.md, "Theory values": alpha, c*(2), c*(3), D*(2), D*(3), zeta*(2), zeta*(3).
 const TABLE: [[f64; 7]; 7] = [
     [0.5, 0.16580, 0.10492, 1.79326, 1.78755, 0.38083, 0.25246],
     [0.6, 0.07737, 0.04771, 1.56771, 1.56571, 0.32232, 0.21429],
@@ -133,7 +133,7 @@ fn d0_matches_the_collision_frequency_route() {
             "{dim:?}: {e32} vs {via_nu0}"
         );
     }
-    // physics.md closed forms.
+    // docs/physics.md closed forms.
     let v = (t / m).sqrt();
     let sqrt_pi = PI.sqrt();
     assert!((d0(n, t, s, m, Dim::Two) / (v / (2.0 * sqrt_pi * n * s)) - 1.0).abs() < 1e-14);
@@ -200,7 +200,7 @@ fn msd_forms_are_mutually_consistent() {
             );
         }
     }
-    // Spheres: slope of <|dl|^2> against tau is 9/2 D* (physics.md).
+    // Spheres: slope of <|dl|^2> against tau is 9/2 D* (docs/physics.md).
     assert_eq!(msd_reduced(1.0, 1.0, Dim::Three), 4.5);
     assert_eq!(msd_reduced(1.0, 1.0, Dim::Two), 2.0);
 }
@@ -225,7 +225,7 @@ fn sine_decay_matches_real_time_diffusion() {
 
 // Successive Sonine approximations of the elastic hard-sphere D increase monotonically
 // towards the converged value, which is a few percent above the first approximation
-// (physics.md): checked at compile time.
+// (docs/physics.md): checked at compile time.
 const _: () = {
     assert!(1.0 < CHAPMAN_ENSKOG_SELF_DIFFUSION_SECOND_APPROX_SPHERES);
     assert!(

@@ -91,14 +91,14 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                 alpha = 1.0;
             }
         }
-        // physics.md collision rule: v_i' = v_i - (1+alpha)/2 (s.g) s, v_j' = v_j + ...,
+        // docs/physics.md, Collision rule: v_i' = v_i - (1+alpha)/2 (s.g) s, v_j' = v_j + ...,
         // with s (s.g) = r (r.g)/r^2 (no square root); the same delta on both keeps
         // momentum exact up to the rounding of the two additions.
         let f = 0.5 * (1.0 + alpha) * b / r2;
         let delta = r * f;
         self.hot[i as usize].vel = vi - delta;
         self.hot[j as usize].vel = vj + delta;
-        // Energy lost (m/4)(1 - alpha^2)(s.g)^2 (physics.md), with 1 - alpha^2 = (1-a)(1+a).
+        // Energy lost (m/4)(1 - alpha^2)(s.g)^2 (docs/physics.md), with 1 - alpha^2 = (1-a)(1+a).
         let sg2 = b * b / r2;
         let loss = 0.25 * (1.0 - alpha) * (1.0 + alpha) * sg2;
         self.kinetic -= loss;

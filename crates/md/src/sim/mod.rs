@@ -619,7 +619,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
     pub fn kinetic_energy_real(&self) -> f64 {
         self.kinetic / (self.scale * self.scale)
     }
-    /// Engine temperature `T = 2 E / (N d)` (`m = k_B = 1`; physics.md's
+    /// Engine temperature `T = 2 E / (N d)` (`m = k_B = 1`; docs/physics.md's
     /// `m <|v - u|^2>/d`, the mean velocity `u` being zero up to round-off). O(1).
     pub fn engine_temperature(&self) -> f64 {
         2.0 * self.kinetic / (self.n() as f64 * V::D as f64)

@@ -44,7 +44,7 @@ pub(super) fn insertion_limit(d: usize) -> f64 {
 
 /// Maxwellian velocities (`m = 1`, `T = 1`): Gaussian components, the mean
 /// removed, then scaled so that `sum |v|^2 = N d` exactly, i.e. `T = m <|v|^2>/d = 1`
-/// (physics.md, Notation).
+/// (docs/physics.md, Notation).
 pub(super) fn maxwellian<V: Vector>(n: usize, rng: &mut Xoshiro256PlusPlus) -> Vec<V> {
     let mut v: Vec<V> = (0..n).map(|_| V::random_gaussian(rng)).collect();
     let mut sum = V::zero();
