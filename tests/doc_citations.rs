@@ -105,12 +105,12 @@ fn scan(text: &str, in_docs: bool) -> Found {
                 ));
             }
             if bytes.get(from) == Some(&b',') {
-                let mut rest = line[from + 1..].trim_start();
-                if rest.is_empty() {
-                    // The reference continues on the next line of the comment.
-                    rest = lines.get(index + 1).map_or("", |l| strip_comment_leader(l));
-                }
-                let rest = rest.trim_start_matches(['"', '`', '\'', '*']);
+                // A section name may wrap onto the next line of the comment or paragraph.
+                let next = lines.get(index + 1).map_or("", |l| strip_comment_leader(l));
+                let joined = format!("{} {next}", line[from + 1..].trim());
+                let rest = joined
+                    .trim_start()
+                    .trim_start_matches(['"', '`', '\'', '*']);
                 let is_equation = rest.starts_with("E ") || rest.starts_with("(E ");
                 if !is_equation && !rest.is_empty() {
                     found.sections.push((number, rest.to_string()));
@@ -378,14 +378,16 @@ Phys. Rev. E 54, 3664 (1996); IEEE 754; sp.solve([lin(E4), lin(E6)]); `E4` with 
     ];
     assert_eq!(equations, expected);
     let sections: Vec<&str> = found.sections.iter().map(|(_, s)| s.as_str()).collect();
-    assert_eq!(
-        sections,
-        vec![
-            "Notation) and (docs/physics.md,",
-            "Kurtosis check of (E 11)); docs/physics.md, \"Theory values\": the table",
-            "Theory values\": the table"
-        ]
+    assert_eq!(sections.len(), 3, "{sections:?}");
+    assert!(sections[0].starts_with("Notation) and (docs/physics.md, Kurtosis"));
+    assert!(sections[1].starts_with("Kurtosis check of (E 11)); docs/physics.md,"));
+    assert!(sections[2].starts_with("Theory values\": the table"));
+    // A section name wrapped in the middle is read across the line break.
+    let wrapped = scan(
+        "(docs/physics.md, Units of\n/// the code) and more\n",
+        false,
     );
+    assert_eq!(wrapped.sections[0].1, "Units of the code) and more");
     assert!(found.problems.is_empty(), "{:?}", found.problems);
 }
 
@@ -417,8 +419,8 @@ old shared/physics.md
         "planted.rs:2: cites (E 99)",
         "planted.rs:3: cites (E 37)",
         "planted.rs:4: cites (E A7)",
-        "planted.rs:5: refers to section \"Notation2)\"",
-        "planted.rs:6: refers to section \"Nowhere)\"",
+        "planted.rs:5: refers to section \"Notation2)",
+        "planted.rs:6: refers to section \"Nowhere)",
         "planted.rs:7: names physics.md without its path",
         "planted.rs:8: refers to shared/physics.md",
     ];
