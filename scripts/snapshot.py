@@ -7,7 +7,8 @@ trajectory as an MP4.
                                 [-o OUT] [--force]
 
 FILE is a file written by `haff run` with an `[output.trajectory]` table (README, "Output: HDF5
-in the H5MD 1.1 layout"): /particles/all/position/{value,step,time}, .../box/edges, and, for
+in the H5MD 1.1 layout"): /particles/all/position/{value,step,time}, .../box/edges (fixed, or
+time-dependent with one row per frame: box/edges/value), and, for
 `--colour speed`, /particles/all/velocity/value. Reduced units: sigma = m = T(0) = 1, lengths in
 sigma, times in sigma sqrt(m/T(0)).
 
@@ -138,9 +139,11 @@ class Trajectory:
                  "(MD runs write one with an [output.trajectory] table)")
         self.group = group
         self.position = self.dataset("position/value")
-        edges = self.dataset("box/edges")[()]
-        self.edges = np.asarray(edges, dtype=float).reshape(-1)
+        if self.position.ndim != 3 or self.position.shape[2] not in (2, 3):
+            fail(f"FILE {path!r}: /particles/all/position/value has shape "
+                 f"{self.position.shape}; expected (frames, N, 2 or 3)")
         self.frames, self.n, self.dim = self.position.shape
+        self.edges = self.box_edges()
         if self.dim not in (2, 3) or self.edges.size != self.dim:
             fail(f"FILE {path!r}: /particles/all/position/value has shape {self.position.shape} "
                  f"and box/edges {self.edges.size} values; expected (frames, N, 2 or 3) and as many edges")
@@ -156,6 +159,26 @@ class Trajectory:
             if obs is not None and "step" in obs and "value" in obs:
                 self.observables[name] = (np.asarray(obs["step"][()]).reshape(-1),
                                           np.asarray(obs["value"][()], dtype=float).reshape(-1))
+
+    def box_edges(self):
+        """The box: `box/edges` either fixed, f64 (d,), or a time-dependent element whose
+        `value` has one row per frame (haff writes the same edges in every row). A box that
+        changes between frames is refused."""
+        node = self.group.get("box/edges")
+        if node is None:
+            fail(f"FILE {self.path!r}: dataset /particles/all/box/edges is missing")
+        if isinstance(node, type(self.group)):  # a group: the time-dependent form
+            rows = node.get("value")
+            if rows is None:
+                fail(f"FILE {self.path!r}: dataset /particles/all/box/edges/value is missing")
+            rows = np.asarray(rows[()], dtype=float).reshape(-1, self.dim)
+            if rows.shape[0] == 0:
+                fail(f"FILE {self.path!r}: /particles/all/box/edges/value has no rows")
+            if not np.all(rows == rows[0]):
+                fail(f"FILE {self.path!r}: the box changes between frames "
+                     "(/particles/all/box/edges/value); snapshot.py draws fixed boxes only")
+            return rows[0]
+        return np.asarray(node[()], dtype=float).reshape(-1)
 
     def dataset(self, name):
         d = self.group.get(name)
