@@ -805,6 +805,64 @@ pub struct OutputConfig {
     /// Wall-time seconds between checkpoints of a running MD trajectory (`>= 0`; default
     /// [`DEFAULT_CHECKPOINT_SECONDS`]; 0 = none).
     pub checkpoint_seconds: Option<f64>,
+    /// The histogram of the scaled speed `c = v/v0` (every engine); absent means none is
+    /// computed and none is written.
+    pub speed_histogram: Option<SpeedHistogramOutput>,
+}
+
+/// Default of `[output.speed_histogram] bins` (width 0.025 on `0 <= c < 6`).
+pub const DEFAULT_SPEED_HISTOGRAM_BINS: usize = 240;
+/// Default of `[output.speed_histogram] c_max`, in `c = v/v0`.
+pub const DEFAULT_SPEED_HISTOGRAM_C_MAX: f64 = 6.0;
+/// Largest `[output.speed_histogram] bins`.
+pub const MAX_SPEED_HISTOGRAM_BINS: usize = 100_000;
+/// Largest `[output.speed_histogram] c_max` (a Maxwellian has `P(c > 10) ~ e^-100`).
+pub const MAX_SPEED_HISTOGRAM_C_MAX: f64 = 100.0;
+/// Default of `[output.speed_histogram] from_tau` in MD scenes, in `tau` of (E 36): the
+/// DSMC default of `fit_from_tau` (the paper's transient of about five collisions per
+/// particle). DSMC scenes default to their own `dsmc.fit_from_tau`.
+pub const DEFAULT_MD_SPEED_HISTOGRAM_FROM_TAU: f64 = 5.0;
+
+/// `[output.speed_histogram]`: the histogram of the scaled speed `c = |v - u|/v0`,
+/// `v0 = sqrt(2 T/m)` with `T` the gas's current temperature (DSMC with a prescribed bath: the
+/// tagged particles' speeds, `u = 0` and `T` the bath's), over every particle of every sample
+/// with `tau >= from_tau`, with the exact power sums `sum c^2, c^4, c^6` beside the bins; one
+/// histogram per trajectory (MD: one per file) or replica (DSMC). Computed on sampling ticks
+/// only, and only when this table is present.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SpeedHistogramOutput {
+    /// Equal bins on `0 <= c < c_max`, `1 <= bins <= 100000` (default 240).
+    #[serde(default = "default_speed_histogram_bins")]
+    pub bins: usize,
+    /// Upper edge of the binned range in `c` (dimensionless), `0 < c_max <= 100` (default 6);
+    /// larger `c` are counted in the overflow (and in the power sums).
+    #[serde(default = "default_speed_histogram_c_max")]
+    pub c_max: f64,
+    /// Samples with `tau >= from_tau` (E 36) are counted, `from_tau >= 0` and, in DSMC, below
+    /// the run length in tau. Default: `dsmc.fit_from_tau` in DSMC scenes,
+    /// [`DEFAULT_MD_SPEED_HISTOGRAM_FROM_TAU`] in MD scenes.
+    pub from_tau: Option<f64>,
+}
+
+fn default_speed_histogram_bins() -> usize {
+    DEFAULT_SPEED_HISTOGRAM_BINS
+}
+
+fn default_speed_histogram_c_max() -> f64 {
+    DEFAULT_SPEED_HISTOGRAM_C_MAX
+}
+
+impl SpeedHistogramOutput {
+    /// `from_tau` of an MD scene (its default if not set).
+    pub fn md_from_tau(&self) -> f64 {
+        self.from_tau.unwrap_or(DEFAULT_MD_SPEED_HISTOGRAM_FROM_TAU)
+    }
+
+    /// `from_tau` of a DSMC scene (`fit_from_tau` if not set).
+    pub fn dsmc_from_tau(&self, dsmc: &DsmcScene) -> f64 {
+        self.from_tau.unwrap_or(dsmc.fit_from_tau)
+    }
 }
 
 impl OutputConfig {
@@ -1242,7 +1300,10 @@ impl Validator {
                     );
                 }
                 match &file.dsmc {
-                    Some(dsmc) => self.check_dsmc(dsmc),
+                    Some(dsmc) => {
+                        self.check_dsmc(dsmc);
+                        self.check_dsmc_histogram_window(dsmc, &file.output);
+                    }
                     None => {
                         self.reject("dsmc", "(missing)", "a [dsmc] table, since kind = \"dsmc\"")
                     }
@@ -1727,6 +1788,57 @@ impl Validator {
                     "output.trajectory",
                     "position = false, velocity = false",
                     "at least one of position or velocity (or leave out the table)",
+                );
+            }
+        }
+        if let Some(h) = &output.speed_histogram {
+            if !(1..=MAX_SPEED_HISTOGRAM_BINS).contains(&h.bins) {
+                self.reject(
+                    "output.speed_histogram.bins",
+                    h.bins,
+                    &format!("an integer, 1 <= bins <= {MAX_SPEED_HISTOGRAM_BINS}"),
+                );
+            }
+            self.positive_range(
+                "output.speed_histogram.c_max",
+                h.c_max,
+                Some(MAX_SPEED_HISTOGRAM_C_MAX),
+                &format!(
+                    "0 < c_max <= {} (c = v/v0, v0 = sqrt(2T/m))",
+                    format_number(MAX_SPEED_HISTOGRAM_C_MAX)
+                ),
+            );
+            if let Some(t) = h.from_tau {
+                if !(t.is_finite() && t >= 0.0) {
+                    self.reject(
+                        "output.speed_histogram.from_tau",
+                        format_number(t),
+                        "a finite number >= 0 (tau of (E 36))",
+                    );
+                }
+            }
+        }
+    }
+
+    /// `[output.speed_histogram] from_tau` of a DSMC scene must lie inside its run.
+    fn check_dsmc_histogram_window(&mut self, dsmc: &DsmcScene, output: &OutputConfig) {
+        let Some(h) = &output.speed_histogram else {
+            return;
+        };
+        let Some(t) = h.from_tau else { return };
+        let given_tau = match self.version {
+            1 => dsmc.run.collisions_per_particle,
+            _ => dsmc.run.tau,
+        };
+        if let Some(run) = given_tau {
+            if t.is_finite() && t >= run {
+                self.reject(
+                    "output.speed_histogram.from_tau",
+                    format_number(t),
+                    &format!(
+                        "0 <= from_tau < the run length in tau ({})",
+                        format_number(run)
+                    ),
                 );
             }
         }

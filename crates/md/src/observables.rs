@@ -73,6 +73,23 @@ impl<V: Vector> VelocityMoments<V> {
     }
 }
 
+/// The scaled speeds `c_i = |v_i - u| / v0`, `v0 = sqrt(2T/m)`, `T = m <|v - u|^2>/d` the
+/// temperature of `moments` (computed from the same `velocities`), `u` their mean: the
+/// variable of the speed histogram `[output.speed_histogram]` (van Noije & Ernst, Granular
+/// Matter 1, 57 (1998), Eq. (9); `m = 1`). Scale-invariant: real and rescaled velocities give
+/// the same `c`. Then `<c^2> = d/2` exactly (up to round-off).
+pub fn scaled_speeds<'a, V: Vector>(
+    velocities: &'a [V],
+    moments: &VelocityMoments<V>,
+) -> impl Iterator<Item = f64> + 'a {
+    // v0^2 = 2 T / m = 2 <|v - u|^2> / d.
+    let inv_v0 = (V::DIM.as_f64() / (2.0 * moments.mean_c2)).sqrt();
+    let mean = moments.mean;
+    velocities
+        .iter()
+        .map(move |&v| (v - mean).length_squared().sqrt() * inv_v0)
+}
+
 /// Mean-square displacement `<|r(t) - r(0)|^2>` over the first `count` particles, from
 /// unwrapped positions (units `sigma^2`).
 pub fn mean_square_displacement<V: Vector>(now: &[V], start: &[V], count: usize) -> f64 {
@@ -266,6 +283,25 @@ mod tests {
             hs.flow_energy_ratio > 10.0 * hs.flow_energy_ratio_ideal,
             "{hs:?}"
         );
+    }
+
+    #[test]
+    fn scaled_speeds_have_the_mean_square_d_over_two_and_ignore_the_mean() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let drift = DVec3::new(3.0, -1.0, 0.5);
+        let v: Vec<DVec3> = (0..1000)
+            .map(|_| DVec3::random_gaussian(&mut rng) * 7.0 + drift)
+            .collect();
+        let m = VelocityMoments::of(&v);
+        let c: Vec<f64> = scaled_speeds(&v, &m).collect();
+        let mean_c2 = c.iter().map(|x| x * x).sum::<f64>() / c.len() as f64;
+        assert!((mean_c2 - 1.5).abs() < 1e-12, "{mean_c2}");
+        // The same velocities scaled by 1e-3: the same c.
+        let w: Vec<DVec3> = v.iter().map(|&x| x * 1e-3).collect();
+        let mw = VelocityMoments::of(&w);
+        for (a, b) in c.iter().zip(scaled_speeds(&w, &mw)) {
+            assert!((a - b).abs() < 1e-12);
+        }
     }
 
     #[test]

@@ -5,9 +5,12 @@
 //!   significance tests;
 //! - [`seeding`]: the SplitMix64 mixer and the stable FNV-1a key hash from which every RNG
 //!   stream's seed is derived;
-//! - [`cpu_time`]: real CPU seconds of the calling thread and of the process.
+//! - [`cpu_time`]: real CPU seconds of the calling thread and of the process;
+//! - [`speed_histogram`]: the histogram of the scaled speed `c = v/v0` with its exact power
+//!   sums (`[output.speed_histogram]`, every engine).
 #![deny(missing_docs)]
 
 pub mod cpu_time;
 pub mod seeding;
+pub mod speed_histogram;
 pub mod stats;

@@ -14,6 +14,7 @@ pub mod output;
 pub mod progress;
 pub mod resources;
 pub mod seeds;
+pub mod speed_histogram;
 pub mod tasks;
 
 use std::path::Path;

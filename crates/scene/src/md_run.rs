@@ -29,12 +29,13 @@ use haff_io::config::{
     ScenePoint,
 };
 use haff_io::h5md::{H5mdReader, H5mdWriter, ParticleFields, RunInfo};
-use haff_md::observables::{mean_square_displacement, CoarseGrid, VelocityMoments};
+use haff_md::observables::{mean_square_displacement, scaled_speeds, CoarseGrid, VelocityMoments};
 use haff_md::{
     EventQueue, FastQueue, MdError, MdParams, NoObserver, ReferenceQueue, Simulation, Stop,
     StopReason, Vector, DEFAULT_RESCALE_BELOW,
 };
 use haff_numerics::cpu_time::thread_cpu_seconds;
+use haff_numerics::speed_histogram::{PowerSums, SpeedHistogram};
 use haff_theory::{
     binary_collisions, collisions_per_particle, nu0, sqrt_temperature_integral, Dim, HaffCooling,
 };
@@ -870,6 +871,8 @@ struct LoopState {
     recorded: Recorded,
     /// Unwrapped start positions of the tagged particles (MSD), `d` numbers each.
     unwrapped_start: Vec<f64>,
+    /// `[output.speed_histogram]`: the trajectory's histogram so far.
+    speed_histogram: Option<SpeedHistogram>,
 }
 
 impl Mark {
@@ -956,6 +959,17 @@ impl LoopState {
         e.i32s(&r.frame_images);
         e.f64s(&r.frame_velocities);
         e.f64s(&self.unwrapped_start);
+        match &self.speed_histogram {
+            None => e.u64(0),
+            Some(h) => {
+                e.u64(1);
+                e.f64(h.c_max());
+                e.f64s(&h.counts_f64());
+                e.u64(h.overflow);
+                e.f64s(&h.sums.to_array());
+                e.u64(h.samples);
+            }
+        }
         e.bytes
     }
 
@@ -1004,6 +1018,24 @@ impl LoopState {
             frame_velocities: d.f64s()?,
         };
         let unwrapped_start = d.f64s()?;
+        let speed_histogram = match d.u64()? {
+            0 => None,
+            1 => {
+                let c_max = d.f64()?;
+                let counts = d.f64s()?;
+                let mut h = SpeedHistogram::new(counts.len(), c_max);
+                h.counts = counts.iter().map(|&c| c as u64).collect();
+                h.overflow = d.u64()?;
+                let sums = d.f64s()?;
+                let sums: [f64; 4] = sums
+                    .try_into()
+                    .map_err(|_| "speed histogram power sums of the wrong length".to_string())?;
+                h.sums = PowerSums::from_array(sums);
+                h.samples = d.u64()?;
+                Some(h)
+            }
+            tag => return Err(format!("bad speed histogram tag {tag}")),
+        };
         d.finish()?;
         Ok(LoopState {
             k,
@@ -1021,6 +1053,7 @@ impl LoopState {
             series,
             recorded,
             unwrapped_start,
+            speed_histogram,
         })
     }
 
@@ -1072,11 +1105,29 @@ impl LoopState {
                 "its buffered samples do not fit this scene's observables ({n} samples)"
             ));
         }
+        let histogram_ok = match (&self.speed_histogram, &sampler.speed_histogram) {
+            (None, None) => true,
+            (Some(h), Some(want)) => h.bins() == want.bins && h.c_max() == want.c_max,
+            _ => false,
+        };
+        if !histogram_ok {
+            return Err("its speed histogram does not fit [output.speed_histogram]".to_string());
+        }
         if self.unwrapped_start.len() != sampler.tagged * sampler.d {
             return Err("its tagged start positions do not fit this scene".to_string());
         }
         Ok(())
     }
+}
+
+/// `[output.speed_histogram]` resolved for an MD scene.
+#[derive(Clone, Copy, Debug)]
+struct HistogramSpec {
+    bins: usize,
+    c_max: f64,
+    /// Samples with `tau (E 36) >= from_tau` count (less a round-off margin of 1e-9 relative,
+    /// as in the DSMC engines, so that a sample at exactly `from_tau` counts).
+    from_tau: f64,
 }
 
 /// What a sample measures, and the scratch it measures with.
@@ -1095,6 +1146,8 @@ struct Sampler {
     want_vel: bool,
     /// (E 36) prefactor: half the Enskog collision frequency at T = 1, `g_e nu0(1) / 2`.
     half_nu_at_unit_t: f64,
+    /// `[output.speed_histogram]`, if asked for.
+    speed_histogram: Option<HistogramSpec>,
     haff: HaffCooling,
 }
 
@@ -1158,12 +1211,22 @@ impl Sampler {
             positions.extend(sim.unwrapped_positions().take(self.tagged));
             put(&[mean_square_displacement(positions, start, self.tagged)]);
         }
-        if self.a2 || self.homogeneity {
+        let histogram = self
+            .speed_histogram
+            .filter(|h| st.tau_e36 >= h.from_tau - 1e-9 * h.from_tau.max(1.0))
+            .and(st.speed_histogram.as_mut());
+        if self.a2 || self.homogeneity || histogram.is_some() {
             velocities.clear();
             velocities.extend(sim.velocities());
         }
-        if self.a2 {
-            put(&[VelocityMoments::of(velocities).a2()]);
+        if self.a2 || histogram.is_some() {
+            let moments = VelocityMoments::of(velocities);
+            if self.a2 {
+                put(&[moments.a2()]);
+            }
+            if let Some(h) = histogram {
+                h.add_sample(scaled_speeds(velocities, &moments));
+            }
         }
         if let Some(g) = grid.as_mut() {
             positions.clear();
@@ -1312,6 +1375,25 @@ fn write_trajectory_file(
                 want_vel.then(|| &r.frame_velocities[range.clone()]),
             )?;
         }
+    }
+    if let Some(h) = &st.speed_histogram {
+        let from_tau = scene
+            .output
+            .speed_histogram
+            .as_ref()
+            .map_or(0.0, |s| s.md_from_tau());
+        let last = r.steps.len().checked_sub(1);
+        crate::speed_histogram::write(
+            &writer,
+            std::slice::from_ref(h),
+            &crate::speed_histogram::Meta {
+                from_tau,
+                speed: crate::speed_histogram::GAS_SPEED,
+                unit: "trajectory (this file)",
+                step: last.map_or(0, |i| r.steps[i]),
+                time: last.map_or(0.0, |i| r.times[i]),
+            },
+        )?;
     }
     writer.set_parameter_str("outcome", outcome.name())?;
     if let Some(message) = outcome.message() {
@@ -1472,6 +1554,15 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         want_pos: trajectory_output.is_some_and(|t| t.position),
         want_vel: trajectory_output.is_some_and(|t| t.velocity),
         half_nu_at_unit_t: 0.5 * contact_value * nu0(density, 1.0, 1.0, 1.0, dim),
+        speed_histogram: scene
+            .output
+            .speed_histogram
+            .as_ref()
+            .map(|h| HistogramSpec {
+                bins: h.bins,
+                c_max: h.c_max,
+                from_tau: h.md_from_tau(),
+            }),
         // Replaced below by the law from the start temperature.
         haff: HaffCooling::new(job.alpha, dim, density, 1.0, 1.0, 1.0, contact_value),
     };
@@ -1550,6 +1641,9 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
                     ..Recorded::default()
                 },
                 unwrapped_start: start,
+                speed_histogram: sampler
+                    .speed_histogram
+                    .map(|h| SpeedHistogram::new(h.bins, h.c_max)),
             };
             (sim, st)
         }

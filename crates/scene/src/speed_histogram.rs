@@ -1,0 +1,89 @@
+//! Writes `[output.speed_histogram]` into a run's file: one layout for every engine.
+//!
+//! Datasets (H5MD observables, one row at the end of the run, its step and time those of the
+//! last sample; `R` = [`Meta::unit`]s in the file: 1 in an MD file, which is one trajectory,
+//! `replicas` in a DSMC file):
+//! - `observables/speed_histogram/edges`: `bins + 1` bin edges in `c`, `b c_max / bins`;
+//! - `observables/speed_histogram/counts`: `R x bins` counts, unit-major (unit `j`'s bins at
+//!   `j bins .. (j+1) bins`), of particles x samples;
+//! - `observables/speed_histogram/overflow`: `R` counts of `c >= c_max`;
+//! - `observables/speed_histogram/power_sums`: `R x 4`, per unit `[n, sum c^2, sum c^4,
+//!   sum c^6]` over every value counted (binned or overflowed): the exact moments, from which
+//!   `a2`, `a3` follow without binning bias ([`haff_numerics::speed_histogram`]).
+//!
+//! `/parameters`: `speed_histogram_bins`, `speed_histogram_c_max`, `speed_histogram_from_tau`,
+//! `speed_histogram_units` (`R`), `speed_histogram_unit` (what a unit is),
+//! `speed_histogram_samples` (sampling ticks counted, per unit), `speed_histogram_speed` (what
+//! `c` is).
+
+use haff_io::h5md::H5mdWriter;
+use haff_numerics::speed_histogram::SpeedHistogram;
+
+use crate::error::Result;
+
+/// `c` of an MD gas and of the DSMC gas engine.
+pub const GAS_SPEED: &str =
+    "c = |v - u| / v0, v0 = sqrt(2 T/m), u and T the mean velocity and temperature of the gas \
+     at the sample";
+/// `c` of the DSMC tagged particles in a prescribed bath.
+pub const TAGGED_IN_BATH_SPEED: &str =
+    "c = |v| / v0 of the tagged particles, v0 = sqrt(2 T_bath/m), T_bath the prescribed bath \
+     temperature at the sample (the bath is at rest)";
+
+/// What the file says about the histograms besides their numbers.
+pub struct Meta<'a> {
+    /// The first `tau` counted.
+    pub from_tau: f64,
+    /// What `c` is ([`GAS_SPEED`] or [`TAGGED_IN_BATH_SPEED`]).
+    pub speed: &'a str,
+    /// What one histogram (row block) is: a trajectory or a replica.
+    pub unit: &'a str,
+    /// Step and time of the row (the last sample's).
+    pub step: i64,
+    /// Time of the row.
+    pub time: f64,
+}
+
+/// Writes `hists` (one per unit, same binning; at least one) with `meta` (module docs).
+pub fn write(writer: &H5mdWriter, hists: &[SpeedHistogram], meta: &Meta) -> Result<()> {
+    let Some(first) = hists.first() else {
+        return Ok(());
+    };
+    let (bins, r) = (first.bins(), hists.len());
+    let mut edges = writer.add_vector_observable(
+        "speed_histogram/edges",
+        bins + 1,
+        Some("c = v/v0, v0 = sqrt(2T/m)"),
+    )?;
+    edges.append(meta.step, meta.time, &first.edges())?;
+    let counts: Vec<f64> = hists.iter().flat_map(|h| h.counts_f64()).collect();
+    let mut w = writer.add_vector_observable(
+        "speed_histogram/counts",
+        r * bins,
+        Some("particles x samples; unit-major, speed_histogram_units rows of bins"),
+    )?;
+    w.append(meta.step, meta.time, &counts)?;
+    let overflow: Vec<f64> = hists.iter().map(|h| h.overflow as f64).collect();
+    let mut o = writer.add_vector_observable(
+        "speed_histogram/overflow",
+        r,
+        Some("particles x samples with c >= c_max, per unit"),
+    )?;
+    o.append(meta.step, meta.time, &overflow)?;
+    let sums: Vec<f64> = hists.iter().flat_map(|h| h.sums.to_array()).collect();
+    let mut p = writer.add_vector_observable(
+        "speed_histogram/power_sums",
+        4 * r,
+        Some("per unit [n, sum c^2, sum c^4, sum c^6] over every value counted"),
+    )?;
+    p.append(meta.step, meta.time, &sums)?;
+    drop((edges, w, o, p));
+    writer.set_parameter_i64("speed_histogram_bins", bins as i64)?;
+    writer.set_parameter_f64("speed_histogram_c_max", first.c_max())?;
+    writer.set_parameter_f64("speed_histogram_from_tau", meta.from_tau)?;
+    writer.set_parameter_i64("speed_histogram_units", r as i64)?;
+    writer.set_parameter_str("speed_histogram_unit", meta.unit)?;
+    writer.set_parameter_i64("speed_histogram_samples", first.samples as i64)?;
+    writer.set_parameter_str("speed_histogram_speed", meta.speed)?;
+    Ok(())
+}
