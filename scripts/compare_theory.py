@@ -745,6 +745,18 @@ def fig_hcs_cumulants(theories, groups, sweeps):
 
 
 
+def read_speed_histogram(f, per_unit=False):
+    """`observables/speed_histogram` of an open h5py file ([output.speed_histogram], one layout
+    for every engine): edges (bins + 1), counts (units x bins, summed over the units unless
+    per_unit) and overflow (per unit, or summed). Raises KeyError if the file has none."""
+    edges = np.array(f["observables/speed_histogram/edges/value"][-1])
+    counts = np.array(f["observables/speed_histogram/counts/value"][-1]).reshape(-1, len(edges) - 1)
+    overflow = np.array(f["observables/speed_histogram/overflow/value"][-1]).ravel()
+    if per_unit:
+        return edges, counts, overflow
+    return edges, counts.sum(axis=0), float(overflow.sum())
+
+
 def sonine_poly(k, d, x):
     """Scalar Sonine polynomial S_k(x) = L_k^(d/2-1)(x), k = 2, 3 (docs/kinetic_theory.md §1)."""
     a = d / 2.0 - 1.0
@@ -779,9 +791,7 @@ def fig_hcs_speed_distribution(groups, alphas=(0.0, 0.5, 0.9)):
                 continue
             p, i, g = hit[0]
             with h5py.File(g["files"][0], "r") as f:
-                edges = np.array(f["observables/speed_histogram/edges/value"][-1])
-                counts = np.array(f["observables/speed_histogram/counts/value"][-1])
-                overflow = float(np.array(f["observables/speed_histogram/overflow/value"]).ravel()[-1])
+                edges, counts, overflow = read_speed_histogram(f)
             total = counts.sum() + overflow
             mid = 0.5 * (edges[1:] + edges[:-1])
             width = np.diff(edges)

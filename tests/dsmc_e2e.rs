@@ -306,6 +306,7 @@ replicas = 4
 run = { tau = 6 }
 sampling = { every_tau = 0.25 }
 fit_from_tau = 2
+[output.speed_histogram]
 "#;
 
 const HCS_SINE: &str = r#"
@@ -390,17 +391,21 @@ fn hcs_bath_files_and_summary_hold_the_documented_numbers() {
         "speed_histogram/edges",
         "speed_histogram/counts",
         "speed_histogram/overflow",
+        "speed_histogram/power_sums",
     ] {
         assert!(names.iter().any(|n| n == name), "{name} missing: {names:?}");
     }
     assert_eq!(r.observable("a2/replicas").expect("a2").width, 4);
     let counts = r.observable("speed_histogram/counts").expect("counts");
-    assert_eq!(counts.width, haff_dsmc::hcs_gas::HISTOGRAM_BINS);
+    // One histogram of 240 bins per gas (4 replicas).
+    assert_eq!(counts.width, 4 * 240);
     // Every particle of every sample with tau >= 2 (17 of the 25 samples) is in the histogram.
     let total: f64 = counts.row(0).iter().sum::<f64>()
         + r.observable("speed_histogram/overflow")
             .expect("overflow")
-            .value[0];
+            .row(0)
+            .iter()
+            .sum::<f64>();
     assert_eq!(total, 17.0 * 8000.0);
     // Temperature: the gas cools, ln T falls at 2 zeta* per unit tau (E 36).
     let ln_t = r.observable("ln_temperature").expect("ln T");

@@ -108,6 +108,7 @@ pub fn run_hcs_case(
         seed: 1,
         stream: 0,
         rescale_drop: DEFAULT_RESCALE_DROP,
+        speed_histogram: None,
     };
     let start = Instant::now();
     let sim = HcsSimulation::new(params)?;

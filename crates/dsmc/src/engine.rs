@@ -190,6 +190,10 @@ pub(crate) struct Shared<'a> {
     /// `k_s`: [`inverse_power_of_two`] of the thermal speed at each sampling time (units
     /// `1/speed`): the recorded speeds are `k_s |v|` (module docs, "Exact scaling").
     pub sample_inv_scales: &'a [f64],
+    /// Speed histogram: `c = k_s |v| x factor` at sample `s`, `factor = 1 / (sqrt 2 k_s
+    /// sqrt(T_bath/m))` (so `c = |v| / sqrt(2 T_bath/m)`), 0 for samples before `from_tau`;
+    /// empty when no histogram is asked for.
+    pub histogram_factors: &'a [f64],
 }
 
 impl Shared<'_> {
@@ -275,6 +279,9 @@ pub(crate) struct Accumulators {
     pub collisions_sq: Vec<f64>,
     /// Layer counts, index `k * layers + layer`.
     pub profile: Vec<f64>,
+    /// The speed histogram of each of the block's replicas (`[output.speed_histogram]`;
+    /// empty when not asked for). Not reset per pass: it accumulates over the run.
+    pub histograms: Vec<haff_numerics::speed_histogram::SpeedHistogram>,
 }
 
 impl Accumulators {
@@ -423,6 +430,22 @@ impl<const D: usize> Block<D> {
         out.add_block(&self.acc, self.replica_lo, self.replica_span, replicas);
     }
 
+    /// Starts a speed histogram of `bins` bins on `[0, c_max)` for each of the block's
+    /// replicas.
+    pub fn enable_histograms(&mut self, bins: usize, c_max: f64) {
+        self.acc.histograms = vec![
+            haff_numerics::speed_histogram::SpeedHistogram::new(bins, c_max);
+            self.replica_span
+        ];
+    }
+
+    /// Adds the block's histograms into the run's, one per replica (global index).
+    pub fn add_histograms_to(&self, out: &mut [haff_numerics::speed_histogram::SpeedHistogram]) {
+        for (j, h) in self.acc.histograms.iter().enumerate() {
+            out[self.replica_lo + j].merge(h);
+        }
+    }
+
     /// Total collisions of the block's particles.
     pub fn collisions(&self) -> u64 {
         self.particles.iter().map(|p| p.collisions).sum()
@@ -485,6 +508,11 @@ fn record<const D: usize>(
     }
     // Scaled speed (module docs, "Exact scaling"): its square stays near d.
     let u = p.speed * sh.sample_inv_scales[s];
+    if let Some(&f) = sh.histogram_factors.get(s) {
+        if f > 0.0 {
+            acc.histograms[slot.replica].add(u * f);
+        }
+    }
     let u2 = u * u;
     acc.v2[k] += u2;
     let u4 = u2 * u2;

@@ -368,6 +368,9 @@ pub struct Outcome {
     pub series: Vec<f64>,
     /// Samples in the fit window.
     pub fit_points: usize,
+    /// The speed histogram of each replica (replica order), if asked for
+    /// ([`Simulation::with_speed_histogram`], [`crate::hcs_gas::HcsParams::speed_histogram`]).
+    pub speed_histograms: Option<Vec<haff_numerics::speed_histogram::SpeedHistogram>>,
 }
 
 /// The particle blocks, in the run's dimension.
@@ -388,6 +391,9 @@ pub struct Simulation {
     replica_sizes: Vec<usize>,
     /// `k_s` of every sampling time (`engine` module, "Exact scaling").
     sample_inv_scales: Vec<f64>,
+    /// The speed histogram asked for, and its factor per sample (`Shared::histogram_factors`).
+    histogram: Option<crate::hcs_gas::SpeedHistogramParams>,
+    histogram_factors: Vec<f64>,
     /// The series kept for the fit, allocated (fallibly) by [`Simulation::new`] so that a run
     /// too large for the machine is refused before any work.
     series: Series,
@@ -612,6 +618,8 @@ impl Simulation {
             scheme,
             replica_sizes,
             sample_inv_scales,
+            histogram: None,
+            histogram_factors: Vec::new(),
             series,
             blocks: Blocks::Two(Vec::new()),
         };
@@ -670,7 +678,70 @@ impl Simulation {
             n_particles: self.params.n_particles,
             times: &self.params.sample_times,
             sample_inv_scales: &self.sample_inv_scales,
+            histogram_factors: &self.histogram_factors,
         }
+    }
+
+    /// Asks for the speed histogram of the tagged particles: `c = |v| / v0`,
+    /// `v0 = sqrt(2 T_bath/m)` with the prescribed bath temperature (Haff's law (E 9)) at the
+    /// sample (the bath is at rest), one histogram per replica, over the samples with
+    /// `tau >= from_tau` (less a relative round-off margin of 1e-9). Costs one multiply-add and
+    /// one bin per particle and counted sample; nothing if not called.
+    pub fn with_speed_histogram(
+        mut self,
+        h: crate::hcs_gas::SpeedHistogramParams,
+    ) -> Result<Self, DsmcError> {
+        let bad = |name: &'static str, value: String, allowed: &str| DsmcError::InvalidParameter {
+            name,
+            value,
+            allowed: allowed.to_string(),
+        };
+        if h.bins == 0 {
+            return Err(bad("speed_histogram.bins", "0".into(), "bins >= 1"));
+        }
+        if !(h.c_max.is_finite() && h.c_max > 0.0) {
+            return Err(bad(
+                "speed_histogram.c_max",
+                h.c_max.to_string(),
+                "0 < c_max < inf",
+            ));
+        }
+        if !(h.from_tau.is_finite() && h.from_tau >= 0.0) {
+            return Err(bad(
+                "speed_histogram.from_tau",
+                h.from_tau.to_string(),
+                "from_tau >= 0",
+            ));
+        }
+        let from = h.from_tau - 1e-9 * h.from_tau.max(1.0);
+        let thermal_speed0 = (self.units.temperature0 / self.units.mass).sqrt();
+        let factors: Vec<f64> = self
+            .params
+            .sample_times
+            .iter()
+            .zip(&self.sample_inv_scales)
+            .map(|(&t, &k)| {
+                if self.haff.tau(t) >= from {
+                    // The thermal speed as the engine computes it (Shared::thermal_speed).
+                    let thermal =
+                        thermal_speed0 * self.haff.collision_frequency(t) / self.haff.nu0_initial;
+                    1.0 / (std::f64::consts::SQRT_2 * k * thermal)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        self.histogram_factors = factors;
+        self.histogram = Some(h);
+        match &mut self.blocks {
+            Blocks::Two(b) => b
+                .iter_mut()
+                .for_each(|x| x.enable_histograms(h.bins, h.c_max)),
+            Blocks::Three(b) => b
+                .iter_mut()
+                .for_each(|x| x.enable_histograms(h.bins, h.c_max)),
+        }
+        Ok(self)
     }
 
     /// The parameters.
@@ -860,6 +931,23 @@ impl Simulation {
             tau,
             series: series_all,
             fit_points: window.len(),
+            speed_histograms: self.histogram.map(|h| {
+                let mut out =
+                    vec![
+                        haff_numerics::speed_histogram::SpeedHistogram::new(h.bins, h.c_max);
+                        self.params.replicas
+                    ];
+                match &blocks {
+                    Blocks::Two(b) => b.iter().for_each(|x| x.add_histograms_to(&mut out)),
+                    Blocks::Three(b) => b.iter().for_each(|x| x.add_histograms_to(&mut out)),
+                }
+                // A replica spread over several blocks counted each sample once per block.
+                let samples = self.histogram_factors.iter().filter(|&&f| f > 0.0).count();
+                for x in &mut out {
+                    x.samples = samples as u64;
+                }
+                out
+            }),
         })
     }
 }

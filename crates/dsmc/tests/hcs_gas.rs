@@ -22,7 +22,9 @@
 //! - The engine's rescaling parameter does not change `D*` or `a2` (4 combined s.e.);
 //!   1 and 2 threads give identical results; bad input is refused naming the key.
 
-use haff_dsmc::hcs_gas::{HcsOutcome, HcsParams, HcsSimulation, DEFAULT_RESCALE_DROP};
+use haff_dsmc::hcs_gas::{
+    HcsOutcome, HcsParams, HcsSimulation, SpeedHistogramParams, DEFAULT_RESCALE_DROP,
+};
 use haff_dsmc::{DsmcError, Method, SineGeometry, Units};
 use haff_theory::{cooling_rate_sonine, Dim, CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVERGED_SPHERES};
 
@@ -81,6 +83,11 @@ impl Setup {
             seed: self.seed,
             stream: 3,
             rescale_drop: self.drop,
+            speed_histogram: Some(SpeedHistogramParams {
+                bins: 240,
+                c_max: 6.0,
+                from_tau: self.fit_from,
+            }),
         }
     }
 
@@ -160,7 +167,15 @@ fn elastic_gas_stays_maxwellian_and_gives_the_chapman_enskog_d_star() {
     // histogram's counts are correlated over successive samples (a particle's speed changes
     // once per collision, 2 per unit tau, samples every 0.25): effective independent draws
     // >= N x (window in tau) x 2 = 2e5 x 25 x 2; binomial s.e. with that count.
-    let h = &r.out.histogram;
+    let mut hists = r
+        .out
+        .outcome
+        .speed_histograms
+        .clone()
+        .expect("asked for")
+        .into_iter();
+    let mut h = hists.next().expect("a gas");
+    hists.for_each(|x| h.merge(&x));
     let total = (h.counts.iter().sum::<u64>() + h.overflow) as f64;
     let below1: u64 = h.counts[..40].iter().sum(); // 40 bins of 0.025
     let above2: u64 = h.counts[80..].iter().sum::<u64>() + h.overflow;

@@ -32,6 +32,7 @@ fn measure(replicas: usize) {
         seed: 1,
         stream: 0,
         rescale_drop: DEFAULT_RESCALE_DROP,
+        speed_histogram: None,
     };
     let estimate = estimated_peak_bytes(params.dim, N, replicas, params.sample_taus.len(), 0);
     let out = HcsSimulation::new(params)

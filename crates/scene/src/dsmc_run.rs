@@ -716,6 +716,13 @@ pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, alpha: f64) -> Result<Plan> {
             seed: scene.seed,
             stream,
             rescale_drop: DEFAULT_RESCALE_DROP,
+            speed_histogram: scene.output.speed_histogram.as_ref().map(|h| {
+                haff_dsmc::hcs_gas::SpeedHistogramParams {
+                    bins: h.bins,
+                    c_max: h.c_max,
+                    from_tau: h.dsmc_from_tau(dsmc),
+                }
+            }),
         };
         HcsSimulation::check(&params)?;
         return Ok(Plan {
@@ -783,7 +790,20 @@ fn run_alpha_bath(
     let start = Instant::now();
     let cpu_start = cpu_seconds();
     let (alpha, method, n_samples) = (params.alpha, params.method, params.sample_times.len());
-    let sim = Simulation::new(params)?;
+    let histogram =
+        scene
+            .output
+            .speed_histogram
+            .as_ref()
+            .map(|h| haff_dsmc::hcs_gas::SpeedHistogramParams {
+                bins: h.bins,
+                c_max: h.c_max,
+                from_tau: h.dsmc_from_tau(dsmc),
+            });
+    let mut sim = Simulation::new(params)?;
+    if let Some(h) = histogram {
+        sim = sim.with_speed_histogram(h)?;
+    }
     let clipped_mass = sim.bath().clipped_mass();
     let (file, partial, writer) = create_file(scene, out_dir, alpha, n_samples)?;
     write_parameters(&writer, &sim, dsmc, index, t_end, tau_end)?;
@@ -792,7 +812,9 @@ fn run_alpha_bath(
     let progress = Progress::new(&format!("dsmc alpha {alpha:.4}"), n_samples as u64);
     let collision_rate_factor = sim.bath().collision_rate_factor();
     let mut last = None;
+    let mut final_time = 0.0;
     let outcome = sim.run(|s| -> Result<()> {
+        final_time = s.time;
         last = Some(LastSample {
             ln_temperature_bath: s.ln_temperature_bath,
             temperature_ratio: s.temperature_ratio,
@@ -808,6 +830,19 @@ fn run_alpha_bath(
         Ok(())
     })?;
     progress.finish();
+    if let (Some(hists), Some(h)) = (&outcome.speed_histograms, histogram) {
+        crate::speed_histogram::write(
+            &writer,
+            hists,
+            &crate::speed_histogram::Meta {
+                from_tau: h.from_tau,
+                speed: crate::speed_histogram::TAGGED_IN_BATH_SPEED,
+                unit: "replica (a block of tagged particles)",
+                step: n_samples.saturating_sub(1) as i64,
+                time: final_time,
+            },
+        )?;
+    }
     finish_file(writer, w, &outcome, &file, &partial)?;
     Ok(AlphaResult {
         alpha,
@@ -1165,13 +1200,13 @@ mod tests {
 /// The runner of `bath = "hcs"`: the gas engine ([`haff_dsmc::hcs_gas`]), written in the same
 /// layout as a prescribed-bath run (so that `haff-analyze` reads it unchanged) plus the gas's
 /// own observables: `a2/{all,replicas}`, `a3/{all,replicas}`, `cooling_rate/{all,replicas}`,
-/// `gas/ln_temperature` and `gas/time` (per replica), `center_of_mass_speed`, and one row of
-/// `speed_histogram/{edges,counts,overflow}` at the end. `temperature_bath` and
+/// `gas/ln_temperature` and `gas/time` (per replica), `center_of_mass_speed`, and (with
+/// `[output.speed_histogram]`) the speed histogram of each gas in the layout of
+/// [`crate::speed_histogram`]. `temperature_bath` and
 /// `ln_temperature_bath` are the gas's own (the bath is the gas); `time` is the
 /// particle-weighted mean real time of the gases at the sample's `tau`.
 mod hcs {
     use super::*;
-    use haff_dsmc::hcs_gas::{HISTOGRAM_BINS, HISTOGRAM_C_MAX};
     use haff_dsmc::tracer::collision_rate;
 
     /// Mean collision rate over `nu0` (E 35) of a gas `phi_M [1 + a2 S2 + a3 S3]` colliding
@@ -1198,6 +1233,7 @@ mod hcs {
         let start = Instant::now();
         let cpu_start = cpu_seconds();
         let (alpha, method, n_samples) = (params.alpha, params.method, params.sample_taus.len());
+        let sim_histogram = params.speed_histogram;
         let sim = HcsSimulation::new(params)?;
         let (file, partial, writer) = create_file(scene, out_dir, alpha, n_samples)?;
         write_parameters(&writer, &sim, index, tau_end)?;
@@ -1259,29 +1295,19 @@ mod hcs {
             Ok(())
         })?;
         progress.finish();
-        let h = &result.histogram;
-        let step = n_samples.saturating_sub(1) as i64;
-        let mut edges = writer.add_vector_observable(
-            "speed_histogram/edges",
-            HISTOGRAM_BINS + 1,
-            Some("c = v/v0, v0 = sqrt(2T/m)"),
-        )?;
-        edges.append(step, final_time, &h.edges)?;
-        let counts: Vec<f64> = h.counts.iter().map(|&c| c as f64).collect();
-        let mut counts_w = writer.add_vector_observable(
-            "speed_histogram/counts",
-            HISTOGRAM_BINS,
-            Some("particles x samples with tau >= fit_from_tau"),
-        )?;
-        counts_w.append(step, final_time, &counts)?;
-        let mut overflow = writer.add_scalar_observable(
-            "speed_histogram/overflow",
-            Some("particles x samples with c >= the last edge"),
-        )?;
-        overflow.append_scalar(step, final_time, h.overflow as f64)?;
-        drop((edges, counts_w, overflow));
-        writer.set_parameter_i64("speed_histogram_samples", h.samples as i64)?;
-        writer.set_parameter_f64("speed_histogram_c_max", HISTOGRAM_C_MAX)?;
+        if let (Some(hists), Some(h)) = (&result.outcome.speed_histograms, sim_histogram) {
+            crate::speed_histogram::write(
+                &writer,
+                hists,
+                &crate::speed_histogram::Meta {
+                    from_tau: h.from_tau,
+                    speed: crate::speed_histogram::GAS_SPEED,
+                    unit: "replica (an independent gas)",
+                    step: n_samples.saturating_sub(1) as i64,
+                    time: final_time,
+                },
+            )?;
+        }
         for (key, e) in [
             ("a2", &result.a2),
             ("a3", &result.a3),

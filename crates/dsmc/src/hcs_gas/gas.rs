@@ -4,6 +4,9 @@
 
 use rand::RngCore;
 
+use haff_numerics::speed_histogram::SpeedHistogram;
+
+use super::SpeedHistogramParams;
 use crate::kernel::impact;
 use crate::rng::{open01, BlockRng, Variates};
 
@@ -30,12 +33,9 @@ pub(crate) struct Shared<'a> {
     pub record: RecordKind,
     /// Sampling times in `tau`, increasing.
     pub taus: &'a [f64],
-    /// Samples with `tau >= this` enter the speed histogram.
-    pub histogram_from_tau: f64,
-    /// Speed-histogram bins over `0 <= c < HISTOGRAM_C_MAX`.
-    pub histogram_bins: usize,
-    /// `histogram_bins / HISTOGRAM_C_MAX`.
-    pub histogram_inv_width: f64,
+    /// The speed histogram, if asked for; samples with `tau >= from_tau` (less a round-off
+    /// margin) enter it.
+    pub histogram: Option<SpeedHistogramParams>,
     /// Normal and exponential sampler tables.
     pub variates: &'a Variates,
 }
@@ -119,10 +119,8 @@ pub(crate) struct Gas<const D: usize> {
     candidates: u64,
     rescales: u64,
     since_rescale: u64,
-    /// Speed-histogram counts, the last one the overflow `c >= HISTOGRAM_C_MAX`.
-    pub histogram: Vec<u64>,
-    /// Samples in the histogram.
-    pub histogram_samples: u64,
+    /// The gas's speed histogram (`[output.speed_histogram]`), if asked for.
+    pub histogram: Option<SpeedHistogram>,
     /// Records of the current pass.
     pub records: Vec<GasRecord>,
     /// Layer counts of the current pass (sine), index `k * layers + layer`.
@@ -183,8 +181,7 @@ impl<const D: usize> Gas<D> {
             candidates: 0,
             rescales: 0,
             since_rescale: 0,
-            histogram: vec![0; sh.histogram_bins + 1],
-            histogram_samples: 0,
+            histogram: sh.histogram.map(|h| SpeedHistogram::new(h.bins, h.c_max)),
             records: Vec::new(),
             profile: Vec::new(),
         };
@@ -384,12 +381,16 @@ impl<const D: usize> Gas<D> {
     /// index `global`).
     fn record(&mut self, sh: &Shared, k: usize, s: f64, time: f64, global: usize) {
         let n = self.particles.len() as f64;
-        let in_histogram = sh.taus[global] >= sh.histogram_from_tau;
+        let histogram = match sh.histogram {
+            Some(h) if sh.taus[global] >= h.from_tau - 1e-9 * h.from_tau.max(1.0) => {
+                self.histogram.as_mut()
+            }
+            _ => None,
+        };
         // c = |u| / sqrt(2 T_u/m), T_u = m sum u^2 / (d N).
         let inv_v0 = (D as f64 * n / (2.0 * self.sum_u2)).sqrt();
         let mut r = GasRecord::default();
         let mut com = [0.0; D];
-        let bins = sh.histogram_bins;
         for (p, &sp) in self.particles.iter().zip(&self.speed) {
             let dt = s - p.s;
             let mut pos = p.x;
@@ -422,13 +423,10 @@ impl<const D: usize> Gas<D> {
                     self.profile[k * layers + layer] += 1.0;
                 }
             }
-            if in_histogram {
-                let bin = ((sp * inv_v0) * sh.histogram_inv_width) as usize;
-                self.histogram[bin.min(bins)] += 1;
-            }
         }
-        if in_histogram {
-            self.histogram_samples += 1;
+        if let Some(h) = histogram {
+            // A second pass over the dense speeds, only on the samples that count.
+            h.add_sample(self.speed.iter().map(|&sp| sp * inv_v0));
         }
         let t_u = sh.mass * r.u2 / (D as f64 * n);
         r.ln_temperature = t_u.ln() + 2.0 * self.ln_lambda;

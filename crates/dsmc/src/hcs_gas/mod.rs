@@ -66,9 +66,10 @@
 //! `zeta* = zeta / nu0` over the interval `(tau_{k-1}, tau_k]` ending at sample `k`,
 //! `-(ln T(tau_k) - ln T(tau_{k-1})) / (2 (tau_k - tau_{k-1}))` (since `d ln T/d tau = -2 zeta*`
 //! by (E 36): the `tau`-average of the instantaneous `zeta*` over the interval, i.e. the energy
-//! the collisions removed; row 0 holds the value of the first interval); the speed histogram of
-//! `c` ([`HISTOGRAM_BINS`] bins on `0 <= c <` [`HISTOGRAM_C_MAX`] plus an overflow count) over
-//! every sample with `tau >= fit_from_tau`.
+//! the collisions removed; row 0 holds the value of the first interval); if asked for
+//! ([`HcsParams::speed_histogram`]), each gas's histogram of `c` with its exact power sums
+//! ([`haff_numerics::speed_histogram`]) over every sample with `tau >= from_tau` (a second pass
+//! over the gas's speeds on those samples only).
 //!
 //! # Parallelism and reproducibility
 //! Replicas are independent gases of `n_particles / replicas` particles (sizes differ by at most
@@ -90,11 +91,24 @@ use crate::kernel::Units;
 use crate::rng::{block_rng, Variates};
 use crate::sim::{Method, Observables, Outcome, Sample, PASS_SAMPLES};
 use gas::{Gas, GasRecord, RecordKind, Shared};
+use haff_numerics::speed_histogram::SpeedHistogram;
 
-/// Upper edge of the speed histogram, in `c = v / v0`.
-pub const HISTOGRAM_C_MAX: f64 = 6.0;
-/// Bins of the speed histogram on `[0, HISTOGRAM_C_MAX)` (width 0.025).
+/// Bins of the speed histogram per gas counted in [`estimated_peak_bytes`] (the default of
+/// `[output.speed_histogram] bins`).
 pub const HISTOGRAM_BINS: usize = 240;
+
+/// The speed histogram of `c = v / v0` (`[output.speed_histogram]`): `bins` equal bins on
+/// `0 <= c < c_max` over the samples with `tau >= from_tau` (E 36). Validated by the config
+/// layer (`1 <= bins`, `c_max > 0`, `from_tau >= 0`) and by [`HcsSimulation::check`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpeedHistogramParams {
+    /// Bins.
+    pub bins: usize,
+    /// Upper edge, in `c`.
+    pub c_max: f64,
+    /// First `tau` counted.
+    pub from_tau: f64,
+}
 /// Default [`HcsParams::rescale_drop`]: rescale when the scaled temperature fell by 10 %.
 pub const DEFAULT_RESCALE_DROP: f64 = 0.1;
 /// A rescale at the latest after this many collisions per particle (round-off clean-up of
@@ -125,6 +139,8 @@ pub struct HcsParams {
     /// Rescale when the scaled temperature fell below `(1 - drop) T(0)`, `0 < drop < 1`
     /// (default [`DEFAULT_RESCALE_DROP`]). An engine parameter; results do not depend on it.
     pub rescale_drop: f64,
+    /// The speed histogram per gas, or none (costs nothing then).
+    pub speed_histogram: Option<SpeedHistogramParams>,
 }
 
 /// Per-sample HCS observables beyond [`Sample`].
@@ -147,32 +163,6 @@ pub struct HcsExtra<'a> {
     pub max_com_speed: f64,
 }
 
-/// The speed histogram of `c = v / v0` over the samples with `tau >= fit_from_tau`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SpeedHistogram {
-    /// Bin edges, `HISTOGRAM_BINS + 1` values from 0 to [`HISTOGRAM_C_MAX`].
-    pub edges: Vec<f64>,
-    /// Counts per bin.
-    pub counts: Vec<u64>,
-    /// Count of `c >= HISTOGRAM_C_MAX`.
-    pub overflow: u64,
-    /// Samples accumulated (each contributes every particle of every gas).
-    pub samples: u64,
-}
-
-impl SpeedHistogram {
-    /// Probability density of `|c|` per bin (counts / (total x width)), including the
-    /// overflow in the total.
-    pub fn density(&self) -> Vec<f64> {
-        let total = (self.counts.iter().sum::<u64>() + self.overflow) as f64;
-        self.counts
-            .iter()
-            .zip(self.edges.windows(2))
-            .map(|(&c, e)| c as f64 / (total * (e[1] - e[0])))
-            .collect()
-    }
-}
-
 /// What a finished HCS run returns. All floats are finite.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HcsOutcome {
@@ -185,8 +175,6 @@ pub struct HcsOutcome {
     /// `zeta*` over the window `[first sample with tau >= fit_from_tau, last sample]`:
     /// `-(ln T_end - ln T_start) / (2 (tau_end - tau_start))`; error between replicas.
     pub cooling_rate: Estimate,
-    /// The speed histogram.
-    pub histogram: SpeedHistogram,
     /// Candidate pairs tested.
     pub candidates: u64,
     /// Rescales.
@@ -282,6 +270,21 @@ impl HcsSimulation {
                 ),
             ));
         }
+        if let Some(h) = &p.speed_histogram {
+            if h.bins == 0 {
+                return Err(invalid("speed_histogram.bins", h.bins, "bins >= 1"));
+            }
+            if !(h.c_max.is_finite() && h.c_max > 0.0) {
+                return Err(invalid("speed_histogram.c_max", h.c_max, "0 < c_max < inf"));
+            }
+            if !(h.from_tau.is_finite() && h.from_tau >= 0.0) {
+                return Err(invalid(
+                    "speed_histogram.from_tau",
+                    h.from_tau,
+                    "from_tau >= 0",
+                ));
+            }
+        }
         if !(p.rescale_drop > 0.0 && p.rescale_drop < 1.0) {
             return Err(invalid(
                 "rescale_drop",
@@ -372,9 +375,7 @@ impl HcsSimulation {
             rescale_every: RESCALE_EVERY_COLLISIONS_PER_PARTICLE * min_size / 2,
             record: self.record,
             taus: &self.params.sample_taus,
-            histogram_from_tau: self.params.fit_from_tau - 1e-9 * self.params.fit_from_tau.max(1.0),
-            histogram_bins: HISTOGRAM_BINS,
-            histogram_inv_width: HISTOGRAM_BINS as f64 / HISTOGRAM_C_MAX,
+            histogram: self.params.speed_histogram,
             variates: &self.variates,
         }
     }
@@ -603,41 +604,37 @@ impl HcsSimulation {
             }
             s0 = s1;
         }
-        let (collisions, candidates, rescales, mut counts, hist_samples) = {
-            let mut counts = vec![0u64; HISTOGRAM_BINS + 1];
-            let (mut c, mut cand, mut resc, mut hs) = (0, 0, 0, 0);
-            let mut add = |b: u64, cd: u64, rs: u64, h: &[u64], smp: u64| {
+        let (collisions, candidates, rescales, histograms) = {
+            let (mut c, mut cand, mut resc) = (0, 0, 0);
+            let mut histograms = Vec::new();
+            let mut add = |b: u64, cd: u64, rs: u64, h: &mut Option<SpeedHistogram>| {
                 c += b;
                 cand += cd;
                 resc += rs;
-                hs += smp;
-                for (o, v) in counts.iter_mut().zip(h) {
-                    *o += v;
+                if let Some(h) = h.take() {
+                    histograms.push(h);
                 }
             };
-            match &gases {
-                Gases::Two(g) => g.iter().for_each(|x| {
+            match &mut gases {
+                Gases::Two(g) => g.iter_mut().for_each(|x| {
                     add(
                         x.binary_collisions(),
                         x.candidates(),
                         x.rescales(),
-                        &x.histogram,
-                        x.histogram_samples,
+                        &mut x.histogram,
                     )
                 }),
-                Gases::Three(g) => g.iter().for_each(|x| {
+                Gases::Three(g) => g.iter_mut().for_each(|x| {
                     add(
                         x.binary_collisions(),
                         x.candidates(),
                         x.rescales(),
-                        &x.histogram,
-                        x.histogram_samples,
+                        &mut x.histogram,
                     )
                 }),
             }
-            (c, cand, resc, counts, hs)
+            (c, cand, resc, histograms)
         };
-        let overflow = counts.pop().unwrap_or(0);
         let tau = self.params.sample_taus.clone();
         let window = fit_window(&tau, self.params.fit_from_tau)?;
         let dim = self.params.dim;
@@ -682,18 +679,12 @@ impl HcsSimulation {
                 tau: tau.clone(),
                 series: series_all,
                 fit_points: window.len(),
+                speed_histograms: self.params.speed_histogram.map(|_| histograms),
             },
             a2: window_mean(&a2_all, &a2_rep),
             a3: window_mean(&a3_all, &a3_rep),
             cooling_rate,
-            histogram: SpeedHistogram {
-                edges: (0..=HISTOGRAM_BINS)
-                    .map(|b| b as f64 * HISTOGRAM_C_MAX / HISTOGRAM_BINS as f64)
-                    .collect(),
-                counts,
-                overflow,
-                samples: hist_samples,
-            },
+
             candidates,
             rescales,
             max_com_speed: max_com,
