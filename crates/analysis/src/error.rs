@@ -29,6 +29,16 @@ pub enum AnalysisError {
         /// The directory.
         path: PathBuf,
     },
+    /// A file given to `--speed-distribution` holds no speed histogram.
+    #[error(
+        "{}: group /observables/speed_histogram: not found (the run had no \
+         [output.speed_histogram] table; add it to the config and run again)",
+        .path.display()
+    )]
+    NoSpeedHistogram {
+        /// The file.
+        path: PathBuf,
+    },
     /// The run kind of a file cannot be determined.
     #[error(
         "{}: attribute kind of group /parameters: {reason}; not a haff MD or DSMC run file",

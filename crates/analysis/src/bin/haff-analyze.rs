@@ -10,7 +10,7 @@ use clap::{Parser, ValueEnum};
 use haff_analysis::analysis::{Settings, TargetError};
 use haff_analysis::homogeneity::HomogeneityRule;
 use haff_analysis::plateau::PlateauRule;
-use haff_analysis::{report, sweep};
+use haff_analysis::{report, sweep, velocity};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum Format {
@@ -79,6 +79,13 @@ struct Args {
     /// to the measured D* (0.5%).
     #[arg(long, value_name = "E")]
     target_error: Option<String>,
+    /// Instead of D*: the velocity distribution from the speed histogram of
+    /// `[output.speed_histogram]` (MD and DSMC files, grouped by kind, bath, dimension and
+    /// alpha): a2 and a3 from the exact power sums with standard errors between the
+    /// independent trajectories (MD files) or replicas (DSMC), beside the first-Sonine
+    /// a2 = c*/2 (E 12), and the binned f(c) (JSON). A file without the histogram is an error.
+    #[arg(long)]
+    speed_distribution: bool,
 }
 
 fn parse_target(s: &str) -> Result<TargetError> {
@@ -180,6 +187,17 @@ fn run() -> Result<()> {
         sine_snr: args.sine_snr,
         target_error: args.target_error.as_deref().map(parse_target).transpose()?,
     };
+    if args.speed_distribution {
+        let report = velocity::analyse_speed_paths(&args.inputs)?;
+        let text = match args.format {
+            Format::Table => velocity::to_table(&report),
+            Format::Json => {
+                velocity::to_json(&report).context("cannot format the report as JSON")?
+            }
+            Format::Csv => velocity::to_csv(&report),
+        };
+        return emit(&args, &text);
+    }
     if let [dir] = args.inputs.as_slice() {
         if sweep::is_sweep_dir(dir) {
             return run_sweep(dir, &settings, &args);

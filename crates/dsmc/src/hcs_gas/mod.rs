@@ -270,21 +270,6 @@ impl HcsSimulation {
                 ),
             ));
         }
-        if let Some(h) = &p.speed_histogram {
-            if h.bins == 0 {
-                return Err(invalid("speed_histogram.bins", h.bins, "bins >= 1"));
-            }
-            if !(h.c_max.is_finite() && h.c_max > 0.0) {
-                return Err(invalid("speed_histogram.c_max", h.c_max, "0 < c_max < inf"));
-            }
-            if !(h.from_tau.is_finite() && h.from_tau >= 0.0) {
-                return Err(invalid(
-                    "speed_histogram.from_tau",
-                    h.from_tau,
-                    "from_tau >= 0",
-                ));
-            }
-        }
         if !(p.rescale_drop > 0.0 && p.rescale_drop < 1.0) {
             return Err(invalid(
                 "rescale_drop",
@@ -302,6 +287,21 @@ impl HcsSimulation {
         // The gas never underflows (scaled variables); the real time `sum ds/lambda` grows as
         // T^(-1/2): keep the Haff estimate of ln T above the prescribed-bath engine's bound.
         crate::sim::check_run_tau(&units.haff(p.alpha), tau_end)?;
+        if let Some(h) = &p.speed_histogram {
+            if h.bins == 0 {
+                return Err(invalid("speed_histogram.bins", h.bins, "bins >= 1"));
+            }
+            if !(h.c_max.is_finite() && h.c_max > 0.0) {
+                return Err(invalid("speed_histogram.c_max", h.c_max, "0 < c_max < inf"));
+            }
+            if !(h.from_tau.is_finite() && h.from_tau >= 0.0) {
+                return Err(invalid(
+                    "speed_histogram.from_tau",
+                    h.from_tau,
+                    "from_tau >= 0",
+                ));
+            }
+        }
         let record = RecordKind::new(&p.method, &units)?;
         Ok((units, record))
     }
