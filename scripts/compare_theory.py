@@ -21,6 +21,11 @@ and the check of its own theory curves against the theory values the JSON carrie
 - md_haff.png               MD T(t)/T_Haff(t) against t nu0(0) (Haff's law (E 9), (E 14))
 - md_homogeneity.png        MD density-rms and flow-energy ratios to their ideal-gas values
 - cost_error.png            standard error of D* against CPU cost, with the 1/sqrt(cost) law
+- velocity_distribution.png from `haff-analyze --speed-distribution --format json` (schema
+                            "haff-analyze-speed/1"): f(c) of c = v/v0 from the measured speed
+                            histograms (MD and DSMC) against the Maxwellian and the first
+                            Sonine form (E 11), linear and log (with the tail exp(-A c)), and
+                            f/f_M - 1
 - dstar_phi.png             from a sweep's JSON (haff-analyze on a sweep folder, schema
                             "haff-analyze-sweep/1"): D*/D*(alpha) against the packing fraction
                             per alpha, disks and spheres panels, D* = D/D0_E (E 46), D*(alpha)
@@ -48,6 +53,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 SCHEMA = "haff-analyze/2"
+SPEED_SCHEMA = "haff-analyze-speed/1"
 SWEEP_SCHEMA = "haff-analyze-sweep/1"
 THEORY_SCHEMA = "haff-theory/2"
 
@@ -129,6 +135,7 @@ def load(paths):
     groups = []
     sweeps = []
     theories = []
+    speeds = []
     seen = set()
     for path in paths:
         if os.path.abspath(path) in seen:
@@ -146,11 +153,14 @@ def load(paths):
         if isinstance(report, dict) and report.get("schema") == THEORY_SCHEMA:
             theories.append((os.path.abspath(path), report))
             continue
+        if isinstance(report, dict) and report.get("schema") == SPEED_SCHEMA:
+            speeds.append((os.path.abspath(path), report))
+            continue
         if not isinstance(report, dict) or report.get("schema") != SCHEMA:
-            fail(f"{path}: not a haff-analyze or haff theory JSON (schema {report.get('schema') if isinstance(report, dict) else None!r}, expected {SCHEMA!r}, {SWEEP_SCHEMA!r} or {THEORY_SCHEMA!r})")
+            fail(f"{path}: not a haff-analyze or haff theory JSON (schema {report.get('schema') if isinstance(report, dict) else None!r}, expected {SCHEMA!r}, {SWEEP_SCHEMA!r}, {SPEED_SCHEMA!r} or {THEORY_SCHEMA!r})")
         for i, g in enumerate(report.get("groups", [])):
             groups.append((os.path.abspath(path), i, g))
-    return groups, sweeps, theories
+    return groups, sweeps, theories, speeds
 
 
 def check_sweep_theory(sweeps):
@@ -837,6 +847,105 @@ def fig_hcs_speed_distribution(groups, alphas=(0.0, 0.5, 0.9)):
     return (fig, series, notes), None
 
 
+def plural(word):
+    """'trajectory' -> 'trajectories', 'replica' -> 'replicas'."""
+    return word[:-1] + "ies" if word.endswith("y") else word + "s"
+
+
+def fig_velocity_distribution(speeds):
+    """f(c) of c = v/v0 (v0 = sqrt(2T/m)) from the measured speed histograms of
+    `haff-analyze --speed-distribution --format json` (schema "haff-analyze-speed/1"; MD and
+    DSMC groups), normalised so that integral f(c) Omega_d c^(d-1) dc = 1 (Omega_2 = 2 pi,
+    Omega_3 = 4 pi; the overflow c >= c_max counts in the total). Against the Maxwellian
+    f_M = pi^(-d/2) exp(-c^2) and the first-Sonine form f_M [1 + a2 S2(c^2)] (E 11) with
+    a2 = c*/2 (E 12), S2(x) = d(d+2)/8 - (d+2) x/2 + x^2/2 (docs/kinetic_theory.md §1).
+    Panels: linear f(c); log f(c) with the high-energy tail exp(-A c) of van Noije & Ernst,
+    Granular Matter 1, 57 (1998), A = 2 sqrt2 beta_d / (K_d zeta*) (docs/kinetic_theory.md §7,
+    haff_theory::lorentz::tail_rate; the JSON's tail_rate_first_sonine, at the first-Sonine
+    zeta* (E 14)), its amplitude matched to the DSMC f at c = 3.5 (theory gives only the rate);
+    and f/f_M - 1 with the first-Sonine a2 S2 and the measured a2 S2 + a3 S3."""
+    sel = [(p, g) for p, rep in speeds for g in rep.get("groups", [])]
+    if not sel:
+        return None, "no group in the speed-distribution inputs"
+    dims = sorted({g["dim"] for _, g in sel})
+    fig, axes = plt.subplots(3, len(dims), figsize=(6.5 * len(dims), 12.0), squeeze=False)
+    series, notes = [], []
+    styles = {"md": ("o", "MD"), "dsmc": ("s", "DSMC")}
+    for col, dim in enumerate(dims):
+        axlin, axlog, axdev = axes[0][col], axes[1][col], axes[2][col]
+        mine = [(p, g) for p, g in sel if g["dim"] == dim]
+        alphas = sorted({g["alpha"] for _, g in mine})
+        cc = np.linspace(0.0, 6.0, 601)
+        fm = cc**0 * np.exp(-cc**2) / math.pi ** (dim / 2)
+        axlin.plot(cc, fm, "k:", lw=1.0, label="Maxwellian")
+        axlog.semilogy(cc, fm, "k:", lw=1.0, label="Maxwellian")
+        for k, a in enumerate(alphas):
+            colour = plt.cm.tab10(3 * k % 10)
+            a2v = float(c_star(a, dim)) / 2.0
+            s2 = sonine_poly(2, dim, cc**2)
+            axlin.plot(cc, fm * (1 + a2v * s2), "-", color=colour, lw=1.0, label=f"α = {a:g}: first Sonine (E 11), a2 = {a2v:.4f}")
+            axlog.semilogy(cc, fm * (1 + a2v * s2), "-", color=colour, lw=1.0)
+            axdev.plot(cc, a2v * s2, "-", color=colour, lw=1.0, label=f"α = {a:g}: first Sonine a2 S2, a2 = c*/2 = {a2v:.4f}")
+            tail_drawn = False
+            for j, (p, g) in enumerate(sorted([(p, g) for p, g in mine if g["alpha"] == a], key=lambda x: (x[1]["kind"], x[1].get("bath") or ""))):
+                edges = np.array(g["edges"])
+                f = np.array(g["f"], dtype=float)
+                counts = np.array(g["counts"])
+                mid = 0.5 * (edges[1:] + edges[:-1])
+                marker, name = styles.get(g["kind"], ("^", g["kind"]))
+                colour_g = plt.cm.tab10((3 * k + j + 1) % 10)
+                if g["kind"] == "dsmc":
+                    name += f" ({g['bath']} bath)" if g.get("bath") != "hcs" else " of the gas"
+                se2 = g["a2"]["std_error"]
+                se3 = g["a3"]["std_error"]
+                lab = (f"α = {a:g}, {name}, {len(g['units'])} {plural(g['unit'].split(' ')[0])}: "
+                       f"a2 = {g['a2']['value']:.4f}" + (f" ± {se2:.4f}" if se2 is not None else "")
+                       + f", a3 = {g['a3']['value']:.4f}" + (f" ± {se3:.4f}" if se3 is not None else ""))
+                ok = counts > 0
+                axlin.plot(mid[ok], f[ok], marker, color=colour_g, ms=2.5, mfc="none" if g["kind"] == "md" else colour, label=lab)
+                axlog.semilogy(mid[ok], f[ok], marker, color=colour_g, ms=2.5, mfc="none" if g["kind"] == "md" else colour)
+                fmid = np.exp(-mid**2) / math.pi ** (dim / 2)
+                good = counts > 400
+                axdev.plot(mid[good], f[good] / fmid[good] - 1.0, marker, color=colour_g, ms=2.5, mfc="none" if g["kind"] == "md" else colour, label=lab)
+                x = cc**2
+                axdev.plot(cc, g["a2"]["value"] * sonine_poly(2, dim, x) + g["a3"]["value"] * sonine_poly(3, dim, x), "--", color=colour_g, lw=0.8)
+                tail = g.get("tail_rate_first_sonine")
+                if g["kind"] == "dsmc" and tail is not None and math.isfinite(tail) and not tail_drawn:
+                    c0 = 3.5
+                    i0 = int(np.argmin(abs(mid - c0)))
+                    if counts[i0] > 0:
+                        ct = np.linspace(mid[i0], 6.0, 30)
+                        axlog.semilogy(ct, f[i0] * np.exp(-tail * (ct - mid[i0])), "--", color=colour_g, lw=1.2,
+                                       label=f"α = {a:g}: tail exp(-A c), A = {tail:.3f} (van Noije & Ernst), matched at c = {mid[i0]:.3f}")
+                        tail_drawn = True
+                series.append({"label": f"d={dim} alpha={a} {g['kind']} {g.get('bath') or ''}".strip(),
+                               "c": mid.tolist(), "f": f.tolist(), "a2": g["a2"], "a3": g["a3"],
+                               "a2_first_sonine": g["a2_first_sonine"], "tail_rate": tail,
+                               "source": {"json": p, "files": sorted({u["file"] for u in g["units"]}),
+                                          "datasets": "observables/speed_histogram/{edges,counts,overflow,power_sums}"}})
+        body = "disks" if dim == 2 else "spheres"
+        axlin.set_xlim(0, 3.5)
+        axlin.set_ylabel("f(c)")
+        axlin.set_title(f"HCS velocity distribution, {body} (d = {dim}); ∫ f(c) Ω_d c^(d-1) dc = 1", fontsize=9)
+        axlin.legend(fontsize=6)
+        axlin.grid(alpha=0.3)
+        axlog.set_xlim(0, 6)
+        axlog.set_ylim(1e-12, 1)
+        axlog.set_ylabel("f(c)")
+        axlog.set_title("log scale: dotted Maxwellian, solid first Sonine (E 11), dashed tail exp(-A c)", fontsize=9)
+        axlog.legend(fontsize=6)
+        axlog.grid(alpha=0.3)
+        axdev.axhline(0, color="k", lw=0.5)
+        axdev.set_xlim(0, 4)
+        axdev.set_ylim(-0.4, 1.0)
+        axdev.set_xlabel("c = v / v0,  v0 = sqrt(2T/m)")
+        axdev.set_ylabel("f(c) / f_M(c) - 1")
+        axdev.set_title("solid: first Sonine a2 S2 (E 11-12); dashed: measured a2 S2 + a3 S3 (bins with > 400 counts)", fontsize=9)
+        axdev.legend(fontsize=6)
+        axdev.grid(alpha=0.3)
+    return (fig, series, notes), None
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -851,7 +960,7 @@ def main():
                              "data for), e.g. dstar_alpha_d2,dstar_alpha_d3,hcs_cumulants,hcs_speed_distribution")
     args = parser.parse_args()
 
-    groups, sweeps, theories = load(args.inputs)
+    groups, sweeps, theories, speeds = load(args.inputs)
     try:
         fig2_alphas = None if args.fig2_alpha is None else [float(a) for a in args.fig2_alpha.split(",")]
     except ValueError:
@@ -890,6 +999,8 @@ def main():
         makers["hcs_cumulants"] = lambda: fig_hcs_cumulants(theories, groups, sweeps)
     if any(g.get("bath") == "hcs" for _, _, g in groups):
         makers["hcs_speed_distribution"] = lambda: fig_hcs_speed_distribution(groups)
+    if speeds:
+        makers["velocity_distribution"] = lambda: fig_velocity_distribution(speeds)
     theory_check["checked"] += check_theory_json(theories)
     if args.only is not None:
         wanted = [n.strip() for n in args.only.split(",") if n.strip()]

@@ -23,7 +23,7 @@ use haff_theory::Dim;
 use crate::error::{AnalysisError, Result};
 
 /// Version of the JSON layout of [`SpeedReport`].
-pub const SPEED_SCHEMA: u32 = 1;
+pub const SPEED_SCHEMA: &str = "haff-analyze-speed/1";
 
 /// A value and its standard error between independent units (`None` with one unit).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -113,7 +113,7 @@ pub struct Binning {
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct SpeedReport {
     /// [`SPEED_SCHEMA`].
-    pub schema: u32,
+    pub schema: &'static str,
     /// "haff-analyze VERSION".
     pub generator: String,
     /// One group per (kind, bath, dim, alpha), sorted.
