@@ -315,7 +315,7 @@ fn a_file_without_the_histogram_is_refused_by_name() {
         .replace("[output.speed_histogram]\nfrom_tau = 0\n", "")
         .replace("trajectories = 32", "trajectories = 1");
     let out = run(tmp.path(), "plain", &plain, &[]);
-    let err = analyse_speed_paths(&[out.clone()]).expect_err("no histogram");
+    let err = analyse_speed_paths(std::slice::from_ref(&out)).expect_err("no histogram");
     assert!(
         matches!(err, AnalysisError::NoSpeedHistogram { .. }),
         "{err:?}"
