@@ -818,6 +818,8 @@ pub const DEFAULT_SPEED_HISTOGRAM_C_MAX: f64 = 6.0;
 pub const MAX_SPEED_HISTOGRAM_BINS: usize = 100_000;
 /// Largest `[output.speed_histogram] c_max` (a Maxwellian has `P(c > 10) ~ e^-100`).
 pub const MAX_SPEED_HISTOGRAM_C_MAX: f64 = 100.0;
+/// Largest `bins x replicas` of a DSMC scene's speed histograms (80 MB of counts).
+pub const MAX_SPEED_HISTOGRAM_CELLS: u64 = 10_000_000;
 /// Default of `[output.speed_histogram] from_tau` in MD scenes, in `tau` of (E 36): the
 /// DSMC default of `fit_from_tau` (the paper's transient of about five collisions per
 /// particle). DSMC scenes default to their own `dsmc.fit_from_tau`.
@@ -1820,11 +1822,25 @@ impl Validator {
         }
     }
 
-    /// `[output.speed_histogram] from_tau` of a DSMC scene must lie inside its run.
+    /// `[output.speed_histogram]` of a DSMC scene: `from_tau` inside its run, and the
+    /// histograms of all replicas within [`MAX_SPEED_HISTOGRAM_CELLS`].
     fn check_dsmc_histogram_window(&mut self, dsmc: &DsmcScene, output: &OutputConfig) {
         let Some(h) = &output.speed_histogram else {
             return;
         };
+        // One histogram per replica, 8 bytes per bin, in memory until the end of the run.
+        let cells = (h.bins as u128) * (dsmc.replicas as u128);
+        if h.bins >= 1 && cells > MAX_SPEED_HISTOGRAM_CELLS as u128 {
+            self.reject(
+                "output.speed_histogram.bins",
+                h.bins,
+                &format!(
+                    "bins x dsmc.replicas ({}) <= {MAX_SPEED_HISTOGRAM_CELLS} (one histogram per \
+                     replica, 8 bytes a bin)",
+                    dsmc.replicas
+                ),
+            );
+        }
         let Some(t) = h.from_tau else { return };
         let given_tau = match self.version {
             1 => dsmc.run.collisions_per_particle,
