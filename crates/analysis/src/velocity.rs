@@ -60,6 +60,10 @@ pub struct SpeedGroup {
     pub dim: u32,
     /// Restitution coefficient.
     pub alpha: f64,
+    /// Particles per run.
+    pub n_particles: i64,
+    /// Packing fraction (MD).
+    pub packing_fraction: Option<f64>,
     /// What `c` is (`/parameters@speed_histogram_speed`).
     pub speed: String,
     /// What a unit is (`/parameters@speed_histogram_unit`).
@@ -76,8 +80,9 @@ pub struct SpeedGroup {
     pub overflow: f64,
     /// `f(c)` per bin from the summed counts, normalised so that
     /// `integral f(c) Omega_d c^(d-1) dc = 1` (`Omega_d = 2 pi`, `4 pi`; the overflow counts in
-    /// the total): `f = counts / (total Omega_d c_mid^(d-1) width)`. The Maxwellian is
-    /// `pi^(-d/2) exp(-c^2)`.
+    /// the total): the mean of `f` over the bin's shell, `f = counts / (total Omega_d
+    /// (hi^d - lo^d) / d)` (exact for the shell average; `c_mid^(d-1) width` would be 4/3 too
+    /// small in the first bin for d = 3). The Maxwellian is `pi^(-d/2) exp(-c^2)`.
     pub f: Vec<f64>,
     /// The independent units.
     pub units: Vec<Unit>,
@@ -116,7 +121,7 @@ pub struct SpeedReport {
     pub schema: &'static str,
     /// "haff-analyze VERSION".
     pub generator: String,
-    /// One group per (kind, bath, dim, alpha), sorted.
+    /// One group per (kind, bath, dim, alpha, particles, packing fraction), sorted.
     pub groups: Vec<SpeedGroup>,
 }
 
@@ -127,6 +132,9 @@ struct FileHistograms {
     bath: Option<String>,
     dim: Dim,
     alpha: f64,
+    /// Particles per run and (MD) packing fraction: files of one ensemble share them.
+    n_particles: i64,
+    packing_fraction: Option<f64>,
     speed: String,
     unit: String,
     from_tau: f64,
@@ -155,6 +163,7 @@ fn read_file(path: &Path) -> Result<FileHistograms> {
         });
     }
     let kind = r.parameter_str("kind")?;
+    let kind_is_md = kind == "md";
     let bath = if kind == "dsmc" {
         Some(r.parameter_str("bath")?)
     } else {
@@ -243,6 +252,12 @@ fn read_file(path: &Path) -> Result<FileHistograms> {
         bath,
         dim,
         alpha,
+        n_particles: r.parameter_i64("n_particles")?,
+        packing_fraction: if kind_is_md {
+            Some(r.parameter_f64("packing_fraction")?)
+        } else {
+            None
+        },
         speed: r.parameter_str("speed_histogram_speed")?,
         unit: r.parameter_str("speed_histogram_unit")?,
         from_tau: r.parameter_f64("speed_histogram_from_tau")?,
@@ -282,8 +297,8 @@ fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// Reads every file (directories: their `*.h5`), groups them by (kind, bath, dim, alpha) and
-/// reports the velocity distribution of each group.
+/// Reads every file (directories: their `*.h5`), groups them by (kind, bath, dim, alpha,
+/// particles per run, MD packing fraction) and reports the velocity distribution of each group.
 pub fn analyse_speed_paths(paths: &[PathBuf]) -> Result<SpeedReport> {
     let files = expand(paths)?
         .iter()
@@ -293,7 +308,12 @@ pub fn analyse_speed_paths(paths: &[PathBuf]) -> Result<SpeedReport> {
     for f in files {
         let same = |g: &Vec<FileHistograms>| {
             let h = &g[0];
-            h.kind == f.kind && h.bath == f.bath && h.dim == f.dim && h.alpha == f.alpha
+            h.kind == f.kind
+                && h.bath == f.bath
+                && h.dim == f.dim
+                && h.alpha == f.alpha
+                && h.n_particles == f.n_particles
+                && h.packing_fraction == f.packing_fraction
         };
         match groups.iter_mut().find(|g| same(g)) {
             Some(g) => g.push(f),
@@ -305,6 +325,12 @@ pub fn analyse_speed_paths(paths: &[PathBuf]) -> Result<SpeedReport> {
         (&x.kind, &x.bath, u32::from(x.dim))
             .cmp(&(&y.kind, &y.bath, u32::from(y.dim)))
             .then(x.alpha.total_cmp(&y.alpha))
+            .then(x.n_particles.cmp(&y.n_particles))
+            .then(
+                x.packing_fraction
+                    .unwrap_or(0.0)
+                    .total_cmp(&y.packing_fraction.unwrap_or(0.0)),
+            )
     });
     Ok(SpeedReport {
         schema: SPEED_SCHEMA,
@@ -370,8 +396,8 @@ fn group(files: &[FileHistograms]) -> Result<SpeedGroup> {
         .windows(2)
         .zip(&counts)
         .map(|(e, &c)| {
-            let mid: f64 = 0.5 * (e[0] + e[1]);
-            c / (total * omega * mid.powi(d as i32 - 1) * (e[1] - e[0]))
+            let shell = omega * (e[1].powi(d as i32) - e[0].powi(d as i32)) / d as f64;
+            c / (total * shell)
         })
         .collect();
     let binning = binned_moments(&first.edges, &counts, overflow).map(|(m, bound)| Binning {
@@ -383,6 +409,8 @@ fn group(files: &[FileHistograms]) -> Result<SpeedGroup> {
         bath: first.bath.clone(),
         dim: u32::from(first.dim),
         alpha: first.alpha,
+        n_particles: first.n_particles,
+        packing_fraction: first.packing_fraction,
         speed: first.speed.clone(),
         unit: first.unit.clone(),
         from_tau: first.from_tau,
@@ -417,11 +445,12 @@ pub fn to_table(r: &SpeedReport) -> String {
          +- standard error between independent units; theory: first Sonine a2 = c*/2 (E 12)\n",
     );
     out.push_str(&format!(
-        "{:<5} {:<13} {:>2} {:>7} {:>6} {:>9} {:>10} {:>9} {:>10} {:>9} {:>9} {:>8} {:>7}\n",
+        "{:<5} {:<13} {:>2} {:>7} {:>8} {:>6} {:>9} {:>10} {:>9} {:>10} {:>9} {:>9} {:>8} {:>7}\n",
         "kind",
         "bath",
         "d",
         "alpha",
+        "N",
         "units",
         "a2",
         "se(a2)",
@@ -434,11 +463,12 @@ pub fn to_table(r: &SpeedReport) -> String {
     ));
     for g in &r.groups {
         out.push_str(&format!(
-            "{:<5} {:<13} {:>2} {:>7.4} {:>6} {:>9.5} {:>10} {:>9.5} {:>10} {:>9.5} {:>9} {:>8.3} {:>7.3}\n",
+            "{:<5} {:<13} {:>2} {:>7.4} {:>8} {:>6} {:>9.5} {:>10} {:>9.5} {:>10} {:>9.5} {:>9} {:>8.3} {:>7.3}\n",
             g.kind,
             g.bath.as_deref().unwrap_or("-"),
             g.dim,
             g.alpha,
+            g.n_particles,
             g.units.len(),
             g.a2.value,
             opt(g.a2.std_error, 5),
@@ -467,6 +497,8 @@ pub const SPEED_CSV_COLUMNS: &[&str] = &[
     "bath",
     "dim",
     "alpha",
+    "n_particles",
+    "packing_fraction",
     "units",
     "from_tau",
     "samples",
@@ -492,6 +524,8 @@ pub fn to_csv(r: &SpeedReport) -> String {
             g.bath.clone().unwrap_or_default(),
             g.dim.to_string(),
             format!("{}", g.alpha),
+            g.n_particles.to_string(),
+            o(g.packing_fraction),
             g.units.len().to_string(),
             format!("{}", g.from_tau),
             g.samples.to_string(),
