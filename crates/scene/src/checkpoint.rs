@@ -281,6 +281,10 @@ impl<'a> Dec<'a> {
             })
             .collect()
     }
+    /// Whether every byte was read (a field that later versions append may be absent).
+    pub fn at_end(&self) -> bool {
+        self.r.at == self.r.bytes.len()
+    }
     /// Fails unless every byte was read.
     pub fn finish(self) -> Result<(), String> {
         if self.r.at == self.r.bytes.len() {

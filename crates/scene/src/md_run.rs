@@ -1018,7 +1018,10 @@ impl LoopState {
             frame_velocities: d.f64s()?,
         };
         let unwrapped_start = d.f64s()?;
-        let speed_histogram = match d.u64()? {
+        // Checkpoints written before `[output.speed_histogram]` existed end here: no histogram
+        // (and `check_shape` refuses them for a scene that asks for one).
+        let tag = if d.at_end() { 0 } else { d.u64()? };
+        let speed_histogram = match tag {
             0 => None,
             1 => {
                 let c_max = d.f64()?;
@@ -2105,6 +2108,55 @@ fn print_summary(md: &MdScene, summaries: &[AlphaSummary]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn loop_state(speed_histogram: Option<SpeedHistogram>) -> LoopState {
+        LoopState {
+            k: 7,
+            target: Some(Mark::Collisions(1234)),
+            samples: 3,
+            tau_e36: 2.5,
+            last: (10.0, -0.25),
+            max_haff_deviation: 1e-3,
+            non_finite_haff_ratios: 0,
+            max_density: Some(0.1),
+            max_flow: None,
+            temperature0: 1.0,
+            cpu_before: Some(4.0),
+            wall_before: 5.0,
+            series: Series::default(),
+            recorded: Recorded::default(),
+            unwrapped_start: vec![1.0, 2.0, 3.0, 4.0],
+            speed_histogram,
+        }
+    }
+
+    /// A checkpoint of the layout before `[output.speed_histogram]` (the same bytes without
+    /// the trailing histogram tag) still decodes, with no histogram; one with a histogram
+    /// decodes to the same counts and sums; a cut one is refused.
+    #[test]
+    fn checkpoints_with_and_without_the_histogram_field_decode() {
+        let bytes = loop_state(None).encode();
+        let (old, tag) = bytes.split_at(bytes.len() - 8);
+        assert_eq!(
+            tag,
+            0u64.to_le_bytes(),
+            "the histogram tag is the last field"
+        );
+        for b in [&bytes[..], old] {
+            let st = LoopState::decode(b).expect("decodes");
+            assert!(st.speed_histogram.is_none());
+            assert_eq!((st.k, st.samples, st.unwrapped_start.len()), (7, 3, 4));
+        }
+        let mut h = SpeedHistogram::new(4, 2.0);
+        h.add_sample([0.1, 0.7, 1.9, 2.5]);
+        let st = LoopState::decode(&loop_state(Some(h.clone())).encode()).expect("decodes");
+        let back = st.speed_histogram.expect("histogram");
+        assert_eq!(back.counts, h.counts);
+        assert_eq!((back.overflow, back.samples), (h.overflow, h.samples));
+        assert_eq!(back.sums.to_array(), h.sums.to_array());
+        let with = loop_state(Some(h)).encode();
+        assert!(LoopState::decode(&with[..with.len() - 3]).is_err());
+    }
 
     /// A grid far finer than the dynamics (every_collisions_per_particle = 2e-300:
     /// astronomically many marks round to the same collision count) finds its next mark at
