@@ -8,8 +8,9 @@ For each file it checks:
     name and version;
   - /parameters: dataset config is a non-empty scalar string (attribute format == "toml") and
     the attribute seed is an integer;
-  - every time-dependent element (a group with a `value` dataset) under /particles and
-    /observables: step, time and value exist, step and time are 1-D, len(step) == len(time) ==
+  - every time-dependent element (a group with a `value` dataset) under /particles,
+    /observables and any root group of the application's own (H5MD allows groups beside h5md,
+    particles, observables and parameters; haff writes /speed_histogram): step, time and value exist, step and time are 1-D, len(step) == len(time) ==
     value.shape[0], step is an integer and non-decreasing, time is finite and non-decreasing,
     value is numeric; the attributes unit and reduced_unit, where present, are strings;
   - every group under /particles: box with integer attribute dimension in {2, 3}, boundary of
@@ -322,12 +323,17 @@ def check_particles(problems, f, summary):
         summary.append(f"particles/{name} (N={n}, d={d}, {box}): " + (", ".join(parts) or "no fields"))
 
 
-def check_observables(problems, f, summary):
-    obs = f.get("observables")
+H5MD_ROOTS = ("h5md", "particles", "observables", "parameters")
+
+
+def check_observables(problems, f, summary, root="observables"):
+    """The elements under /ROOT (observables, or a root group of the application's own): each
+    a time-dependent element of float values (n,) or (n, w)."""
+    obs = f.get(root)
     if obs is None:
         return
     if not isinstance(obs, h5py.Group):
-        problems.add("/observables", "is not a group")
+        problems.add(f"/{root}", "is not a group")
         return
     parts = []
     for el in find_elements(obs):
@@ -338,9 +344,9 @@ def check_observables(problems, f, summary):
             problems.add(el["value"].name, f"shape {shape} is neither (n,) nor (n, w)")
         if not is_float(el["value"].dtype):
             problems.add(el["value"].name, f"dtype {el['value'].dtype} is not a float")
-        name = el.name[len("/observables/"):]
+        name = el.name[len(f"/{root}/"):]
         parts.append(f"{name} {shape[0]}" + (f"x{shape[1]}" if len(shape) == 2 else ""))
-    summary.append("observables: " + (", ".join(parts) or "none"))
+    summary.append(f"{root}: " + (", ".join(parts) or "none"))
 
 
 def check_no_timestamps(problems, f):
@@ -369,6 +375,8 @@ def check_file(filename):
         seed = check_parameters(problems, f)
         check_particles(problems, f, summary)
         check_observables(problems, f, summary)
+        for root in sorted(set(f.keys()) - set(H5MD_ROOTS)):
+            check_observables(problems, f, summary, root)
         check_no_timestamps(problems, f)
     head = f"H5MD 1.1 by {info.get('creator')} {info.get('version')}, seed {seed}"
     return problems, [head, *summary]

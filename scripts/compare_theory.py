@@ -756,12 +756,12 @@ def fig_hcs_cumulants(theories, groups, sweeps):
 
 
 def read_speed_histogram(f, per_unit=False):
-    """`observables/speed_histogram` of an open h5py file ([output.speed_histogram], one layout
+    """`/speed_histogram` of an open h5py file ([output.speed_histogram], one layout
     for every engine): edges (bins + 1), counts (units x bins, summed over the units unless
     per_unit) and overflow (per unit, or summed). Raises KeyError if the file has none."""
-    edges = np.array(f["observables/speed_histogram/edges/value"][-1])
-    counts = np.array(f["observables/speed_histogram/counts/value"][-1]).reshape(-1, len(edges) - 1)
-    overflow = np.array(f["observables/speed_histogram/overflow/value"][-1]).ravel()
+    edges = np.array(f["speed_histogram/edges/value"][-1])
+    counts = np.array(f["speed_histogram/counts/value"][-1]).reshape(-1, len(edges) - 1)
+    overflow = np.array(f["speed_histogram/overflow/value"][-1]).ravel()
     if per_unit:
         return edges, counts, overflow
     return edges, counts.sum(axis=0), float(overflow.sum())
@@ -829,7 +829,7 @@ def fig_hcs_speed_distribution(groups, alphas=(0.0, 0.5, 0.9)):
                 cc = np.linspace(c0, edges[-1], 20)
                 axl.semilogy(cc, prob[j0] * np.exp(-tail * (cc - mid[j0])) * (cc / mid[j0]) ** (dim - 1), "--", color=colour, lw=0.8)
             series.append({"label": f"d={dim} alpha={a}", "c": mid.tolist(), "probability_density": prob.tolist(),
-                           "source": {"hdf5": g["files"][0], "datasets": "observables/speed_histogram/{edges,counts,overflow}"}})
+                           "source": {"hdf5": g["files"][0], "datasets": "speed_histogram/{edges,counts,overflow}"}})
         ax.axhline(0, color="k", lw=0.5)
         ax.set_xlim(0, 4)
         ax.set_ylim(-0.5, 1.0)
@@ -922,7 +922,7 @@ def fig_velocity_distribution(speeds):
                                "c": mid.tolist(), "f": f.tolist(), "a2": g["a2"], "a3": g["a3"],
                                "a2_first_sonine": g["a2_first_sonine"], "tail_rate": tail,
                                "source": {"json": p, "files": sorted({u["file"] for u in g["units"]}),
-                                          "datasets": "observables/speed_histogram/{edges,counts,overflow,power_sums}"}})
+                                          "datasets": "speed_histogram/{edges,counts,overflow,power_sums}"}})
         body = "disks" if dim == 2 else "spheres"
         axlin.set_xlim(0, 3.5)
         axlin.set_ylabel("f(c)")

@@ -388,20 +388,26 @@ fn hcs_bath_files_and_summary_hold_the_documented_numbers() {
         "gas/ln_temperature",
         "gas/time",
         "center_of_mass_speed",
-        "speed_histogram/edges",
-        "speed_histogram/counts",
-        "speed_histogram/overflow",
-        "speed_histogram/power_sums",
     ] {
         assert!(names.iter().any(|n| n == name), "{name} missing: {names:?}");
     }
+    // The histogram is in its own root group, not among the observables (MDAnalysis reads
+    // every observable at every frame: haff_io::h5md "Other tools").
+    assert!(
+        !names.iter().any(|n| n.starts_with("speed_histogram")),
+        "{names:?}"
+    );
+    assert_eq!(
+        r.series_names("speed_histogram").expect("histogram names"),
+        ["counts", "edges", "overflow", "power_sums"]
+    );
     assert_eq!(r.observable("a2/replicas").expect("a2").width, 4);
-    let counts = r.observable("speed_histogram/counts").expect("counts");
+    let counts = r.series("speed_histogram", "counts").expect("counts");
     // One histogram of 240 bins per gas (4 replicas).
     assert_eq!(counts.width, 4 * 240);
     // Every particle of every sample with tau >= 2 (17 of the 25 samples) is in the histogram.
     let total: f64 = counts.row(0).iter().sum::<f64>()
-        + r.observable("speed_histogram/overflow")
+        + r.series("speed_histogram", "overflow")
             .expect("overflow")
             .row(0)
             .iter()

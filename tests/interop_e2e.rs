@@ -77,8 +77,14 @@ fn python(code: &str, args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// A short MD run of `dim`-dimensional particles with positions and velocities in every frame.
-fn trajectory_file(dir: &Path, dim: u32) -> PathBuf {
+/// A short MD run of `dim`-dimensional particles with positions and velocities in every frame,
+/// and the end-of-run speed histogram `[output.speed_histogram]` if `histogram`.
+fn trajectory_file(dir: &Path, dim: u32, histogram: bool) -> PathBuf {
+    let histogram = if histogram {
+        "[output.speed_histogram]\n"
+    } else {
+        ""
+    };
     let config = format!(
         r#"format_version = 2
 kind = "md"
@@ -101,7 +107,7 @@ dir = "out"
 every_samples = 1
 position = true
 velocity = true
-"#
+{histogram}"#
     );
     std::fs::write(dir.join("scene.toml"), config).expect("config");
     run_ok(dir, &["run", "scene.toml"]);
@@ -144,7 +150,9 @@ fn frames(r: &H5mdReader, field: &str) -> Frames<f64> {
 fn mdanalysis_opens_3d_trajectories_as_the_readme_says() {
     require_python("MDAnalysis, h5py, numpy");
     let dir = tempfile::tempdir().expect("tempdir");
-    let file = trajectory_file(dir.path(), 3);
+    // With the histogram: its one-row elements must not stop MDAnalysis, which reads every
+    // `/observables/*/value` at each frame's index (haff_io::h5md, "Other tools").
+    let file = trajectory_file(dir.path(), 3, true);
     let r = H5mdReader::open(&file).expect("open");
     let (pos, vel) = (frames(&r, "position"), frames(&r, "velocity"));
     let edges = r.box_edges("all").expect("edges");
@@ -200,7 +208,7 @@ fn h5py_recipe_reads_2d_frames_as_the_readme_says() {
         "the README promises five lines:\n{recipe}"
     );
     let dir = tempfile::tempdir().expect("tempdir");
-    let file = trajectory_file(dir.path(), 2);
+    let file = trajectory_file(dir.path(), 2, false);
     let r = H5mdReader::open(&file).expect("open");
     let (pos, vel) = (frames(&r, "position"), frames(&r, "velocity"));
     let edges = r.box_edges("all").expect("edges");

@@ -237,10 +237,10 @@ fn binned_moments_agree_with_the_power_sums_within_the_binning_bound() {
     let mut checked = 0;
     for file in h5_files(&out).iter().take(8) {
         let r = H5mdReader::open(file).expect("open");
-        let edges = r.observable("speed_histogram/edges").expect("edges");
-        let counts = r.observable("speed_histogram/counts").expect("counts");
-        let overflow = r.observable("speed_histogram/overflow").expect("overflow");
-        let sums = r.observable("speed_histogram/power_sums").expect("sums");
+        let edges = r.series("speed_histogram", "edges").expect("edges");
+        let counts = r.series("speed_histogram", "counts").expect("counts");
+        let overflow = r.series("speed_histogram", "overflow").expect("overflow");
+        let sums = r.series("speed_histogram", "power_sums").expect("sums");
         assert_eq!(sums.width, 4);
         let s = sums.row(0);
         let (m, bound) = binned_moments(edges.row(0), counts.row(0), overflow.row(0)[0])
@@ -293,7 +293,7 @@ fn tagged_particles_in_a_maxwellian_bath_are_maxwellian_and_thread_independent()
         .iter()
         .map(|u| {
             let r = H5mdReader::open(Path::new(&u.file)).expect("open");
-            let s = r.observable("speed_histogram/power_sums").expect("sums");
+            let s = r.series("speed_histogram", "power_sums").expect("sums");
             s.row(0)[4 * u.index + 1] / s.row(0)[4 * u.index]
         })
         .collect();
@@ -302,10 +302,8 @@ fn tagged_particles_in_a_maxwellian_bath_are_maxwellian_and_thread_independent()
     let read = |dir: &Path| {
         let r = H5mdReader::open(&h5_files(dir)[0]).expect("open");
         (
-            r.observable("speed_histogram/counts")
-                .expect("counts")
-                .value,
-            r.observable("speed_histogram/power_sums")
+            r.series("speed_histogram", "counts").expect("counts").value,
+            r.series("speed_histogram", "power_sums")
                 .expect("sums")
                 .value,
         )
@@ -327,7 +325,7 @@ fn a_file_without_the_histogram_is_refused_by_name() {
     );
     let text = err.to_string();
     assert!(
-        text.contains("group /observables/speed_histogram: not found")
+        text.contains("group /speed_histogram: not found")
             && text.contains("[output.speed_histogram]"),
         "{text}"
     );
@@ -352,11 +350,11 @@ fn a_file_without_the_histogram_is_refused_by_name() {
         w.set_parameter_i64("speed_histogram_bins", 4)
             .expect("bins");
         let mut e = w
-            .add_vector_observable("speed_histogram/edges", 5, None)
+            .add_vector_series("speed_histogram", "edges", 5, None)
             .expect("edges");
         e.append(0, 0.0, &[0.0, 1.0, 2.0, 3.0, 4.0]).expect("row");
         let mut c = w
-            .add_vector_observable("speed_histogram/counts", 3, None)
+            .add_vector_series("speed_histogram", "counts", 3, None)
             .expect("counts");
         c.append(0, 0.0, &[1.0, 2.0, 3.0]).expect("row");
         drop((e, c));
@@ -365,7 +363,7 @@ fn a_file_without_the_histogram_is_refused_by_name() {
     let err = analyse_speed_paths(&[path]).expect_err("malformed");
     let text = err.to_string();
     assert!(
-        text.contains("dataset /observables/speed_histogram/counts/value: width 3, expected 4"),
+        text.contains("dataset /speed_histogram/counts/value: width 3, expected 4"),
         "{text}"
     );
 }

@@ -31,7 +31,7 @@ pub enum AnalysisError {
     },
     /// A file given to `--speed-distribution` holds no speed histogram.
     #[error(
-        "{}: group /observables/speed_histogram: not found (the run had no \
+        "{}: group /speed_histogram: not found (the run had no \
          [output.speed_histogram] table; add it to the config and run again)",
         .path.display()
     )]

@@ -1,6 +1,6 @@
 //! The velocity distribution of a run: `a2`, `a3` and the binned `f(c)` from the speed
-//! histogram `[output.speed_histogram]` (`observables/speed_histogram/{edges,counts,overflow,
-//! power_sums}`, layout in `haff_scene::speed_histogram`), one histogram per independent unit
+//! histogram `[output.speed_histogram]` (`/speed_histogram/{edges,counts,overflow,power_sums}`,
+//! layout in `haff_scene::speed_histogram`), one histogram per independent unit
 //! (an MD trajectory = a file; a DSMC replica), with standard errors between the units.
 //!
 //! Definitions (scale-invariant, [`haff_numerics::speed_histogram`]; docs/kinetic_theory.md
@@ -21,6 +21,10 @@ use haff_numerics::stats::mean_and_std_error;
 use haff_theory::Dim;
 
 use crate::error::{AnalysisError, Result};
+
+/// The H5MD root group of the speed histogram's elements, `/speed_histogram/<name>` (written by
+/// `haff_scene::speed_histogram`, read by [`analyse_speed_paths`]).
+pub const SPEED_HISTOGRAM_ROOT: &str = "speed_histogram";
 
 /// Version of the JSON layout of [`SpeedReport`].
 pub const SPEED_SCHEMA: &str = "haff-analyze-speed/1";
@@ -156,8 +160,8 @@ fn data(path: &Path, object: &str, reason: impl Into<String>) -> AnalysisError {
 /// Reads and checks one file's speed histograms.
 fn read_file(path: &Path) -> Result<FileHistograms> {
     let r = H5mdReader::open(path)?;
-    let names = r.observable_names()?;
-    if !names.iter().any(|n| n == "speed_histogram/counts") {
+    let names = r.series_names(SPEED_HISTOGRAM_ROOT)?;
+    if !names.iter().any(|n| n == "counts") {
         return Err(AnalysisError::NoSpeedHistogram {
             path: path.to_path_buf(),
         });
@@ -192,8 +196,8 @@ fn read_file(path: &Path) -> Result<FileHistograms> {
     }
     let (units, bins) = (units as usize, bins as usize);
     let last_row = |name: &str, width: usize| -> Result<Vec<f64>> {
-        let ts = r.observable(name)?;
-        let object = format!("dataset /observables/{name}/value");
+        let ts = r.series(SPEED_HISTOGRAM_ROOT, name)?;
+        let object = format!("dataset /{SPEED_HISTOGRAM_ROOT}/{name}/value");
         if ts.is_empty() {
             return Err(data(path, &object, "no row"));
         }
@@ -210,17 +214,17 @@ fn read_file(path: &Path) -> Result<FileHistograms> {
         }
         Ok(row)
     };
-    let edges = last_row("speed_histogram/edges", bins + 1)?;
+    let edges = last_row("edges", bins + 1)?;
     if edges.windows(2).any(|w| w[1] <= w[0]) {
         return Err(data(
             path,
-            "dataset /observables/speed_histogram/edges/value",
+            "dataset /speed_histogram/edges/value",
             "edges not strictly increasing",
         ));
     }
-    let counts = last_row("speed_histogram/counts", units * bins)?;
-    let overflow = last_row("speed_histogram/overflow", units)?;
-    let sums_row = last_row("speed_histogram/power_sums", 4 * units)?;
+    let counts = last_row("counts", units * bins)?;
+    let overflow = last_row("overflow", units)?;
+    let sums_row = last_row("power_sums", 4 * units)?;
     let sums: Vec<PowerSums> = sums_row
         .chunks_exact(4)
         .map(|c| PowerSums::from_array([c[0], c[1], c[2], c[3]]))
@@ -230,7 +234,7 @@ fn read_file(path: &Path) -> Result<FileHistograms> {
         if s.n < 2.0 {
             return Err(data(
                 path,
-                "dataset /observables/speed_histogram/power_sums/value",
+                "dataset /speed_histogram/power_sums/value",
                 format!(
                     "unit {j} counted {} values: no sample reached from_tau (run longer or lower \
                      [output.speed_histogram] from_tau)",
@@ -241,7 +245,7 @@ fn read_file(path: &Path) -> Result<FileHistograms> {
         if binned != s.n {
             return Err(data(
                 path,
-                "dataset /observables/speed_histogram/power_sums/value",
+                "dataset /speed_histogram/power_sums/value",
                 format!("unit {j}: {} values but {binned} counted in the bins", s.n),
             ));
         }
@@ -346,7 +350,7 @@ fn group(files: &[FileHistograms]) -> Result<SpeedGroup> {
         if f.edges != first.edges || f.from_tau != first.from_tau || f.speed != first.speed {
             return Err(data(
                 &f.path,
-                "group /observables/speed_histogram",
+                "group /speed_histogram",
                 format!(
                     "edges, from_tau or the meaning of c differ from {} (same alpha, kind and \
                      dimension): not one ensemble",

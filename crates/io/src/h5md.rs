@@ -21,6 +21,8 @@
 //! /observables/<name>          time-dependent element: step int64 (n,), time f64 (n,),
 //!                              value f64 (n,) for a scalar, (n, w) for a vector observable
 //!                              (names may contain '/': "msd/tagged" is /observables/msd/tagged)
+//! /<root>/<name>               application group (optional): time-dependent elements as in
+//!                              /observables, e.g. /speed_histogram/counts
 //! ```
 //!
 //! A particles group has one clock: the first field written (position, else image, else
@@ -31,6 +33,17 @@
 //! forms (files written before the per-frame box have the fixed one). Each observable has its
 //! own `step` and `time`. Within one element `step` and `time` are non-decreasing; the writer
 //! enforces it.
+//!
+//! # Application groups
+//!
+//! H5MD 1.1 lets a file hold groups of the application's own beside `h5md`, `particles`,
+//! `observables` and `parameters`. [`H5mdWriter::add_vector_series`] writes time-dependent
+//! elements (step, time, value, the layout of an observable) into such a root group, and
+//! [`H5mdReader::series`] / [`H5mdReader::series_names`] read them back (the observable calls
+//! are these with the root "observables"). haff uses it for data that is not one sample per
+//! output time, e.g. the end-of-run speed histogram `/speed_histogram/{edges,counts,overflow,
+//! power_sums}` (one row each): in `/observables` it would stop MDAnalysis (next section),
+//! which reads every observable at every frame.
 //!
 //! # Units
 //!
@@ -117,6 +130,8 @@ pub const OBSERVABLE_CHUNK_BYTES: usize = 1 << 20;
 pub fn observable_chunk_rows(width: usize) -> usize {
     (OBSERVABLE_CHUNK_BYTES / (8 * width.max(1))).clamp(1, OBSERVABLE_CHUNK)
 }
+/// Root groups [`H5mdWriter::add_vector_series`] refuses: H5MD defines their contents otherwise.
+const RESERVED_ROOTS: [&str; 3] = ["h5md", "particles", "parameters"];
 /// Boundary condition written for every box axis.
 pub const BOUNDARY_PERIODIC: &str = "periodic";
 /// The attribute that states a dataset's reduced unit (see "Units" in the module docs). haff
@@ -618,7 +633,43 @@ impl H5mdWriter {
         width: Option<usize>,
         reduced_unit: Option<&str>,
     ) -> Result<ObservableWriter> {
-        let path = format!("/observables/{name}");
+        self.add_series("observables", name, width, reduced_unit)
+    }
+
+    /// Creates the time-dependent element `/<root>/<name>` of `width` components per sample
+    /// (value shape (n, width)), in a root group of the application's own beside `h5md`,
+    /// `particles`, `observables` and `parameters` (see "Application groups" in the module docs).
+    /// `root` is one group name (no '/'), not `h5md`, `particles` or `parameters`
+    /// ("observables" is what [`Self::add_vector_observable`] uses); `name` may contain '/' to
+    /// nest it in groups. `reduced_unit` as for [`Self::add_scalar_observable`]. The returned
+    /// writer appends like an observable's ([`Sample::observable`]).
+    pub fn add_vector_series(
+        &self,
+        root: &str,
+        name: &str,
+        width: usize,
+        reduced_unit: Option<&str>,
+    ) -> Result<ObservableWriter> {
+        self.add_series(root, name, Some(width), reduced_unit)
+    }
+
+    /// Creates `/<root>/<name>`, a scalar element (`width` None) or a vector one.
+    fn add_series(
+        &self,
+        root: &str,
+        name: &str,
+        width: Option<usize>,
+        reduced_unit: Option<&str>,
+    ) -> Result<ObservableWriter> {
+        let root_path = format!("/{root}");
+        check_name(&self.ctx, &format!("group {root_path}"), root, false)?;
+        if RESERVED_ROOTS.contains(&root) {
+            return Err(self.ctx.input(
+                format!("group {root_path}"),
+                format!("{root:?} is an H5MD group of its own layout, not one for time series"),
+            ));
+        }
+        let path = format!("{root_path}/{name}");
         let object = format!("group {path}");
         check_name(&self.ctx, &object, name, true)?;
         if width == Some(0) {
@@ -626,8 +677,8 @@ impl H5mdWriter {
                 .ctx
                 .input(object, "a vector observable needs width >= 1"));
         }
-        let mut parent = self.ensure_group(&self.file, "observables", "/observables")?;
-        let mut parent_path = String::from("/observables");
+        let mut parent = self.ensure_group(&self.file, root, &root_path)?;
+        let mut parent_path = root_path;
         let parts: Vec<&str> = name.split('/').collect();
         let (leaf, dirs) = parts
             .split_last()
@@ -1665,12 +1716,21 @@ impl H5mdReader {
     /// Names of the observables (paths below `/observables`, e.g. "temperature",
     /// "msd/tagged"), sorted. Empty if the file has no `/observables`.
     pub fn observable_names(&self) -> Result<Vec<String>> {
-        if !self.file.link_exists("observables") {
+        self.series_names("observables")
+    }
+
+    /// Names of the time-dependent elements below the root group `/<root>` (paths relative to
+    /// it, e.g. "edges" in `/speed_histogram`), sorted; [`Self::observable_names`] is
+    /// `series_names("observables")`. Empty if the file has no `/<root>`.
+    pub fn series_names(&self, root: &str) -> Result<Vec<String>> {
+        let root_path = format!("/{root}");
+        check_name(&self.ctx, &format!("group {root_path}"), root, false)?;
+        if !self.file.link_exists(root) {
             return Ok(Vec::new());
         }
-        let g = self.group("/observables")?;
+        let g = self.group(&root_path)?;
         let mut names = Vec::new();
-        self.walk_elements(&g, "/observables", "", &mut names)?;
+        self.walk_elements(&g, &root_path, "", &mut names)?;
         names.sort();
         Ok(names)
     }
@@ -1707,7 +1767,14 @@ impl H5mdReader {
     /// The observable `/observables/<name>`. Fails if its `step`, `time` and `value` lengths
     /// disagree (e.g. a truncated file).
     pub fn observable(&self, name: &str) -> Result<TimeSeries> {
-        let path = format!("/observables/{name}");
+        self.series("observables", name)
+    }
+
+    /// The time-dependent element `/<root>/<name>` (value shape (n,) or (n, w)), checked as
+    /// [`Self::observable`] checks its own; `observable(name)` is `series("observables", name)`.
+    pub fn series(&self, root: &str, name: &str) -> Result<TimeSeries> {
+        check_name(&self.ctx, &format!("group /{root}"), root, false)?;
+        let path = format!("/{root}/{name}");
         let (step, time, value, shape) = self.element::<f64>(&path)?;
         let width = match shape[..] {
             [_] => 1,

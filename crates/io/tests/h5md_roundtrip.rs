@@ -80,6 +80,8 @@ struct Written {
     scalar_times: Vec<f64>,
     vector: Vec<f64>,
     nested: Vec<f64>,
+    /// The one row of `/histogram/counts`, an application root group's element.
+    app_row: Vec<f64>,
 }
 
 /// Writes the fixture file for dimension `d` and returns what was written.
@@ -120,6 +122,10 @@ fn write_fixture(path: &Path, d: usize) -> Written {
     assert_eq!(temperature.width(), 1);
     assert_eq!(momentum.width(), d);
     assert_eq!(nested.name(), "/observables/msd/tagged");
+    let mut app = w
+        .add_vector_series("histogram", "counts", 5, Some("counts"))
+        .expect("series");
+    assert_eq!(app.name(), "/histogram/counts");
 
     let mut out = Written {
         edges,
@@ -133,6 +139,7 @@ fn write_fixture(path: &Path, d: usize) -> Written {
         scalar_times: vec![],
         vector: numbers(2, SCALAR_SAMPLES * d),
         nested: numbers(3, SCALAR_SAMPLES),
+        app_row: numbers(4, 5),
     };
     // A NaN value must survive too (values, unlike times, may be anything).
     out.vector[1] = f64::from_bits(0x7ff8_0000_dead_beef);
@@ -164,6 +171,7 @@ fn write_fixture(path: &Path, d: usize) -> Written {
         }
         s.flush().expect("flush");
     }
+    app.append(7, 0.5, &out.app_row).expect("series row");
     assert_eq!(temperature.len(), SCALAR_SAMPLES);
     assert_eq!(particles.len(), FRAMES);
     w.finish().expect("finish");
@@ -236,6 +244,27 @@ fn check_fixture(path: &Path, d: usize, wr: &Written) {
     let n = r.observable("msd/tagged").unwrap();
     assert_eq!(bits(&n.value), bits(&wr.nested));
     assert_eq!(bits(&n.time), bits(&wr.scalar_times));
+
+    // An application root group: its element reads back through `series`, and is not an
+    // observable; `observable(name)` is `series("observables", name)`.
+    assert_eq!(r.series_names("histogram").unwrap(), ["counts"]);
+    assert_eq!(r.series_names("absent").unwrap(), Vec::<String>::new());
+    assert_eq!(
+        r.series_names("observables").unwrap(),
+        r.observable_names().unwrap()
+    );
+    let a = r.series("histogram", "counts").unwrap();
+    assert_eq!((a.len(), a.width), (1, 5));
+    assert_eq!((a.step.as_slice(), bits(&a.time)), (&[7][..], bits(&[0.5])));
+    assert_eq!(bits(a.row(0)), bits(&wr.app_row));
+    assert_eq!(
+        bits(&r.series("observables", "temperature").unwrap().value),
+        bits(&wr.scalar)
+    );
+    assert!(matches!(
+        r.series("histogram", "edges"),
+        Err(H5mdError::NotFound { .. })
+    ));
 }
 
 fn roundtrip(d: usize) {
@@ -545,6 +574,18 @@ fn writer_rejects_bad_input_without_writing() {
     assert!(w.add_scalar_observable("a//b", None).is_err());
     assert!(w.add_scalar_observable("", None).is_err());
     assert!(w.add_vector_observable("w0", 0, None).is_err());
+    // Application root groups: one name, not one of H5MD's groups of their own layout.
+    for root in ["h5md", "particles", "parameters", "a/b", "", ".."] {
+        let e = w.add_vector_series(root, "x", 1, None).unwrap_err();
+        assert!(matches!(e, H5mdError::InvalidInput { .. }), "{root}: {e:?}");
+        assert!(err_text(&e).contains(&format!("group /{root}")), "{e}");
+    }
+    assert!(w.add_vector_series("app", "x", 0, None).is_err());
+    let mut same = w
+        .add_vector_series("observables", "momentum2", 1, None)
+        .unwrap();
+    same.append(0, 0.0, &[1.0]).unwrap();
+    drop(same);
     assert!(w
         .add_particles("all", &[5.0, 5.0], ParticleFields::ALL, N)
         .is_err());
@@ -563,6 +604,8 @@ fn writer_rejects_bad_input_without_writing() {
     let r = H5mdReader::open(&path).unwrap();
     let m = r.observable("momentum").unwrap();
     assert_eq!((m.len(), m.width), (1, 3));
+    assert_eq!(r.observable("momentum2").unwrap().value, [1.0]);
+    assert_eq!(r.series_names("app").unwrap(), Vec::<String>::new());
     assert_eq!(r.particle_frames("all", "position").unwrap().len(), 1);
     assert_eq!(r.parameter_f64("alpha").unwrap(), 0.5);
 }
@@ -696,6 +739,8 @@ fn h5py_cross_check() {
         stdout.contains("run2d.h5") && stdout.contains("run3d.h5"),
         "{stdout}"
     );
+    // The application root group's element is validated like an observable.
+    assert!(stdout.contains("histogram: counts 1x5"), "{stdout}");
 
     // The checker must catch a broken file: drop the time dataset of an observable.
     let broken = dir.path().join("broken.h5");
@@ -709,6 +754,18 @@ fn h5py_cross_check() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("broken.h5"), "{stderr}");
     assert!(stderr.contains("/observables/temperature"), "{stderr}");
+
+    // ... also in an application root group.
+    let broken_app = dir.path().join("broken_app.h5");
+    std::fs::copy(&f2, &broken_app).unwrap();
+    hdf5::File::open_rw(&broken_app)
+        .unwrap()
+        .unlink("/histogram/counts/step")
+        .unwrap();
+    let out = run_checker(&[&broken_app]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("/histogram/counts"), "{stderr}");
 
     // ... and image step/time that are copies, not hard links to position's (H5MD 1.1).
     let unlinked = dir.path().join("unlinked.h5");

@@ -1,13 +1,16 @@
 //! Writes `[output.speed_histogram]` into a run's file: one layout for every engine.
 //!
-//! Datasets (H5MD observables, one row at the end of the run, its step and time those of the
-//! last sample; `R` = [`Meta::unit`]s in the file: 1 in an MD file, which is one trajectory,
-//! `replicas` in a DSMC file):
-//! - `observables/speed_histogram/edges`: `bins + 1` bin edges in `c`, `b c_max / bins`;
-//! - `observables/speed_histogram/counts`: `R x bins` counts, unit-major (unit `j`'s bins at
+//! Datasets (H5MD time-dependent elements, step, time and value, in the application root group
+//! `/speed_histogram` ([`SPEED_HISTOGRAM_ROOT`], `haff_io::h5md` "Application groups"), one row
+//! at the end of the run, its step and time those of the last sample; `R` = [`Meta::unit`]s in
+//! the file: 1 in an MD file, which is one trajectory, `replicas` in a DSMC file). Not in
+//! `/observables`: MDAnalysis reads every observable at every frame's index, and a one-row
+//! element there stops it at frame 1 (`haff_io::h5md` "Other tools"; `tests/interop_e2e.rs`).
+//! - `speed_histogram/edges`: `bins + 1` bin edges in `c`, `b c_max / bins`;
+//! - `speed_histogram/counts`: `R x bins` counts, unit-major (unit `j`'s bins at
 //!   `j bins .. (j+1) bins`), of particles x samples;
-//! - `observables/speed_histogram/overflow`: `R` counts of `c >= c_max`;
-//! - `observables/speed_histogram/power_sums`: `R x 4`, per unit `[n, sum c^2, sum c^4,
+//! - `speed_histogram/overflow`: `R` counts of `c >= c_max`;
+//! - `speed_histogram/power_sums`: `R x 4`, per unit `[n, sum c^2, sum c^4,
 //!   sum c^6]` over every value counted (binned or overflowed): the exact moments, from which
 //!   `a2`, `a3` follow without binning bias ([`haff_numerics::speed_histogram`]).
 //!
@@ -16,6 +19,7 @@
 //! `speed_histogram_samples` (sampling ticks counted, per unit), `speed_histogram_speed` (what
 //! `c` is).
 
+use haff_analysis::velocity::SPEED_HISTOGRAM_ROOT;
 use haff_io::h5md::H5mdWriter;
 use haff_numerics::speed_histogram::SpeedHistogram;
 
@@ -50,29 +54,30 @@ pub fn write(writer: &H5mdWriter, hists: &[SpeedHistogram], meta: &Meta) -> Resu
         return Ok(());
     };
     let (bins, r) = (first.bins(), hists.len());
-    let mut edges = writer.add_vector_observable(
-        "speed_histogram/edges",
-        bins + 1,
-        Some("c = v/v0, v0 = sqrt(2T/m)"),
-    )?;
+    let root = SPEED_HISTOGRAM_ROOT;
+    let mut edges =
+        writer.add_vector_series(root, "edges", bins + 1, Some("c = v/v0, v0 = sqrt(2T/m)"))?;
     edges.append(meta.step, meta.time, &first.edges())?;
     let counts: Vec<f64> = hists.iter().flat_map(|h| h.counts_f64()).collect();
-    let mut w = writer.add_vector_observable(
-        "speed_histogram/counts",
+    let mut w = writer.add_vector_series(
+        root,
+        "counts",
         r * bins,
         Some("particles x samples; unit-major, speed_histogram_units rows of bins"),
     )?;
     w.append(meta.step, meta.time, &counts)?;
     let overflow: Vec<f64> = hists.iter().map(|h| h.overflow as f64).collect();
-    let mut o = writer.add_vector_observable(
-        "speed_histogram/overflow",
+    let mut o = writer.add_vector_series(
+        root,
+        "overflow",
         r,
         Some("particles x samples with c >= c_max, per unit"),
     )?;
     o.append(meta.step, meta.time, &overflow)?;
     let sums: Vec<f64> = hists.iter().flat_map(|h| h.sums.to_array()).collect();
-    let mut p = writer.add_vector_observable(
-        "speed_histogram/power_sums",
+    let mut p = writer.add_vector_series(
+        root,
+        "power_sums",
         4 * r,
         Some("per unit [n, sum c^2, sum c^4, sum c^6] over every value counted"),
     )?;
