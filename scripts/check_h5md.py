@@ -10,9 +10,11 @@ For each file it checks:
     the attribute seed is an integer;
   - every time-dependent element (a group with a `value` dataset) under /particles,
     /observables and any root group of the application's own (H5MD allows groups beside h5md,
-    particles, observables and parameters; haff writes /speed_histogram): step, time and value exist, step and time are 1-D, len(step) == len(time) ==
-    value.shape[0], step is an integer and non-decreasing, time is finite and non-decreasing,
-    value is numeric; the attributes unit and reduced_unit, where present, are strings;
+    particles, observables and parameters; haff writes /speed_histogram): step, time and value
+    exist, step and time are 1-D, len(step) == len(time) == value.shape[0], step is an
+    integer and non-decreasing, time is finite and non-decreasing, value is numeric; the
+    attributes unit and reduced_unit, where present, are strings; values outside /particles
+    are float (n,) or (n, w);
   - every group under /particles: box with integer attribute dimension in {2, 3}, boundary of
     that length ("periodic" or "none"), edges of that length, finite and positive: either a
     fixed dataset (d,) or a time-dependent element with value (n, d) whose rows are all equal

@@ -755,16 +755,26 @@ def fig_hcs_cumulants(theories, groups, sweeps):
 
 
 
+# Where a file's [output.speed_histogram] is: the root group /speed_histogram; files written
+# before it moved there (haff up to commit 9e20dfd) have it in /observables/speed_histogram,
+# same datasets and numbers. The group read is returned, and recorded in plotted.json.
+SPEED_HISTOGRAM_GROUPS = ("speed_histogram", "observables/speed_histogram")
+
+
 def read_speed_histogram(f, per_unit=False):
-    """`/speed_histogram` of an open h5py file ([output.speed_histogram], one layout
-    for every engine): edges (bins + 1), counts (units x bins, summed over the units unless
-    per_unit) and overflow (per unit, or summed). Raises KeyError if the file has none."""
-    edges = np.array(f["speed_histogram/edges/value"][-1])
-    counts = np.array(f["speed_histogram/counts/value"][-1]).reshape(-1, len(edges) - 1)
-    overflow = np.array(f["speed_histogram/overflow/value"][-1]).ravel()
+    """`/speed_histogram` of an open h5py file ([output.speed_histogram], one layout for every
+    engine): edges (bins + 1), counts (units x bins, summed over the units unless per_unit),
+    overflow (per unit, or summed) and the group read (SPEED_HISTOGRAM_GROUPS). Raises KeyError
+    if the file has none."""
+    root = next((r for r in SPEED_HISTOGRAM_GROUPS if r in f), None)
+    if root is None:
+        raise KeyError(f"{f.filename}: no /speed_histogram (the run had no [output.speed_histogram] table)")
+    edges = np.array(f[f"{root}/edges/value"][-1])
+    counts = np.array(f[f"{root}/counts/value"][-1]).reshape(-1, len(edges) - 1)
+    overflow = np.array(f[f"{root}/overflow/value"][-1]).ravel()
     if per_unit:
-        return edges, counts, overflow
-    return edges, counts.sum(axis=0), float(overflow.sum())
+        return edges, counts, overflow, root
+    return edges, counts.sum(axis=0), float(overflow.sum()), root
 
 
 def sonine_poly(k, d, x):
@@ -801,7 +811,7 @@ def fig_hcs_speed_distribution(groups, alphas=(0.0, 0.5, 0.9)):
                 continue
             p, i, g = hit[0]
             with h5py.File(g["files"][0], "r") as f:
-                edges, counts, overflow = read_speed_histogram(f)
+                edges, counts, overflow, root = read_speed_histogram(f)
             total = counts.sum() + overflow
             mid = 0.5 * (edges[1:] + edges[:-1])
             width = np.diff(edges)
@@ -829,7 +839,7 @@ def fig_hcs_speed_distribution(groups, alphas=(0.0, 0.5, 0.9)):
                 cc = np.linspace(c0, edges[-1], 20)
                 axl.semilogy(cc, prob[j0] * np.exp(-tail * (cc - mid[j0])) * (cc / mid[j0]) ** (dim - 1), "--", color=colour, lw=0.8)
             series.append({"label": f"d={dim} alpha={a}", "c": mid.tolist(), "probability_density": prob.tolist(),
-                           "source": {"hdf5": g["files"][0], "datasets": "speed_histogram/{edges,counts,overflow}"}})
+                           "source": {"hdf5": g["files"][0], "datasets": f"{root}/{{edges,counts,overflow}}"}})
         ax.axhline(0, color="k", lw=0.5)
         ax.set_xlim(0, 4)
         ax.set_ylim(-0.5, 1.0)

@@ -81,7 +81,7 @@ fn python(code: &str, args: &[&str]) -> String {
 /// and the end-of-run speed histogram `[output.speed_histogram]` if `histogram`.
 fn trajectory_file(dir: &Path, dim: u32, histogram: bool) -> PathBuf {
     let histogram = if histogram {
-        "[output.speed_histogram]\n"
+        "[output.speed_histogram]\nfrom_tau = 0\n"
     } else {
         ""
     };
@@ -157,6 +157,10 @@ fn mdanalysis_opens_3d_trajectories_as_the_readme_says() {
     let (pos, vel) = (frames(&r, "position"), frames(&r, "velocity"));
     let edges = r.box_edges("all").expect("edges");
     let n_frames = pos.len();
+    let hist = r
+        .series("speed_histogram", "counts")
+        .expect("the histogram");
+    assert_eq!(hist.len(), 1, "one row, fewer than the {n_frames} frames");
     assert!(n_frames >= 4, "{n_frames} frames");
     assert_ne!(pos.frame(0), pos.frame(n_frames - 1), "the particles move");
 

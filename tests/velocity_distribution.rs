@@ -366,4 +366,31 @@ fn a_file_without_the_histogram_is_refused_by_name() {
         text.contains("dataset /speed_histogram/counts/value: width 3, expected 4"),
         "{text}"
     );
+    // A histogram in /observables (haff up to 9e20dfd) is named as such, not "not found".
+    let old = tmp.path().join("old.h5");
+    {
+        let w = haff_io::h5md::H5mdWriter::create(
+            &old,
+            &haff_io::h5md::RunInfo {
+                author: "test",
+                creator_version: "0",
+                config_text: "",
+                seed: 1,
+            },
+        )
+        .expect("create");
+        let mut c = w
+            .add_vector_observable("speed_histogram/counts", 4, None)
+            .expect("counts");
+        c.append(0, 0.0, &[1.0, 2.0, 3.0, 4.0]).expect("row");
+        drop(c);
+        w.finish().expect("finish");
+    }
+    let text = analyse_speed_paths(&[old])
+        .expect_err("old layout")
+        .to_string();
+    assert!(
+        text.contains("group /observables/speed_histogram: the histogram of an earlier haff"),
+        "{text}"
+    );
 }

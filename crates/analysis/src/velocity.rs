@@ -162,6 +162,19 @@ fn read_file(path: &Path) -> Result<FileHistograms> {
     let r = H5mdReader::open(path)?;
     let names = r.series_names(SPEED_HISTOGRAM_ROOT)?;
     if !names.iter().any(|n| n == "counts") {
+        // The layout of haff up to commit 9e20dfd, which MDAnalysis could not open: named, not
+        // read (the file holds a histogram, so "not found" would mislead).
+        if r.observable_names()?
+            .iter()
+            .any(|n| n == "speed_histogram/counts")
+        {
+            return Err(data(
+                path,
+                "group /observables/speed_histogram",
+                "the histogram of an earlier haff (now in /speed_histogram); run the config \
+                 again with this haff",
+            ));
+        }
         return Err(AnalysisError::NoSpeedHistogram {
             path: path.to_path_buf(),
         });

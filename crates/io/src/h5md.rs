@@ -42,7 +42,7 @@
 //! [`H5mdReader::series`] / [`H5mdReader::series_names`] read them back (the observable calls
 //! are these with the root "observables"). haff uses it for data that is not one sample per
 //! output time, e.g. the end-of-run speed histogram `/speed_histogram/{edges,counts,overflow,
-//! power_sums}` (one row each): in `/observables` it would stop MDAnalysis (next section),
+//! power_sums}` (one row each): in `/observables` it would stop MDAnalysis ("Other tools"),
 //! which reads every observable at every frame.
 //!
 //! # Units
@@ -79,7 +79,8 @@
 //! - every `/observables/<key>[/<subkey>]/value` is read at the frame's index (716–739): an
 //!   observable with fewer samples than there are frames stops the reader with an `IndexError`,
 //!   and `ts.data` holds observable sample k at frame k (the same time only with
-//!   `every_samples = 1`).
+//!   `every_samples = 1`). Other root groups (e.g. `/speed_histogram`) it does not read
+//!   ("Application groups"; the test's file has the histogram).
 //!
 //! # Writing: chunks, flushing and crash safety
 //!

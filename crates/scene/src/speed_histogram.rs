@@ -6,13 +6,13 @@
 //! the file: 1 in an MD file, which is one trajectory, `replicas` in a DSMC file). Not in
 //! `/observables`: MDAnalysis reads every observable at every frame's index, and a one-row
 //! element there stops it at frame 1 (`haff_io::h5md` "Other tools"; `tests/interop_e2e.rs`).
-//! - `speed_histogram/edges`: `bins + 1` bin edges in `c`, `b c_max / bins`;
-//! - `speed_histogram/counts`: `R x bins` counts, unit-major (unit `j`'s bins at
+//! - `/speed_histogram/edges`: `bins + 1` bin edges in `c`, `b c_max / bins`;
+//! - `/speed_histogram/counts`: `R x bins` counts, unit-major (unit `j`'s bins at
 //!   `j bins .. (j+1) bins`), of particles x samples;
-//! - `speed_histogram/overflow`: `R` counts of `c >= c_max`;
-//! - `speed_histogram/power_sums`: `R x 4`, per unit `[n, sum c^2, sum c^4,
-//!   sum c^6]` over every value counted (binned or overflowed): the exact moments, from which
-//!   `a2`, `a3` follow without binning bias ([`haff_numerics::speed_histogram`]).
+//! - `/speed_histogram/overflow`: `R` counts of `c >= c_max`;
+//! - `/speed_histogram/power_sums`: `R x 4`, per unit `[n, sum c^2, sum c^4, sum c^6]` over
+//!   every value counted (binned or overflowed): the exact moments, from which `a2`, `a3` follow
+//!   without binning bias ([`haff_numerics::speed_histogram`]).
 //!
 //! `/parameters`: `speed_histogram_bins`, `speed_histogram_c_max`, `speed_histogram_from_tau`,
 //! `speed_histogram_units` (`R`), `speed_histogram_unit` (what a unit is),
