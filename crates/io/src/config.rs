@@ -1289,7 +1289,10 @@ impl Validator {
                     );
                 }
                 match &file.md {
-                    Some(md) => self.check_md(md),
+                    Some(md) => {
+                        self.check_md(md);
+                        self.check_md_histogram_window(md, &file.output);
+                    }
                     None => self.reject("md", "(missing)", "an [md] table, since kind = \"md\""),
                 }
             }
@@ -1819,6 +1822,42 @@ impl Validator {
                     );
                 }
             }
+        }
+    }
+
+    /// `[output.speed_histogram]` of an MD scene whose run is given in collisions per
+    /// particle: `from_tau` (given or its default) below the run length in tau, which is about
+    /// half the collisions per particle (`2 x binary collisions / N`; (E 36) counts binary
+    /// collisions, version 1's `run.collisions_per_particle` counted them too). A later
+    /// `from_tau` would leave the histogram empty, which the run would only find at its end.
+    /// A run given in `time` is not bounded here (its length in tau is measured).
+    fn check_md_histogram_window(&mut self, md: &MdScene, output: &OutputConfig) {
+        let Some(h) = &output.speed_histogram else {
+            return;
+        };
+        let Some(cpp) = md.run.collisions_per_particle else {
+            return;
+        };
+        let run_tau = match self.version {
+            1 => cpp,
+            _ => 0.5 * cpp,
+        };
+        let t = h.md_from_tau();
+        if t.is_finite() && cpp.is_finite() && t >= run_tau {
+            let given = if h.from_tau.is_some() {
+                ""
+            } else {
+                " (the MD default; set from_tau lower or run longer)"
+            };
+            self.reject(
+                "output.speed_histogram.from_tau",
+                format!("{}{given}", format_number(t)),
+                &format!(
+                    "0 <= from_tau < the run length in tau, about half of md.run.\
+                     collisions_per_particle ({})",
+                    format_number(run_tau)
+                ),
+            );
         }
     }
 
