@@ -197,7 +197,7 @@ impl HaffCooling {
 /// `int_{t1}^{t2} sqrt(T(t)) dt` from the two ends' `ln T` (T in units of `T(0)`, time in
 /// `sigma sqrt(m/T(0))`), assuming Haff's form `sqrt(T) = 1/(a + b t)` in between (E 9): then
 /// `1/sqrt(T)` is linear in `t` and the integral is `(t2 - t1) ln(f1/f2) / (1/f2 - 1/f1)`,
-/// `f = sqrt(T)`. It is exact for any Haff law, where the trapezoid rule overestimates by 4.6 %
+/// `f = sqrt(T)`. It is exact for any Haff law, where the trapezoid rule overestimates by 9.6 %
 /// when T falls by e^1.5 between two samples. With `x = (ln T1 - ln T2)/2` it reads
 /// `(t2 - t1) x f2 / (-expm1(-x))`, which needs no `T` itself (valid down to `T ~ 1e-616`); the
 /// trapezoid where `x` is at round-off level, or where an end is `T = 0` (every particle at
@@ -324,6 +324,13 @@ mod tests {
         );
         // At rest at the end: finite.
         assert!(sqrt_temperature_integral(1.0, -2.0, 3.0, f64::NEG_INFINITY).is_finite());
+        // The doc comment's figure: where T falls by e^1.5 over the interval (x = 0.75), the
+        // trapezoid (f1 + f2)/2 exceeds the exact x f2/(1 - e^-x) by
+        // (e^0.75 + 1)(1 - e^-0.75)/1.5 - 1 = 9.64 %.
+        let exact = sqrt_temperature_integral(0.0, 0.0, 1.0, -1.5);
+        let trapezoid = 0.5 * (1.0 + (-0.75f64).exp());
+        let over = trapezoid / exact - 1.0;
+        assert!((over - 0.0964).abs() < 5e-4, "{over}");
     }
 
     /// Each binary collision counts for both partners.
