@@ -240,3 +240,42 @@ fn chapman_enskog_second_approximation_is_59_over_58() {
     let second = CHAPMAN_ENSKOG_SELF_DIFFUSION_SECOND_APPROX_SPHERES;
     assert!((second - 1.017_241_379_310_344_8).abs() < 1e-15);
 }
+
+/// docs/physics.md, "High-energy tail": `A zeta* = 2 sqrt2 Omega_d / K_d`, `sqrt(8/pi) = 1.596`
+/// (disks) and `sqrt(pi/2) = 1.253` (spheres). `Omega_d`, the hemisphere integral of `s.g_hat`
+/// in (E 2), is computed here by midpoint quadrature over the polar angle (not the crate's
+/// constant), `K_d` from its definition (E 35) with `Gamma(1) = 1`, `Gamma(3/2) = sqrt(pi)/2`.
+#[test]
+fn tail_rate_is_the_loss_term_over_the_cooling_term() {
+    let m = 200_000;
+    let h = 0.5 * PI / m as f64;
+    // d = 2: int_{-pi/2}^{pi/2} cos(t) dt; d = 3: 2 pi int_0^{pi/2} cos(t) sin(t) dt.
+    let (mut omega2, mut omega3) = (0.0, 0.0);
+    for k in 0..m {
+        let t = (k as f64 + 0.5) * h;
+        omega2 += 2.0 * t.cos() * h;
+        omega3 += 2.0 * PI * t.cos() * t.sin() * h;
+    }
+    let k2 = 2.0 * PI.powf(0.5) / 1.0;
+    let k3 = 2.0 * PI / (0.5 * PI.sqrt());
+    for (dim, omega, k, quoted) in [
+        (Dim::Two, omega2, k2, 1.596),
+        (Dim::Three, omega3, k3, 1.253),
+    ] {
+        let zeta = zeta_star(0.5, dim);
+        let a = haff_theory::lorentz::tail_rate(dim, zeta);
+        let expected = 2.0 * 2f64.sqrt() * omega / (k * zeta);
+        // Midpoint rule: relative error ~ h^2/24 ~ 2.6e-12.
+        assert!(
+            (a / expected - 1.0).abs() < 1e-9,
+            "{dim:?}: {a} vs {expected}"
+        );
+        // The three decimals physics.md quotes.
+        assert!(
+            (a * zeta - quoted).abs() < 5e-4,
+            "{dim:?}: A zeta* = {}",
+            a * zeta
+        );
+    }
+    assert!(haff_theory::lorentz::tail_rate(Dim::Two, 0.0).is_infinite());
+}

@@ -96,6 +96,8 @@ fn impact_rule(dim: Dim, n_test: usize) -> Vec<ImpactNode> {
 }
 
 /// `beta_d = integral dOmega_s Theta(s.g_hat)(s.g_hat)`: 2 (d = 2), pi (d = 3) (docs/kinetic_theory.md §1).
+/// The same number is `Omega_d` of docs/physics.md (E 2); not the `beta_d` of (E A5), which has
+/// one more power of `s.g_hat` (4/3, pi/2).
 pub fn beta(dim: Dim) -> f64 {
     match dim {
         Dim::Two => 2.0,

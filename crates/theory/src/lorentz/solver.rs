@@ -162,7 +162,8 @@ pub struct TracerMoments {
 
 /// Rate `A` of the exponential high-speed tail `exp(-A c)` of the first-order (and stationary
 /// tracer) solution: at large `c` the collision loss `(sqrt 2 beta_d / K_d) c F` (the partner
-/// speeds are negligible, `integral Theta(s.g)(s.g) ds = beta_d g`) balances the cooling term
+/// speeds are negligible, `integral Theta(s.g)(s.g) ds = beta_d g`, `beta_d` = 2, pi the
+/// `Omega_d` of docs/physics.md (E 2) and "High-energy tail") balances the cooling term
 /// `(zeta*/2) c dF/dc`, so `A = 2 sqrt 2 beta_d / (K_d zeta*)`: `(sqrt(2 pi)/2)/zeta*` (d = 3),
 /// `(2 sqrt 2 / sqrt pi)/zeta*` (d = 2); the same mechanism as the HCS tail of van Noije &
 /// Ernst, Granular Matter 1, 57 (1998). Infinite for `zeta* <= 0`. Units: `1/v0`.
