@@ -66,8 +66,8 @@ fn read(path: &Path) -> Result<Trajectory> {
     let group = match groups.as_slice() {
         [one] => one.clone(),
         [] => bail!(
-            "{}: no /particles group: not a trajectory file (MD runs write one with a \
-             [trajectory] table)",
+            "{}: no /particles group: not a trajectory file (MD runs write one with an \
+             [output.trajectory] table)",
             path.display()
         ),
         many => bail!(
@@ -89,7 +89,7 @@ fn read(path: &Path) -> Result<Trajectory> {
         .particle_frames(&group, "position")
         .with_context(|| {
             format!(
-                "{}: no positions in /particles/{group} (the run's [trajectory] table had \
+                "{}: no positions in /particles/{group} (the run's [output.trajectory] table had \
              position = false?)",
                 path.display()
             )

@@ -147,7 +147,7 @@ enum Command {
     /// Write the frames of an MD trajectory file as extended XYZ or a LAMMPS text dump (for
     /// OVITO, VMD and other viewers; reduced units, every number exact).
     Export {
-        /// The H5MD file of an MD trajectory (written with a [trajectory] table).
+        /// The H5MD file of an MD trajectory (written with an [output.trajectory] table).
         file: PathBuf,
         /// `xyz` (extended XYZ) or `lammps-dump`.
         #[arg(long)]
