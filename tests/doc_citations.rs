@@ -98,7 +98,11 @@ fn scan(text: &str, in_docs: bool) -> Found {
                     "refers to shared/physics.md, which is not in the repository: cite docs/physics.md"
                         .into(),
                 ));
-            } else if !in_docs && !before.ends_with("docs/") {
+            } else if !in_docs
+                && !before.ends_with("docs/")
+                // A Markdown link whose target is the path: `[physics.md](docs/physics.md)`.
+                && !(before.ends_with('[') && line[from..].starts_with("](docs/physics.md)"))
+            {
                 found.problems.push((
                     number,
                     "names physics.md without its path: write docs/physics.md".into(),
@@ -399,7 +403,8 @@ fn planted_bad_citations_are_reported() {
     );
     assert!(physics.headings.iter().any(|h| h == "Reduced variables"));
     let good = scan(
-        "(E 35), (E 35)-(E 36), (E A6)\n(docs/physics.md, Notation)\ndocs/physics.md, Reduced variables, l\n",
+        "(E 35), (E 35)-(E 36), (E A6)\n(docs/physics.md, Notation)\ndocs/physics.md, Reduced variables, l\n\
+         [physics.md](docs/physics.md)\n",
         false,
     );
     assert_eq!(check("good.rs", &good, &physics), Vec::<String>::new());
@@ -412,6 +417,7 @@ appendix (E A7)
 section (docs/physics.md, Notation2)
 section (docs/physics.md, Nowhere)
 path physics.md, Notation
+link [physics.md](elsewhere/docs/physics.md)
 old shared/physics.md
 ";
     let errors = check("planted.rs", &scan(bad_text, false), &physics);
@@ -422,7 +428,8 @@ old shared/physics.md
         "planted.rs:5: refers to section \"Notation2)",
         "planted.rs:6: refers to section \"Nowhere)",
         "planted.rs:7: names physics.md without its path",
-        "planted.rs:8: refers to shared/physics.md",
+        "planted.rs:8: names physics.md without its path",
+        "planted.rs:9: refers to shared/physics.md",
     ];
     for expected in expected_lines {
         assert!(

@@ -270,7 +270,7 @@ fn tail_rate_is_the_loss_term_over_the_cooling_term() {
             (a / expected - 1.0).abs() < 1e-9,
             "{dim:?}: {a} vs {expected}"
         );
-        // The three decimals physics.md quotes.
+        // The three decimals docs/physics.md quotes.
         assert!(
             (a * zeta - quoted).abs() < 5e-4,
             "{dim:?}: A zeta* = {}",
