@@ -1227,7 +1227,9 @@ impl Sampler {
             if self.a2 {
                 put(&[moments.a2()]);
             }
-            if let Some(h) = histogram {
+            // A gas at rest (T = 0, the `at_rest` end) has no speed scale v0: its sample has
+            // no c and is not counted (it would put NaN into the power sums).
+            if let Some(h) = histogram.filter(|_| moments.mean_c2 > 0.0) {
                 h.add_sample(scaled_speeds(velocities, &moments));
             }
         }
