@@ -98,10 +98,10 @@ fn scan(text: &str, in_docs: bool) -> Found {
                     "refers to shared/physics.md, which is not in the repository: cite docs/physics.md"
                         .into(),
                 ));
-            } else if !in_docs
-                && !before.ends_with("docs/")
+            } else if !(in_docs
+                || before.ends_with("docs/")
                 // A Markdown link whose target is the path: `[physics.md](docs/physics.md)`.
-                && !(before.ends_with('[') && line[from..].starts_with("](docs/physics.md)"))
+                || (before.ends_with('[') && line[from..].starts_with("](docs/physics.md)")))
             {
                 found.problems.push((
                     number,
