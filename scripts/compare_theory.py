@@ -789,8 +789,8 @@ def fig_hcs_speed_distribution(groups, alphas=(0.0, 0.5, 0.9)):
     """The gas engine's speed histogram of c = v/v0 against the Sonine forms: the relative
     deviation from the Maxwellian P(c)/P_M(c) - 1 (top, with the first Sonine a2 S2 of (E 12)
     and the measured phi_M [1 + a2 S2 + a3 S3]) and P(c) on a logarithmic scale (bottom, with
-    the Maxwellian and the slope of the exponential tail exp(-A c), A = 2 sqrt2 beta_d /
-    (K_d zeta*) with the measured zeta*, van Noije & Ernst 1998; docs/kinetic_theory.md §7)."""
+    the Maxwellian and the slope of the exponential tail exp(-A c), A = 2 sqrt2 Omega_d /
+    (K_d zeta*) with the measured zeta*, Omega_d = 2, pi, van Noije & Ernst 1998; docs/physics.md, High-energy tail)."""
     import h5py  # noqa: PLC0415
     sel = {}
     for p, i, g in groups:
@@ -865,12 +865,12 @@ def plural(word):
 def fig_velocity_distribution(speeds):
     """f(c) of c = v/v0 (v0 = sqrt(2T/m)) from the measured speed histograms of
     `haff-analyze --speed-distribution --format json` (schema "haff-analyze-speed/1"; MD and
-    DSMC groups), normalised so that integral f(c) Omega_d c^(d-1) dc = 1 (Omega_2 = 2 pi,
-    Omega_3 = 4 pi; the overflow c >= c_max counts in the total). Against the Maxwellian
+    DSMC groups), normalised so that integral f(c) S_d c^(d-1) dc = 1 (S_2 = 2 pi,
+    S_3 = 4 pi, the full solid angle; the overflow c >= c_max counts in the total). Against the Maxwellian
     f_M = pi^(-d/2) exp(-c^2) and the first-Sonine form f_M [1 + a2 S2(c^2)] (E 11) with
     a2 = c*/2 (E 12), S2(x) = d(d+2)/8 - (d+2) x/2 + x^2/2 (docs/kinetic_theory.md §1).
     Panels: linear f(c); log f(c) with the high-energy tail exp(-A c) of van Noije & Ernst,
-    Granular Matter 1, 57 (1998), A = 2 sqrt2 beta_d / (K_d zeta*) (docs/kinetic_theory.md §7,
+    Granular Matter 1, 57 (1998), A = 2 sqrt2 Omega_d / (K_d zeta*), Omega_d = 2, pi (docs/physics.md, High-energy tail;
     haff_theory::lorentz::tail_rate; the JSON's tail_rate_first_sonine, at the first-Sonine
     zeta* (E 14)), its amplitude matched to the DSMC f at c = 3.5 (theory gives only the rate);
     and f/f_M - 1 with the first-Sonine a2 S2 and the measured a2 S2 + a3 S3."""

@@ -334,6 +334,31 @@ fn runs_analysis_and_figures() {
     // MD.
     let md_json = dir.join("md.json");
     let r = analyze_json(&[&md], &md_json);
+    // An existing -o file is kept without --force (refused before the analysis runs, by name),
+    // and replaced with it.
+    let before = std::fs::read(&md_json).expect("md.json");
+    let refused = Command::new(analyze_bin())
+        .arg(&md)
+        .args(["--format", "json", "-o"])
+        .arg(&md_json)
+        .output()
+        .expect("haff-analyze runs");
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success(), "an existing -o was replaced");
+    assert!(stderr.contains("the file exists; give --force"), "{stderr}");
+    assert_eq!(std::fs::read(&md_json).expect("md.json"), before);
+    ok(
+        Command::new(analyze_bin())
+            .arg(&md)
+            .args(["--format", "json", "--target-error", "1%", "--force", "-o"])
+            .arg(&md_json),
+        "haff-analyze --force -o",
+    );
+    assert_eq!(
+        std::fs::read(&md_json).expect("md.json"),
+        before,
+        "same analysis, same bytes"
+    );
     assert_eq!(r["schema"], "haff-analyze/2");
     assert_eq!(r["kind"], "md");
     assert_eq!(

@@ -7,7 +7,7 @@
 //! §1): `a2 = d <c^4>/((d+2) <c^2>^2) - 1`, `a3 = 1 + 3 a2 - d^2 <c^6>/((d+2)(d+4) <c^2>^3)`,
 //! from the exact power sums (no binning bias). The first-Sonine theory is `a2 = c*/2` (E 12)
 //! (van Noije & Ernst, Granular Matter 1, 57 (1998)) and the high-energy tail `exp(-A c)` with
-//! `A = 2 sqrt2 beta_d / (K_d zeta*)` ([`haff_theory::lorentz::tail_rate`],
+//! `A = 2 sqrt2 Omega_d / (K_d zeta*)` (`Omega_d = 2, pi`: docs/physics.md, High-energy tail) ([`haff_theory::lorentz::tail_rate`],
 //! docs/kinetic_theory.md §7) at the first-Sonine `zeta*` (E 14). Dimensionless throughout.
 //!
 //! A file without the histogram is refused ([`AnalysisError::NoSpeedHistogram`]); a malformed
@@ -83,8 +83,8 @@ pub struct SpeedGroup {
     /// Overflow (`c >= c_max`) summed over the units.
     pub overflow: f64,
     /// `f(c)` per bin from the summed counts, normalised so that
-    /// `integral f(c) Omega_d c^(d-1) dc = 1` (`Omega_d = 2 pi`, `4 pi`; the overflow counts in
-    /// the total): the mean of `f` over the bin's shell, `f = counts / (total Omega_d
+    /// `integral f(c) S_d c^(d-1) dc = 1` (`S_d = 2 pi`, `4 pi`, the full solid angle; the overflow counts in
+    /// the total): the mean of `f` over the bin's shell, `f = counts / (total S_d
     /// (hi^d - lo^d) / d)` (exact for the shell average; `c_mid^(d-1) width` would be 4/3 too
     /// small in the first bin for d = 3). The Maxwellian is `pi^(-d/2) exp(-c^2)`.
     pub f: Vec<f64>,

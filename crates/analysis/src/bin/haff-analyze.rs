@@ -42,9 +42,13 @@ struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     format: Format,
-    /// Write the output to FILE instead of standard output.
+    /// Write the output to FILE instead of standard output (an existing FILE is kept unless
+    /// --force is given).
     #[arg(long, short = 'o', value_name = "FILE")]
     output: Option<PathBuf>,
+    /// Replace an existing -o FILE.
+    #[arg(long, requires = "output")]
+    force: bool,
     /// Analysis blocks, equal in tau (E 36), for the plateau rule and the flags.
     #[arg(long, default_value_t = 20)]
     blocks: usize,
@@ -124,8 +128,7 @@ fn main() -> std::process::ExitCode {
 /// Writes the output to the file or standard output.
 fn emit(args: &Args, text: &str) -> Result<()> {
     match &args.output {
-        Some(path) => std::fs::write(path, text)
-            .with_context(|| format!("cannot write {}", path.display()))?,
+        Some(path) => write_output_file(path, text, args.force)?,
         None => {
             let mut out = std::io::stdout().lock();
             // A closed pipe (e.g. `| head`) is not an error worth reporting.
@@ -137,6 +140,29 @@ fn emit(args: &Args, text: &str) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// An existing `-o` file is not replaced without `--force`.
+fn refuse_existing(path: &std::path::Path, force: bool) -> Result<()> {
+    if !force && path.exists() {
+        anyhow::bail!(
+            "-o {}: the file exists; give --force to replace it, or another -o",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// Writes `text` to `path` through a temporary file renamed into place, so that a failed write
+/// leaves no half file; an existing `path` is refused unless `force`.
+fn write_output_file(path: &std::path::Path, text: &str, force: bool) -> Result<()> {
+    refuse_existing(path, force)?;
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".partial");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
 
 /// The per-point analysis of a sweep folder. Exits non-zero if any point failed (after
@@ -170,6 +196,10 @@ fn run_sweep(dir: &std::path::Path, settings: &Settings, args: &Args) -> Result<
 
 fn run() -> Result<()> {
     let args = Args::parse();
+    // Refused before the analysis runs, not after it (the write checks again).
+    if let Some(path) = &args.output {
+        refuse_existing(path, args.force)?;
+    }
     let settings = Settings {
         blocks: args.blocks,
         plateau: PlateauRule {
