@@ -153,12 +153,12 @@ fn force_replaces_an_earlier_run() {
     );
 }
 
-/// 1000 collisions per particle at alpha = 0.5 take disks to T ~ 1e-330, below the float
-/// range: `ln_temperature` stays exact (equal to ln T wherever T is a normal float, and
-/// below ln 1e-300 at the end), `temperature` underflows to 0 without NaN, and `tau`
-/// of (E 36), integrated over the samples from ln T, still equals the counted collisions per
-/// particle (dilute: g_e = 1.0016 at phi = 1e-3) to the accuracy of the trapezoid rule over
-/// samples 2 collisions per particle apart while T falls by e^1.5 between them (a few per cent).
+/// 2000 collisions per particle (both partners counted; tau = 1000) at alpha = 0.5 take disks
+/// to T ~ 1e-330, below the float range: `ln_temperature` stays exact (equal to ln T wherever T
+/// is a normal float, and below ln 1e-300 at the end), `temperature` underflows to 0 without
+/// NaN, and `tau` of (E 36), integrated over the samples from ln T, is still half the counted
+/// collisions per particle (dilute: g_e = 1.0016 at phi = 1e-3), with samples 4 collisions per
+/// particle apart while T falls by e^1.5 between them.
 #[test]
 fn cooling_below_the_float_range_keeps_outputs_finite_and_correct() {
     let dir = tempfile::tempdir().expect("tempdir");

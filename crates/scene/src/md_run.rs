@@ -1169,8 +1169,8 @@ impl Sampler {
         let ln_temperature = sim.ln_temperature();
         // (E 36) tau = (1/2) int nu(T(t')) dt' with the Enskog collision frequency g_e nu0
         // (E 35) at the measured T(t), integrated over the samples by `sqrt_temperature_integral` (exact
-        // when T follows a Haff law between two samples); in the dilute limit it equals the
-        // counted collisions per particle.
+        // when T follows a Haff law between two samples); in the dilute limit it is half the
+        // counted collisions per particle (binary collisions / N).
         st.tau_e36 += self.half_nu_at_unit_t
             * sqrt_temperature_integral(st.last.0, st.last.1, t, ln_temperature);
         st.last = (t, ln_temperature);
