@@ -1,11 +1,11 @@
 //! The homogeneous cooling state of the MD engine against kinetic theory:
 //! Haff's law (E 9) with the Enskog-corrected first-Sonine cooling rate (E 14), continuing
-//! through velocity rescales, and the kurtosis a2 against its first-Sonine value c*/2 (E 12).
+//! through velocity rescales, and the kurtosis a2 against the HCS cumulant theory (E 12, KT §5.3).
 
 use glam::{DVec2, DVec3};
 use haff_md::observables::VelocityMoments;
 use haff_md::{MdParams, NoObserver, Simulation, Stop, Vector};
-use haff_theory::{a2, HaffCooling};
+use haff_theory::{a2, hcs_cumulants, CumulantApproximation, HaffCooling};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -104,17 +104,47 @@ fn haff_law_disks() {
 fn haff_law_spheres() {
     haff_law::<DVec3>(10_000, 8);
 }
-/// a2 in the HCS at alpha = 0.8 against c*/2 within 0.008 (the first-Sonine estimate of a2 is
-/// itself only approximate at about that level), with the right sign.
+
+/// a2 in the HCS at alpha = 0.8 against the HCS cumulant theory.
 ///
-/// Statistics: a2 of one snapshot of N velocities has a standard error near 1.3/sqrt(N);
-/// snapshots one collision per particle apart are nearly independent, and `runs` x 80
-/// snapshots give a standard error near 0.001 (asserted below 0.003), so the 0.008 band is
-/// several standard errors wide and the sign (|a2| ~ 0.013-0.022) is resolved at > 5 of them.
-fn a2_in_hcs<V: Vector>(n: usize, runs: u64) {
+/// # Band
+/// `lo - K s < a2 < hi + K s` with `K = 4` and `s` the standard error of the run's own mean:
+///
+/// - **Theory and its systematic.** `[lo, hi]` is the range of a2 over the four approximations
+///   of the HCS moment equations that `crates/theory` computes (`hcs_cumulants`,
+///   docs/kinetic_theory.md §5.3): van Noije–Ernst `a2 = c*/2` (E 12) (Granular Matter 1, 57
+///   (1998)), a2 alone nonlinear (Brilliantov & Pöschel, Phys. Rev. E 61, 2809 (2000)), and a2
+///   with a3 linearised and nonlinear (Brilliantov & Pöschel, Europhys. Lett. 74, 424 (2006);
+///   Santos & Montanero, Granular Matter 11, 157 (2009)). At alpha = 0.8 these are -0.0126 to
+///   -0.0141 (d = 3) and -0.0219 to -0.0255 (d = 2): including a3 moves a2 by 12 % (d = 3) and
+///   16 % (d = 2) of itself, and the truncation error of that series (a4 and beyond) is taken to
+///   be no larger than its last retained correction, i.e. the true HCS a2 is taken to lie in
+///   this range. It is the dominant term of the band.
+/// - **Finite N.** Both ends are shifted by `-2/(dN)`, the kurtosis of a gas whose `sum c^2` is
+///   fixed per sample (docs/physics.md, "Beyond the paper"): -7e-5 (d = 3, N = 1e4) and -5e-4
+///   (d = 2, N = 2000). The box is kept in the homogeneous regime (see the tests).
+/// - **Statistics.** Each of `runs` independent runs (own seed, start state and elastic
+///   equilibration) relaxes `RELAX` collisions per particle into the HCS and then averages a2
+///   over `snapshots` snapshots one collision per particle apart: one independent piece per run.
+///   `s` is the standard error of the run means, computed here. (Blocks of 10 collisions per
+///   particle within a run are not independent: their lag-1 correlation was measured at
+///   +0.26 (d = 2) and +0.39 (d = 3), and the naive error of consecutive snapshots is 0.5-0.6 of
+///   the true one; hence whole runs.) With 23 (d = 2) and 9 (d = 3) degrees of freedom, `|t| > 4`
+///   has probability 5.6e-4 and 3.1e-3 (Student t; 6.3e-5 for a Gaussian), ~4e-3 for both
+///   tests together (an upper bound if the true a2 lies in `[lo, hi]`: the mean must then
+///   move more than `K s` away from it on one side).
+/// - **Can fail.** Shifting the measured a2 by +0.004 (about the finite-box shift of the
+///   spheres at N = 2000, see `a2_spheres`) in a test build made both tests fail.
+fn a2_in_hcs<V: Vector>(n: usize, runs: u64, snapshots: u64) {
+    /// Band in standard errors.
+    const K: f64 = 4.0;
+    /// Elastic equilibration, then relaxation to the HCS before sampling, in collisions per
+    /// particle.
+    const EQUILIBRATION: f64 = 2.0;
+    const RELAX: u64 = 5;
     let alpha = 0.8;
     let dim = V::DIM;
-    let mut values = Vec::new();
+    let mut pieces = Vec::new();
     let mut velocities = Vec::new();
     for seed in 0..runs {
         let params = MdParams {
@@ -125,13 +155,14 @@ fn a2_in_hcs<V: Vector>(n: usize, runs: u64) {
         };
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(100 + seed);
         let mut sim = Simulation::<V>::new(&params, &mut rng).expect("start state");
-        sim.equilibrate(20.0).expect("elastic run");
+        sim.equilibrate(EQUILIBRATION).expect("elastic run");
         sim.set_alpha(alpha).expect("alpha");
-        // Relax to the HCS distribution first (a few collisions per particle).
-        let relax = 5 * n as u64;
+        // Relax to the HCS distribution first. One collision per particle is n/2 collisions.
+        let relax = RELAX * n as u64 / 2;
         sim.advance(Stop::at_collisions(relax), &mut NoObserver)
             .expect("relax");
-        for k in 1..=80u64 {
+        let mut sum = 0.0;
+        for k in 1..=snapshots {
             sim.advance(
                 Stop::at_collisions(relax + k * n as u64 / 2),
                 &mut NoObserver,
@@ -139,27 +170,45 @@ fn a2_in_hcs<V: Vector>(n: usize, runs: u64) {
             .expect("advance");
             velocities.clear();
             velocities.extend(sim.velocities());
-            values.push(VelocityMoments::of(&velocities).a2());
+            sum += VelocityMoments::of(&velocities).a2();
         }
+        pieces.push(sum / snapshots as f64);
     }
-    let mean = values.iter().sum::<f64>() / values.len() as f64;
-    let var = values.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / (values.len() - 1) as f64;
-    let stderr = (var / values.len() as f64).sqrt();
-    let theory = a2(alpha, dim);
+    let m = pieces.len() as f64;
+    let mean = pieces.iter().sum::<f64>() / m;
+    let var = pieces.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / (m - 1.0);
+    let stderr = (var / m).sqrt();
+    let values: Vec<f64> = [
+        CumulantApproximation::VanNoijeErnst,
+        CumulantApproximation::NonlinearA2,
+        CumulantApproximation::Linear,
+        CumulantApproximation::Nonlinear,
+    ]
+    .iter()
+    .map(|&approx| hcs_cumulants(approx, alpha, dim).expect("theory").a2)
+    .collect();
+    let finite_n = -2.0 / (dim.as_f64() * n as f64);
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min) + finite_n;
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max) + finite_n;
+    assert!((values[0] - a2(alpha, dim)).abs() < 1e-12);
     eprintln!(
-        "d = {}: a2 = {mean:.5} +- {stderr:.5}, first Sonine c*/2 = {theory:.5}",
-        dim.as_usize()
+        "d = {}: a2 = {mean:.5} +- {stderr:.5} ({} runs); \
+         theory [{lo:.5}, {hi:.5}] (incl. -2/(dN) = {finite_n:.5}); band [{:.5}, {:.5}]",
+        dim.as_usize(),
+        pieces.len(),
+        lo - K * stderr,
+        hi + K * stderr
     );
     assert!(
-        stderr < 0.003,
-        "a2 standard error {stderr} too large for the test to mean anything"
+        stderr < 0.0015,
+        "a2 standard error {stderr} too large for a tight band"
     );
     assert!(
-        (mean - theory).abs() < 0.008,
-        "a2 = {mean} vs c*/2 = {theory}"
+        mean > lo - K * stderr && mean < hi + K * stderr,
+        "a2 = {mean:.5} +- {stderr:.5} outside the theory range [{lo:.5}, {hi:.5}] +- {K} s.e."
     );
     assert!(
-        mean < -3.0 * stderr,
+        mean < -K * stderr,
         "a2 = {mean} +- {stderr} must be negative at alpha = 0.8"
     );
 }
@@ -168,13 +217,13 @@ fn a2_in_hcs<V: Vector>(n: usize, runs: u64) {
 /// alpha = 0.8 (vortices would add flow to the velocities and bias a2).
 #[test]
 fn a2_disks() {
-    a2_in_hcs::<DVec2>(2000, 4);
+    a2_in_hcs::<DVec2>(2000, 24, 43);
 }
 
 /// Spheres: N = 1e4 (6.8 mean free paths). In a box of only 4 mean free paths (N = 2000) a2
-/// comes out at -0.0178 +- 0.0009, a finite-size effect; at N = 1e4 it is -0.0130 +- 0.0006
-/// (measured, phi = 0.01, and -0.0137 +- 0.0008 at phi = 0.001) against c*/2 = -0.0126.
+/// came out at -0.0178 (measured with the earlier, correlated-snapshot error of 0.0009), a
+/// finite-size effect of -0.005, outside this band.
 #[test]
 fn a2_spheres() {
-    a2_in_hcs::<DVec3>(10_000, 2);
+    a2_in_hcs::<DVec3>(10_000, 10, 31);
 }
