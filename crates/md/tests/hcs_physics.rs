@@ -133,8 +133,11 @@ fn haff_law_spheres() {
 ///   has probability 5.6e-4 and 3.1e-3 (Student t; 6.3e-5 for a Gaussian), ~4e-3 for both
 ///   tests together (an upper bound if the true a2 lies in `[lo, hi]`: the mean must then
 ///   move more than `K s` away from it on one side).
-/// - **Can fail.** Shifting the measured a2 by +0.004 (about the finite-box shift of the
-///   spheres at N = 2000, see `a2_spheres`) in a test build made both tests fail.
+/// - **Can fail.** Shifting the measured a2 by -0.005 (the finite-box shift of the spheres at
+///   N = 2000, see `a2_spheres`) in a test build made both tests fail (d = 2: -0.0306 against
+///   a band down to -0.0302; d = 3: -0.0187 against -0.0166); a shift of +0.005 made the
+///   spheres fail and left the disks inside (their band reaches 0.0067 above the measured
+///   value: the 2D band resolves 25 % of a2, the 3D one ~25 % on the low side, 30 % high).
 fn a2_in_hcs<V: Vector>(n: usize, runs: u64, snapshots: u64) {
     /// Band in standard errors.
     const K: f64 = 4.0;
