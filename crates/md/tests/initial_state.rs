@@ -1,6 +1,7 @@
 //! The start protocol: no overlaps up to the densest allowed packing (0.70 disks,
 //! 0.50 spheres), zero total momentum, `T = 1`; clear errors outside the ranges;
-//! the equilibration resets the origin; time limits stop the clock exactly.
+//! the equilibration resets the origin; time limits stop the clock exactly; free flights
+//! displace particles by their real velocity times the real time (unwrapped bookkeeping).
 
 use haff_md::{DVec2, DVec3};
 use haff_md::{
@@ -248,14 +249,83 @@ fn equilibration_resets_the_origin_and_time_limits_are_exact() {
         .advance(Stop::at_collisions(sim.collisions() + 777), &mut NoObserver)
         .expect("advance");
     assert_eq!(reason, StopReason::Collisions);
-    // Real velocities and displacement bookkeeping agree with the engine's.
-    let s = sim.velocity_scale();
-    assert!(((sim.velocity(5) / s) - sim.velocity_real(5)).length() < 1e-15);
-    let l = sim.box_side();
-    let u = sim.unwrapped_position(5);
-    let w = sim.position(5);
-    let im = sim.image(5);
-    for k in 0..3 {
-        assert!((u[k] - (w[k] + f64::from(im[k]) * l)).abs() < 1e-12 * l);
+}
+
+/// The displacement bookkeeping against the dynamics it records: a particle that suffers no
+/// collision in `[t0, t1]` flies straight, so its unwrapped displacement is its real velocity
+/// times the real time elapsed, whatever boundary crossings (image changes) and velocity
+/// rescalings happened in between. Checked in a gas so dilute that the box side is 0.3 mean
+/// free paths (disks: L / lambda = (4 sqrt2 / sqrt pi) sqrt(N phi), lambda = 1/(2 sqrt2 n sigma))
+/// over a flight of one box side at the rms speed, so that most particles fly free and most of
+/// those cross a wall: real velocities, real time, wrapped positions and image counters must
+/// all agree.
+#[test]
+fn free_flights_displace_particles_by_real_velocity_times_real_time() {
+    let params = MdParams {
+        n_particles: 400,
+        packing_fraction: 2e-5,
+        ..MdParams::default()
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
+    let mut sim: Simulation<DVec2> = Simulation::new(&params, &mut rng).expect("init");
+    sim.equilibrate(2.0).expect("equilibrate");
+    sim.set_alpha(0.5).expect("alpha");
+    // Cool until the engine has rescaled its velocities at least once (T below 1e-2 of T(0)),
+    // so that real and engine velocities differ.
+    let mut rescaled = false;
+    for _ in 0..200 {
+        let target = sim.collisions() + 400;
+        sim.advance(Stop::at_collisions(target), &mut NoObserver)
+            .expect("advance");
+        if sim.velocity_scale() != 1.0 {
+            rescaled = true;
+            break;
+        }
     }
+    assert!(
+        rescaled,
+        "no rescaling happened (T = {})",
+        sim.temperature()
+    );
+    let n = params.n_particles;
+    let l = sim.box_side();
+    let before: Vec<(DVec2, DVec2)> = (0..n)
+        .map(|i| (sim.unwrapped_position(i), sim.velocity_real(i)))
+        .collect();
+    let images_before: Vec<_> = (0..n).map(|i| sim.image(i)).collect();
+    let t0 = sim.real_time();
+    // A flight of one box side at the rms speed.
+    let dt = l / (2.0 * sim.temperature()).sqrt();
+    sim.advance(Stop::at_real_time(t0 + dt), &mut NoObserver)
+        .expect("advance");
+    let elapsed = sim.real_time() - t0;
+    let (mut free, mut crossed) = (0, 0);
+    for (i, (u0, v0)) in before.iter().enumerate() {
+        let v1 = sim.velocity_real(i);
+        // A collision changes the velocity by O(|v|); a rescaling only by round-off.
+        if (v1 - *v0).length() > 1e-9 * v0.length() {
+            continue;
+        }
+        free += 1;
+        if sim.image(i) != images_before[i] {
+            crossed += 1;
+        }
+        let moved = sim.unwrapped_position(i) - *u0;
+        let expected = *v0 * elapsed;
+        assert!(
+            (moved - expected).length() < 1e-9 * (l + expected.length()),
+            "particle {i}: moved {moved:?}, v t = {expected:?}"
+        );
+        // The wrapped position lies in the box.
+        let w = sim.position(i);
+        assert!((0..2).all(|k| w[k] >= -1e-9 * l && w[k] < l * (1.0 + 1e-12)));
+    }
+    // Free paths are exponential with mean lambda ~ 3.3 L: about 70 % of the particles fly
+    // free over ~L, and a flight of ~L crosses a wall unless it is short or along an axis.
+    eprintln!("{free} of {n} particles flew free, {crossed} of them across a wall");
+    assert!(free > n / 2, "only {free} of {n} particles flew free");
+    assert!(
+        crossed > free / 3,
+        "only {crossed} of {free} free particles crossed a wall"
+    );
 }
