@@ -8,20 +8,52 @@
 //!
 //! 1. Per sample, the mean amplitude over the `R` replicas `A_i` and its standard error `e_i`
 //!    between replicas.
-//! 2. **End of the fit** (signal-to-noise rule): the last sample before the first one whose mean
-//!    amplitude is not above `snr * e_i` (default `snr = 3`) or whose leave-one-out mean is not
-//!    positive, so that `ln A` is defined and its noise small.
+//! 2. **Preliminary end** (observed signal-to-noise): the last sample before the first one
+//!    whose mean amplitude is not above `snr * e_i` (default `snr = 3`) or whose leave-one-out
+//!    mean is not positive. It bounds the samples the plateau test sees (`snr_last_sample`).
 //! 3. **Start of the fit**: the plateau rule of [`crate::plateau`] on the local decay rate, in
 //!    D* units, of the analysis blocks (equal in tau): for each block the least-squares slope of
 //!    `ln A` on `tau` over its samples, `D*_b = -slope / ((d/4) k^2)`, with its jackknife error
 //!    over replicas and `nu = R - 1`.
-//! 4. **Fit** over the window: weighted least squares of `ln A_i` on `tau_i` with
-//!    `sigma_i = e_i / A_i` (error propagation of the replica scatter). `s_D = -slope`,
-//!    `D* = s_D / ((d/4) k^2)`. Reported: the formal fit error, `chi2/dof` and the weighted
-//!    `R^2` of that fit, and, as **the** standard error, the jackknife over replicas
-//!    (leave-one-out mean amplitudes refitted with the same weights; Efron & Tibshirani 1993,
-//!    Eq. 11.5), which accounts for the strong correlation of successive samples of the same
-//!    replicas that the formal error and `chi2/dof` ignore.
+//! 4. **Fit** (model weights): weighted least squares of `y_i = ln A_i + sigma_i^2 / 2` on
+//!    `tau_i` with `sigma_i = ebar_i / Ahat_i`, where `ebar_i` is the running RMS of `e_i` over
+//!    `i +- SMOOTH_HALF` samples and `Ahat_i = exp(intercept + slope tau_i)` the previous pass's
+//!    fitted amplitude (first pass: the observed `A_i`; 4 passes). `s_D = -slope`,
+//!    `D* = s_D / ((d/4) k^2)`.
+//! 5. **End of the fit** (expected signal-to-noise): the last sample, contiguous from the start,
+//!    whose *model* amplitude `Ahat_i` is above `snr * ebar_i` (and whose mean and
+//!    leave-one-out amplitudes are positive, so that `ln A` is defined); steps 4-5 are repeated
+//!    until the end no longer moves (at most 8 times).
+//!
+//! Reported: the formal fit error, `chi2/dof` and the weighted `R^2` of that fit, and, as
+//! **the** standard error, the jackknife over replicas (leave-one-out mean amplitudes refitted
+//! with the same weights, correction and window; Efron & Tibshirani 1993, Eq. 11.5), which
+//! accounts for the strong correlation of successive samples of the same replicas that the
+//! formal error and `chi2/dof` ignore.
+//!
+//! # Why model weights, the `sigma^2/2` term and the expected-amplitude cut
+//!
+//! With `A_i = a_i + eps_i`, `eps_i ~ N(0, e_i^2)` (the mean of `R` replica amplitudes), a
+//! Taylor expansion gives `E[ln A_i] = ln a_i - sigma_i^2/2 + O(sigma_i^4)`, `sigma_i = e_i/a_i`
+//! (the propagated error of `ln A`). Three things bias a fit of `ln A` and make its jackknife
+//! error too small when the weights and the cut come from the same noisy data:
+//! - weights `1/sigma_i^2` with `sigma_i = e_i / A_i` from the *observed* `A_i` favour upward
+//!   fluctuations (`ln A` high at late times: `s_D` low);
+//! - weights from the per-sample `e_i` of `R` replicas (relative scatter `1/sqrt(2(R-1))`) favour
+//!   samples whose error is underestimated, and the jackknife sees the same underestimated
+//!   errors;
+//! - a cut at the first *observed* `A_i < snr e_i` stops after an upward run of the noise.
+//!
+//! Weighting by the smoothed error over the model amplitude, adding `sigma_i^2/2`, and cutting
+//! where the model amplitude reaches `snr` smoothed errors makes the weights, the correction and
+//! the window functions of the fit (smooth in the data) rather than of each sample's noise.
+//! Measured on synthetic replicas (`tests/sine_window_bias.rs`, 2000 realisations per case,
+//! `R = 10`, start pinned at 0): the old rule's bias was -2.1 % of `s_D` at a tau = 0
+//! signal-to-noise of 30 (-33 standard errors of the mean), -0.2 to -0.7 % at 100, with a
+//! jackknife error 0.41-0.73 of the true scatter; this rule's bias is below 2 standard errors
+//! of the mean (|bias| <= 0.12 % of `s_D`) in every case and its error matches the scatter to
+//! within 4 %. The plateau start (step 3), a pre-test on the same data, is not seen by the
+//! jackknife: with it, the error is 0.73-0.94 of the scatter.
 
 use haff_theory::{sine_decay_rate, Dim};
 
@@ -87,7 +119,7 @@ pub struct SineReport {
     pub window: Span,
     /// Signal-to-noise factor of the end rule.
     pub snr: f64,
-    /// Last sample passing the signal-to-noise rule.
+    /// Last sample passing the observed signal-to-noise rule (the preliminary end, step 2).
     pub snr_last_sample: usize,
     /// The plateau test that chose the start.
     pub plateau: Plateau,
@@ -118,19 +150,97 @@ fn mean_over(amplitude: &[Vec<f64>], subset: &[usize]) -> Vec<f64> {
         .collect()
 }
 
-/// `D*` from the weighted fit of `ln a` over `window` with errors `sigma`.
+/// `D*` from the weighted fit of `ln a + shift` over `window` with errors `sigma`.
 fn fit_d_star(
     input: &SineInput,
     a: &[f64],
-    sigma: &[f64],
+    w: &Weights,
     (s, e): (usize, usize),
 ) -> Option<(f64, crate::stats::LineFit)> {
     if a[s..=e].iter().any(|&v| v.is_nan() || v <= 0.0) {
         return None;
     }
-    let y: Vec<f64> = a[s..=e].iter().map(|v| v.ln()).collect();
-    let f = fit_line_weighted(&input.tau[s..=e], &y, &sigma[s..=e])?;
+    let y: Vec<f64> = a[s..=e]
+        .iter()
+        .zip(&w.shift[s..=e])
+        .map(|(v, c)| v.ln() + c)
+        .collect();
+    let f = fit_line_weighted(&input.tau[s..=e], &y, &w.sigma[s..=e])?;
     Some((-f.slope / sine_decay_rate(1.0, input.k, input.dim), f))
+}
+
+/// Half-width, in samples, of the running RMS that smooths the replica standard errors.
+pub const SMOOTH_HALF: usize = 5;
+/// Passes of the model-weighted fit (the weights converge geometrically; 4 is ample).
+const PASSES: usize = 4;
+
+/// Per-sample errors of `ln A` from the model and the second-order correction of `ln A`.
+#[derive(Clone, Debug)]
+struct Weights {
+    /// `sigma_i = ebar_i / Ahat_i`.
+    sigma: Vec<f64>,
+    /// `sigma_i^2 / 2`, added to `ln A_i` (E[ln(A + noise)] = ln A - sigma^2/2 + O(sigma^4)).
+    shift: Vec<f64>,
+    /// Model amplitude `Ahat_i = exp(intercept + slope tau_i)` of the last pass, all samples.
+    model: Vec<f64>,
+}
+
+/// Running RMS of the replica standard errors `e` over `i +- SMOOTH_HALF` (non-positive or
+/// non-finite entries, e.g. an exact initial profile, left out; 0 if none is left).
+fn smooth_errors(e: &[f64]) -> Vec<f64> {
+    let n = e.len();
+    (0..n)
+        .map(|i| {
+            let lo = i.saturating_sub(SMOOTH_HALF);
+            let hi = (i + SMOOTH_HALF).min(n - 1);
+            let (sum, cnt) = e[lo..=hi]
+                .iter()
+                .filter(|x| x.is_finite() && **x > 0.0)
+                .fold((0.0, 0usize), |(s, c), x| (s + x * x, c + 1));
+            if cnt == 0 {
+                0.0
+            } else {
+                (sum / cnt as f64).sqrt()
+            }
+        })
+        .collect()
+}
+
+/// The model weights over `window`: `PASSES` weighted fits, each weighting by the smoothed
+/// error `ebar` over the previous pass's model amplitude (the first pass uses the observed
+/// mean amplitude). `None` if a fit fails or an error is not positive in the window.
+fn model_weights(
+    input: &SineInput,
+    a: &[f64],
+    ebar: &[f64],
+    (s, e): (usize, usize),
+) -> Option<Weights> {
+    if ebar[s..=e].iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+        return None;
+    }
+    let mut model = a.to_vec();
+    let mut w = Weights {
+        sigma: vec![f64::NAN; a.len()],
+        shift: vec![0.0; a.len()],
+        model: model.clone(),
+    };
+    for _ in 0..PASSES {
+        for i in s..=e {
+            w.sigma[i] = ebar[i] / model[i];
+            w.shift[i] = 0.5 * w.sigma[i] * w.sigma[i];
+        }
+        if w.sigma[s..=e].iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+            return None;
+        }
+        let (_, f) = fit_d_star(input, a, &w, (s, e))?;
+        model = input
+            .tau
+            .iter()
+            .map(|t| (f.intercept + f.slope * t).exp())
+            .collect();
+    }
+    w.model = model;
+    Some(w)
 }
 
 /// Local D* of block `(s, e)` from amplitudes `a` (unweighted slope of ln a).
@@ -156,22 +266,16 @@ pub fn estimate_subset(
         return None;
     }
     let a = mean_over(input.amplitude, subset);
-    let sigma: Vec<f64> = input
+    let e: Vec<f64> = input
         .amplitude
         .iter()
-        .zip(&a)
-        .map(|(row, &m)| {
+        .map(|row| {
             let v: Vec<f64> = subset.iter().map(|&k| row[k]).collect();
-            mean_and_std_error(&v).1 / m
+            mean_and_std_error(&v).1
         })
         .collect();
-    if sigma[window.0..=window.1]
-        .iter()
-        .any(|s| !(s.is_finite() && *s > 0.0))
-    {
-        return None;
-    }
-    let (d, _) = fit_d_star(input, &a, &sigma, window)?;
+    let w = model_weights(input, &a, &smooth_errors(&e), window)?;
+    let (d, _) = fit_d_star(input, &a, &w, window)?;
     let mut loo = Vec::with_capacity(r);
     for skip in 0..r {
         let sub: Vec<usize> = subset
@@ -181,7 +285,7 @@ pub fn estimate_subset(
             .map(|(_, &k)| k)
             .collect();
         let a_loo = mean_over(input.amplitude, &sub);
-        loo.push(fit_d_star(input, &a_loo, &sigma, window)?.0);
+        loo.push(fit_d_star(input, &a_loo, &w, window)?.0);
     }
     Some((d, jackknife_std_error(&loo)))
 }
@@ -276,13 +380,43 @@ pub fn analyse(
         .collect();
     let weights = model_errors(&centres, &errors);
     let plateau = find_plateau(&values, &errors, &weights, (replicas - 1) as f64, rule)?;
-    let window = (bounds[plateau.first_block].0, last);
-    let sigma: Vec<f64> = a.iter().zip(&e).map(|(m, s)| s / m).collect();
-    let (d_star, fit) = fit_d_star(input, &a, &sigma, window)
+    // End of the fit by the expected amplitude: iterate the model-weighted fit and the cut at
+    // the last sample (contiguous from the start) whose model amplitude is above `snr` smoothed
+    // errors and whose mean and leave-one-out amplitudes are positive.
+    let ebar = smooth_errors(&e);
+    let start = bounds[plateau.first_block].0;
+    let positive = |i: usize| a[i] > 0.0 && loo.iter().all(|l| l[i] > 0.0) && ebar[i] > 0.0;
+    let mut window = (start, last);
+    for _ in 0..8 {
+        let wi = model_weights(input, &a, &ebar, window)
+            .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
+        let mut end = start;
+        for i in start..n {
+            if !(positive(i) && wi.model[i] > snr * ebar[i]) {
+                break;
+            }
+            end = i;
+        }
+        if end < start + 2 {
+            return Err(insufficient(format!(
+                "the model amplitude is above {snr} standard errors for only {} sample(s) of \
+                 the fit window",
+                end - start + 1
+            )));
+        }
+        let done = end == window.1;
+        window.1 = end;
+        if done {
+            break;
+        }
+    }
+    let w = model_weights(input, &a, &ebar, window)
+        .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
+    let (d_star, fit) = fit_d_star(input, &a, &w, window)
         .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
     let loo_d: Vec<f64> = loo
         .iter()
-        .map(|la| fit_d_star(input, la, &sigma, window).map(|x| x.0))
+        .map(|la| fit_d_star(input, la, &w, window).map(|x| x.0))
         .collect::<Option<_>>()
         .ok_or_else(|| insufficient("a leave-one-out fit of ln(amplitude) failed".into()))?;
     if fit.dof == 0 {
