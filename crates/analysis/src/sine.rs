@@ -48,12 +48,14 @@
 //! where the model amplitude reaches `snr` smoothed errors makes the weights, the correction and
 //! the window functions of the fit (smooth in the data) rather than of each sample's noise.
 //! Measured on synthetic replicas (`tests/sine_window_bias.rs`, 2000 realisations per case,
-//! `R = 10`, start pinned at 0): the old rule's bias was -2.1 % of `s_D` at a tau = 0
-//! signal-to-noise of 30 (-33 standard errors of the mean), -0.2 to -0.7 % at 100, with a
-//! jackknife error 0.41-0.73 of the true scatter; this rule's bias is below 2 standard errors
-//! of the mean (|bias| <= 0.12 % of `s_D`) in every case and its error matches the scatter to
+//! `R = 10`, start pinned at 0): the old rule (observed weights and cut) had a bias of -2.0 to
+//! -2.2 % of `s_D` at a tau = 0 signal-to-noise of 30 (-30 to -41 standard errors of the mean),
+//! -0.17 to -0.53 % at 100, -0.005 to -0.014 % at 1000, and a jackknife error 0.75-0.80 of the
+//! true scatter; this rule's bias is below 2 standard errors of the mean (|bias| <= 0.12 % of
+//! `s_D`) in every case and its error matches the scatter to
 //! within 4 %. The plateau start (step 3), a pre-test on the same data, is not seen by the
-//! jackknife: with it, the error is 0.73-0.94 of the scatter.
+//! jackknife: with it, the bias is up to +0.25 % of `s_D` at signal-to-noise 30 and the
+//! error 0.73-0.94 of the scatter.
 
 use haff_theory::{sine_decay_rate, Dim};
 
@@ -390,13 +392,10 @@ pub fn analyse(
     for _ in 0..8 {
         let wi = model_weights(input, &a, &ebar, window)
             .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
-        let mut end = start;
-        for i in start..n {
-            if !(positive(i) && wi.model[i] > snr * ebar[i]) {
-                break;
-            }
-            end = i;
-        }
+        let end = (start..n)
+            .take_while(|&i| positive(i) && wi.model[i] > snr * ebar[i])
+            .last()
+            .unwrap_or(start);
         if end < start + 2 {
             return Err(insufficient(format!(
                 "the model amplitude is above {snr} standard errors for only {} sample(s) of \
