@@ -687,8 +687,11 @@ pub struct DsmcScene {
     /// Bath distribution (default first Sonine).
     #[serde(default)]
     pub bath: BathDistribution,
-    /// Time integration: `"exact"` (default: event-driven thinning, no time step) or
-    /// `"stepped"` (the paper's fixed step, with the majorant refreshed every `time_step`).
+    /// Collision generation: `"exact"` (default: event-driven thinning with a majorant kept
+    /// current, no time step) or `"stepped"` (the majorant refreshed only every `time_step`,
+    /// at the paper's step by default). Both are exact, with no step error: the stepped scheme
+    /// forms no collision probability per step (docs/physics.md, Numerical setups of the engines), so `time_step`
+    /// changes the cost, not the result.
     #[serde(default)]
     pub scheme: DsmcScheme,
     /// Time step of the stepped scheme, in units of the initial mean free time
@@ -721,7 +724,8 @@ fn default_dsmc_particles() -> usize {
     250_000
 }
 
-/// Default step of the stepped DSMC scheme (the paper's), initial mean free times.
+/// Default majorant-refresh interval of the stepped DSMC scheme (the paper's time step),
+/// initial mean free times.
 pub const DEFAULT_DSMC_TIME_STEP: f64 = 0.05;
 
 /// `[dsmc] scheme`.
