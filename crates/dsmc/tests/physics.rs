@@ -7,8 +7,12 @@
 mod common;
 
 use common::Setup;
-use haff_dsmc::{BathKind, Method, Scheme, SineGeometry};
-use haff_theory::{d_star_first_sonine, Dim, CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVERGED_SPHERES};
+use haff_dsmc::{BathKind, DsmcError, Method, Params, Scheme, Simulation, SineGeometry};
+use haff_theory::lorentz::{CoolingRate, TracerState};
+use haff_theory::{
+    a2, d_star_first_sonine, Dim, IsotropicDistribution, LorentzProblem,
+    CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVERGED_SPHERES,
+};
 
 /// Elastic spheres in a Maxwellian bath: the DSMC solves the Boltzmann–Lorentz equation exactly,
 /// so D*/D0 is the exact Boltzmann value (converged Chapman–Enskog, 1.019), not the first Sonine
@@ -40,57 +44,126 @@ fn elastic_maxwellian_bath_gives_the_exact_boltzmann_coefficient() {
     assert!((run.final_tagged_collisions / (2.0 * run.final_tau) - 1.0).abs() < 0.002);
 }
 
-/// The paper's Fig. 1 trend: within a few percent of (E 31), above it near alpha = 1, below it
-/// at strong dissipation. Each alpha: 2.5e5 particles to tau = 25 (standard error ~0.2-0.3%).
+/// Replicas of the trend runs: 20 independent particle blocks, so the standard error has a
+/// Student t distribution with 19 degrees of freedom.
+const REPLICAS: usize = 20;
+/// Band in standard errors: P(|t_19| > 4) = 8e-4 per comparison, 3e-3 for the four alphas.
+const K_SIGMA: f64 = 4.0;
+/// Galerkin terms of the converged theory (as in `tests/converged_theory.rs`).
+const TERMS: usize = 10;
+
+/// [`Setup::run`] with [`REPLICAS`] replicas.
+fn run_with_replicas(setup: &Setup) -> common::Run {
+    let params = Params {
+        replicas: REPLICAS,
+        ..setup.params()
+    };
+    let sim = Simulation::new(params).expect("valid parameters");
+    let mut last = (0.0, 0.0, 0.0, 0.0);
+    let outcome = sim
+        .run(|s| {
+            last = (
+                s.temperature / s.temperature_bath,
+                s.tagged_collisions_per_particle,
+                s.tau,
+                s.time,
+            );
+            Ok::<(), DsmcError>(())
+        })
+        .expect("run");
+    common::Run {
+        outcome,
+        final_temperature_ratio: last.0,
+        final_tagged_collisions: last.1,
+        final_tau: last.2,
+        final_time: last.3,
+    }
+}
+
+/// Converged D* of the equation this DSMC solves (docs/kinetic_theory.md §2, §7): the
+/// linearised Boltzmann–Lorentz equation in the clipped first-Sonine bath (E 11) cooling with
+/// (E 14), the tagged particles in their stationary distribution with `tracer_terms` Sonine
+/// terms. Returns (D*(K = TERMS), max |D*(K) - D*(TERMS)| over the last four K).
+fn converged_theory(alpha: f64, tracer_terms: usize) -> (f64, f64) {
+    let dim = Dim::Three;
+    let bath = IsotropicDistribution::clipped_first_sonine(dim, a2(alpha, dim)).expect("bath");
+    let mut problem = LorentzProblem::converged(dim, alpha, bath);
+    problem.tracer = TracerState::Stationary {
+        terms: tracer_terms,
+    };
+    assert_eq!(problem.cooling_rate, CoolingRate::FirstSonine);
+    let seq = problem.d_star_sequence(TERMS).expect("converged solve");
+    let last = seq[TERMS - 1];
+    let spread = seq[TERMS - 4..]
+        .iter()
+        .map(|v| (v - last).abs())
+        .fold(0.0, f64::max);
+    (last, spread)
+}
+
+/// D* against the converged theory of the same bath, and the paper's Fig. 1 trend relative to
+/// the first Sonine value (E 31): above it near alpha = 1, below it at strong dissipation.
+///
+/// Band of the first assertion: K_SIGMA = 4 standard errors between 20 replicas (false-failure
+/// rate 3e-3 over the four alphas) plus the theory's truncation (spread of the last four
+/// Galerkin terms plus the change of the tracer's truncation from 8 to 12 terms). Each alpha:
+/// 2.5e5 particles to tau = 25, fitted from tau = 10 (the tagged tail fills in over the first
+/// ~10 in tau at strong dissipation, docs/kinetic_theory.md §7); standard error ~0.2-0.3 %, so
+/// the band is ~1 %.
+///
+/// The trend is asserted separately: the deviation from (E 31) at the two ends exceeds 4 of its
+/// standard errors (E 31 is exact arithmetic, so the run's error is the only one), with the
+/// paper's sign.
 #[test]
-fn d_star_follows_first_sonine_with_the_papers_trend() {
-    let mut deviations = Vec::new();
+fn d_star_matches_converged_theory_and_the_papers_trend() {
+    let mut sigmas_e31 = Vec::new();
     for alpha in [0.5, 0.7, 0.9, 1.0] {
-        let run = Setup::msd(alpha, 250_000, 25.0).run();
+        let mut setup = Setup::msd(alpha, 250_000, 25.0);
+        setup.fit_from_tau = 10.0;
+        let run = run_with_replicas(&setup);
         let e = &run.outcome.d_star;
-        let theory = d_star_first_sonine(alpha, Dim::Three);
-        let dev = e.value / theory - 1.0;
-        let sigmas = (e.value - theory) / e.std_error.expect("10 replicas");
+        let se = e.std_error.expect("20 replicas");
+        let value = e.value;
+        let (theory, step) = converged_theory(alpha, 12);
+        let (theory_8, _) = converged_theory(alpha, 8);
+        let truncation = step + (theory - theory_8).abs();
+        let band = K_SIGMA * se + truncation;
+        let first_sonine = d_star_first_sonine(alpha, Dim::Three);
+        let sigma_e31 = (value - first_sonine) / se;
         println!(
-            "alpha {alpha}: D* = {:.5} +- {:.5}, first Sonine {theory:.5}: {:+.2}% ({sigmas:+.1} s.e.); \
+            "alpha {alpha}: D* = {value:.5} +- {se:.5} ({:.2}%); converged theory {theory:.5} \
+             (truncation {truncation:.1e}): {:+.2}% = {:+.2} s.e. (band {:.2}%); \
+             first Sonine {first_sonine:.5}: {:+.2}% ({sigma_e31:+.1} s.e.); \
              T/T_H = {:.4}, collisions/(2 tau) = {:.4}",
-            e.value,
-            e.std_error.expect("10 replicas"),
-            100.0 * dev,
+            100.0 * se / value,
+            100.0 * (value / theory - 1.0),
+            (value - theory) / se,
+            100.0 * band / theory,
+            100.0 * (value / first_sonine - 1.0),
             run.final_temperature_ratio,
             run.final_tagged_collisions / (2.0 * run.final_tau)
         );
-        assert!(e.std_error.expect("10 replicas") / e.value < 0.005);
+        assert!(se / value < 0.003, "the run must resolve 1 %: s.e. {se}");
         assert!(
-            dev.abs() < 0.06,
-            "alpha {alpha}: {:.2}% off theory",
-            100.0 * dev
+            (value - theory).abs() <= band,
+            "alpha {alpha}: DSMC {value} +- {se} vs converged theory {theory} (band {band})"
         );
         // The tagged particles relax to the bath: temperature and collision rate of the HCS
         // (first Sonine: within a fraction of a percent).
         assert!((run.final_temperature_ratio - 1.0).abs() < 0.01);
         assert!((run.final_tagged_collisions / (2.0 * run.final_tau) - 1.0).abs() < 0.01);
-        deviations.push((alpha, dev, sigmas));
+        sigmas_e31.push(sigma_e31);
     }
-    for &(alpha, dev, sigmas) in &deviations {
-        if sigmas.abs() > 3.0 {
-            // Significant deviations have the paper's sign: above theory near alpha = 1,
-            // below it at strong dissipation (crossover between 0.7 and 0.9).
-            if alpha >= 0.9 {
-                assert!(dev > 0.0, "alpha {alpha}: expected above theory");
-            } else {
-                assert!(dev < 0.0, "alpha {alpha}: expected below theory");
-            }
-        }
-    }
-    // The two ends are significant.
+    // The paper's finding: the sign of D*(DSMC) - D*(E 31) changes between the ends.
     assert!(
-        deviations[0].2 < -3.0,
-        "alpha = 0.5 must be significantly below theory"
+        sigmas_e31[0] < -K_SIGMA,
+        "alpha = 0.5 must be significantly below (E 31): {:+.1} s.e.",
+        sigmas_e31[0]
     );
     assert!(
-        deviations[3].2 > 3.0,
-        "alpha = 1 must be significantly above theory"
+        sigmas_e31[3] > K_SIGMA,
+        "alpha = 1 must be significantly above (E 31): {:+.1} s.e.",
+        sigmas_e31[3]
     );
 }
 
