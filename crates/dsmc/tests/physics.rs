@@ -35,7 +35,14 @@ fn elastic_maxwellian_bath_gives_the_exact_boltzmann_coefficient() {
         e.std_error.expect("10 replicas") / e.value < 0.0035,
         "error must be well below 1%"
     );
-    assert!((e.value / exact - 1.0).abs() < 0.01);
+    // Band: 4 standard errors between 10 replicas (P(|t_9| > 4) = 3e-3) plus the rounding of
+    // the tabulated constant (last digit).
+    let band = K_SIGMA * e.std_error.expect("10 replicas") + 5e-4;
+    assert!(
+        (e.value - exact).abs() <= band,
+        "D* {} vs exact {exact} (band {band})",
+        e.value
+    );
     // And clearly not the first Sonine value 1 (> 4 standard errors away).
     assert!(e.value - 1.0 > 4.0 * e.std_error.expect("10 replicas"));
     // Elastic Maxwellian: the tagged particles stay at T(0) and collide at nu0 (E 35), i.e.
@@ -84,8 +91,7 @@ fn run_with_replicas(setup: &Setup) -> common::Run {
 /// linearised Boltzmann–Lorentz equation in the clipped first-Sonine bath (E 11) cooling with
 /// (E 14), the tagged particles in their stationary distribution with `tracer_terms` Sonine
 /// terms. Returns (D*(K = TERMS), max |D*(K) - D*(TERMS)| over the last four K).
-fn converged_theory(alpha: f64, tracer_terms: usize) -> (f64, f64) {
-    let dim = Dim::Three;
+fn converged_theory(dim: Dim, alpha: f64, tracer_terms: usize) -> (f64, f64) {
     let bath = IsotropicDistribution::clipped_first_sonine(dim, a2(alpha, dim)).expect("bath");
     let mut problem = LorentzProblem::converged(dim, alpha, bath);
     problem.tracer = TracerState::Stationary {
@@ -124,8 +130,8 @@ fn d_star_matches_converged_theory_and_the_papers_trend() {
         let e = &run.outcome.d_star;
         let se = e.std_error.expect("20 replicas");
         let value = e.value;
-        let (theory, step) = converged_theory(alpha, 12);
-        let (theory_8, _) = converged_theory(alpha, 8);
+        let (theory, step) = converged_theory(Dim::Three, alpha, 12);
+        let (theory_8, _) = converged_theory(Dim::Three, alpha, 8);
         let truncation = step + (theory - theory_8).abs();
         let band = K_SIGMA * se + truncation;
         let first_sonine = d_star_first_sonine(alpha, Dim::Three);
@@ -253,20 +259,34 @@ fn halving_the_time_step_does_not_change_d_star() {
     assert!((rate(&fine) - rate(&exact)).abs() < 0.005);
 }
 
-/// Disks work too: alpha = 1 Maxwellian bath. The exact Boltzmann value for disks is a few
-/// percent above the first Sonine D0, as for spheres; only that range is asserted.
+/// Disks work too: alpha = 1 Maxwellian bath, against the converged Boltzmann–Lorentz value
+/// for disks (a few percent above the first Sonine D0 = 1, as for spheres). Band: 4 standard
+/// errors between 10 replicas (P(|t_9| > 4) = 3e-3) plus the theory's truncation.
 #[test]
-fn disks_elastic_is_slightly_above_first_sonine() {
+fn disks_elastic_matches_converged_theory_above_first_sonine() {
     let mut setup = Setup::msd(1.0, 100_000, 20.0);
     setup.dim = Dim::Two;
     setup.bath = BathKind::Maxwellian;
     let run = setup.run();
     let e = &run.outcome.d_star;
+    let se = e.std_error.expect("10 replicas");
+    let (theory, step) = converged_theory(Dim::Two, 1.0, 12);
+    let (theory_8, _) = converged_theory(Dim::Two, 1.0, 8);
+    let band = K_SIGMA * se + step + (theory - theory_8).abs();
     println!(
-        "disks alpha = 1: D* = {:.5} +- {:.5}",
+        "disks alpha = 1: D* = {:.5} +- {se:.5}; converged theory {theory:.5}: {:+.2} s.e. (band {:.2}%)",
         e.value,
-        e.std_error.expect("10 replicas")
+        (e.value - theory) / se,
+        100.0 * band / theory
     );
-    assert!(e.value > 1.0 + 3.0 * e.std_error.expect("10 replicas") && e.value < 1.06);
+    assert!(
+        (e.value - theory).abs() <= band,
+        "disks: DSMC {} +- {se} vs converged theory {theory} (band {band})",
+        e.value
+    );
+    assert!(
+        e.value > 1.0 + K_SIGMA * se,
+        "must be above first Sonine D0 = 1"
+    );
     assert!((run.final_tagged_collisions / (2.0 * run.final_tau) - 1.0).abs() < 0.005);
 }
