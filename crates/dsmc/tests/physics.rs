@@ -7,7 +7,7 @@
 mod common;
 
 use common::Setup;
-use haff_dsmc::{BathKind, DsmcError, Method, Params, Scheme, Simulation, SineGeometry};
+use haff_dsmc::{BathKind, Method, Params, Scheme, SineGeometry};
 use haff_theory::lorentz::{CoolingRate, TracerState};
 use haff_theory::{
     a2, d_star_first_sonine, Dim, IsotropicDistribution, LorentzProblem,
@@ -61,30 +61,10 @@ const TERMS: usize = 10;
 
 /// [`Setup::run`] with [`REPLICAS`] replicas.
 fn run_with_replicas(setup: &Setup) -> common::Run {
-    let params = Params {
+    common::run_params(Params {
         replicas: REPLICAS,
         ..setup.params()
-    };
-    let sim = Simulation::new(params).expect("valid parameters");
-    let mut last = (0.0, 0.0, 0.0, 0.0);
-    let outcome = sim
-        .run(|s| {
-            last = (
-                s.temperature / s.temperature_bath,
-                s.tagged_collisions_per_particle,
-                s.tau,
-                s.time,
-            );
-            Ok::<(), DsmcError>(())
-        })
-        .expect("run");
-    common::Run {
-        outcome,
-        final_temperature_ratio: last.0,
-        final_tagged_collisions: last.1,
-        final_tau: last.2,
-        final_time: last.3,
-    }
+    })
 }
 
 /// Converged D* of the equation this DSMC solves (docs/kinetic_theory.md §2, §7): the

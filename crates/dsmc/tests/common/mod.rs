@@ -71,25 +71,30 @@ impl Setup {
     }
 
     pub fn run(&self) -> Run {
-        let sim = Simulation::new(self.params()).expect("valid parameters");
-        let mut last = (0.0, 0.0, 0.0, 0.0);
-        let outcome = sim
-            .run(|s| {
-                last = (
-                    s.temperature / s.temperature_bath,
-                    s.tagged_collisions_per_particle,
-                    s.tau,
-                    s.time,
-                );
-                Ok::<(), DsmcError>(())
-            })
-            .expect("run");
-        Run {
-            outcome,
-            final_temperature_ratio: last.0,
-            final_tagged_collisions: last.1,
-            final_tau: last.2,
-            final_time: last.3,
-        }
+        run_params(self.params())
+    }
+}
+
+/// Runs the DSMC of `params` to its end, keeping the last sample's measures.
+pub fn run_params(params: Params) -> Run {
+    let sim = Simulation::new(params).expect("valid parameters");
+    let mut last = (0.0, 0.0, 0.0, 0.0);
+    let outcome = sim
+        .run(|s| {
+            last = (
+                s.temperature / s.temperature_bath,
+                s.tagged_collisions_per_particle,
+                s.tau,
+                s.time,
+            );
+            Ok::<(), DsmcError>(())
+        })
+        .expect("run");
+    Run {
+        outcome,
+        final_temperature_ratio: last.0,
+        final_tagged_collisions: last.1,
+        final_tau: last.2,
+        final_time: last.3,
     }
 }
