@@ -25,34 +25,12 @@ mod common;
 use common::Setup;
 use haff_dsmc::hcs_gas::{HcsParams, HcsSimulation, DEFAULT_RESCALE_DROP};
 use haff_dsmc::{DsmcError, Method, Params, Simulation};
-use haff_theory::lorentz::{CoolingRate, TracerState};
-use haff_theory::{a2, Dim, IsotropicDistribution, LorentzProblem};
+use haff_theory::lorentz::CoolingRate;
+use haff_theory::{Dim, IsotropicDistribution, LorentzProblem};
 
 const TERMS: usize = 10;
 const REPLICAS: usize = 20;
 const K_SIGMA: f64 = 4.0;
-
-/// Converged D* of the prescribed-bath equation with `tracer_terms` Sonine terms for the
-/// tagged particles' stationary distribution: (D*(K = TERMS), last Galerkin step).
-fn prescribed_theory(dim: Dim, alpha: f64, tracer_terms: usize) -> (f64, f64) {
-    let bath = IsotropicDistribution::clipped_first_sonine(dim, a2(alpha, dim)).expect("bath");
-    let mut problem = LorentzProblem::converged(dim, alpha, bath);
-    problem.tracer = TracerState::Stationary {
-        terms: tracer_terms,
-    };
-    assert_eq!(problem.cooling_rate, CoolingRate::FirstSonine);
-    let seq = problem.d_star_sequence(TERMS).expect("converged solve");
-    (seq[TERMS - 1], spread_last_terms(&seq))
-}
-
-/// `max |D*(K) - D*(K_max)|` over the last four K.
-fn spread_last_terms(seq: &[f64]) -> f64 {
-    let last = seq[seq.len() - 1];
-    seq[seq.len() - 4..]
-        .iter()
-        .map(|v| (v - last).abs())
-        .fold(0.0, f64::max)
-}
 
 fn prescribed_run(dim: Dim, alpha: f64, n: usize) -> haff_dsmc::Estimate {
     let mut setup = Setup::msd(alpha, n, 30.0);
@@ -70,8 +48,8 @@ fn prescribed_run(dim: Dim, alpha: f64, n: usize) -> haff_dsmc::Estimate {
 #[test]
 fn prescribed_bath_dsmc_matches_the_converged_theory_of_its_equation() {
     for (dim, alpha) in [(Dim::Three, 0.3), (Dim::Three, 0.8), (Dim::Two, 0.5)] {
-        let (theory, step) = prescribed_theory(dim, alpha, 12);
-        let (theory_8, _) = prescribed_theory(dim, alpha, 8);
+        let (theory, step) = common::prescribed_theory(dim, alpha, 12, TERMS);
+        let (theory_8, _) = common::prescribed_theory(dim, alpha, 8, TERMS);
         let truncation = step + (theory - theory_8).abs();
         let e = prescribed_run(dim, alpha, 300_000);
         let se = e.std_error.expect("20 replicas");
@@ -120,7 +98,7 @@ fn hcs_bath_dsmc_matches_the_converged_theory_of_its_measured_bath() {
             let mut problem = LorentzProblem::converged(dim, alpha, bath);
             problem.cooling_rate = CoolingRate::Value(out.cooling_rate.value);
             let seq = problem.d_star_sequence(TERMS).expect("converged solve");
-            (seq[TERMS - 1], spread_last_terms(&seq))
+            (seq[TERMS - 1], common::spread_last_terms(&seq))
         };
         let (a2v, a3v) = (out.a2.value, out.a3.value);
         let (theory, step) = solve(a2v, a3v);

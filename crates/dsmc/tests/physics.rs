@@ -8,11 +8,7 @@ mod common;
 
 use common::Setup;
 use haff_dsmc::{BathKind, Method, Params, Scheme, SineGeometry};
-use haff_theory::lorentz::{CoolingRate, TracerState};
-use haff_theory::{
-    a2, d_star_first_sonine, Dim, IsotropicDistribution, LorentzProblem,
-    CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVERGED_SPHERES,
-};
+use haff_theory::{d_star_first_sonine, Dim, CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVERGED_SPHERES};
 
 /// Elastic spheres in a Maxwellian bath: the DSMC solves the Boltzmann–Lorentz equation exactly,
 /// so D*/D0 is the exact Boltzmann value (converged Chapman–Enskog, 1.019), not the first Sonine
@@ -67,26 +63,6 @@ fn run_with_replicas(setup: &Setup) -> common::Run {
     })
 }
 
-/// Converged D* of the equation this DSMC solves (docs/kinetic_theory.md §2, §7): the
-/// linearised Boltzmann–Lorentz equation in the clipped first-Sonine bath (E 11) cooling with
-/// (E 14), the tagged particles in their stationary distribution with `tracer_terms` Sonine
-/// terms. Returns (D*(K = TERMS), max |D*(K) - D*(TERMS)| over the last four K).
-fn converged_theory(dim: Dim, alpha: f64, tracer_terms: usize) -> (f64, f64) {
-    let bath = IsotropicDistribution::clipped_first_sonine(dim, a2(alpha, dim)).expect("bath");
-    let mut problem = LorentzProblem::converged(dim, alpha, bath);
-    problem.tracer = TracerState::Stationary {
-        terms: tracer_terms,
-    };
-    assert_eq!(problem.cooling_rate, CoolingRate::FirstSonine);
-    let seq = problem.d_star_sequence(TERMS).expect("converged solve");
-    let last = seq[TERMS - 1];
-    let spread = seq[TERMS - 4..]
-        .iter()
-        .map(|v| (v - last).abs())
-        .fold(0.0, f64::max);
-    (last, spread)
-}
-
 /// D* against the converged theory of the same bath, and the paper's Fig. 1 trend relative to
 /// the first Sonine value (E 31): above it near alpha = 1, below it at strong dissipation.
 ///
@@ -110,8 +86,8 @@ fn d_star_matches_converged_theory_and_the_papers_trend() {
         let e = &run.outcome.d_star;
         let se = e.std_error.expect("20 replicas");
         let value = e.value;
-        let (theory, step) = converged_theory(Dim::Three, alpha, 12);
-        let (theory_8, _) = converged_theory(Dim::Three, alpha, 8);
+        let (theory, step) = common::prescribed_theory(Dim::Three, alpha, 12, TERMS);
+        let (theory_8, _) = common::prescribed_theory(Dim::Three, alpha, 8, TERMS);
         let truncation = step + (theory - theory_8).abs();
         let band = K_SIGMA * se + truncation;
         let first_sonine = d_star_first_sonine(alpha, Dim::Three);
@@ -250,8 +226,8 @@ fn disks_elastic_matches_converged_theory_above_first_sonine() {
     let run = setup.run();
     let e = &run.outcome.d_star;
     let se = e.std_error.expect("10 replicas");
-    let (theory, step) = converged_theory(Dim::Two, 1.0, 12);
-    let (theory_8, _) = converged_theory(Dim::Two, 1.0, 8);
+    let (theory, step) = common::prescribed_theory(Dim::Two, 1.0, 12, TERMS);
+    let (theory_8, _) = common::prescribed_theory(Dim::Two, 1.0, 8, TERMS);
     let band = K_SIGMA * se + step + (theory - theory_8).abs();
     println!(
         "disks alpha = 1: D* = {:.5} +- {se:.5}; converged theory {theory:.5}: {:+.2} s.e. (band {:.2}%)",

@@ -98,3 +98,32 @@ pub fn run_params(params: Params) -> Run {
         final_time: last.3,
     }
 }
+
+/// Converged D* of the prescribed-bath equation (docs/kinetic_theory.md §2, §7): the
+/// linearised Boltzmann–Lorentz equation in the clipped first-Sonine bath (E 11) cooling with
+/// (E 14), the tagged particles in their stationary distribution with `tracer_terms` Sonine
+/// terms: (D*(K = terms), [`spread_last_terms`] of the sequence D*(K)).
+pub fn prescribed_theory(dim: Dim, alpha: f64, tracer_terms: usize, terms: usize) -> (f64, f64) {
+    let bath =
+        haff_theory::IsotropicDistribution::clipped_first_sonine(dim, haff_theory::a2(alpha, dim))
+            .expect("bath");
+    let mut problem = haff_theory::LorentzProblem::converged(dim, alpha, bath);
+    problem.tracer = haff_theory::lorentz::TracerState::Stationary {
+        terms: tracer_terms,
+    };
+    assert_eq!(
+        problem.cooling_rate,
+        haff_theory::lorentz::CoolingRate::FirstSonine
+    );
+    let seq = problem.d_star_sequence(terms).expect("converged solve");
+    (seq[terms - 1], spread_last_terms(&seq))
+}
+
+/// `max |D*(K) - D*(K_max)|` over the last four K.
+pub fn spread_last_terms(seq: &[f64]) -> f64 {
+    let last = seq[seq.len() - 1];
+    seq[seq.len() - 4..]
+        .iter()
+        .map(|v| (v - last).abs())
+        .fold(0.0, f64::max)
+}
