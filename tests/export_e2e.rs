@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{h5_files, haff, run_ok};
+use common::{haff, run_ok, run_one_file};
 use haff_io::h5md::H5mdReader;
 use std::path::Path;
 
@@ -34,11 +34,7 @@ position = true
 velocity = true
 "#
     );
-    std::fs::write(dir.join("scene.toml"), config).expect("config");
-    run_ok(dir, &["run", "scene.toml"]);
-    let files = h5_files(&dir.join("out"));
-    assert_eq!(files.len(), 1, "{files:?}");
-    files[0].clone()
+    run_one_file(dir, &config)
 }
 
 fn numbers(line: &str) -> Vec<f64> {

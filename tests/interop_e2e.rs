@@ -13,7 +13,7 @@
 
 mod common;
 
-use common::{h5_files, run_ok};
+use common::run_one_file;
 use haff_io::h5md::{Frames, H5mdReader};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -109,11 +109,7 @@ position = true
 velocity = true
 {histogram}"#
     );
-    std::fs::write(dir.join("scene.toml"), config).expect("config");
-    run_ok(dir, &["run", "scene.toml"]);
-    let files = h5_files(&dir.join("out"));
-    assert_eq!(files.len(), 1, "{files:?}");
-    files[0].clone()
+    run_one_file(dir, &config)
 }
 
 /// The numbers after `key` on the line that starts with it.

@@ -18,7 +18,7 @@
 
 mod common;
 
-use common::{h5_files, run_ok};
+use common::run_one_file;
 use haff_io::h5md::{H5mdReader, H5mdWriter, ParticleFields, RunInfo};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -81,11 +81,7 @@ every_samples = 2
 velocity = true
 "#
     );
-    std::fs::write(dir.join("scene.toml"), config).expect("config");
-    run_ok(dir, &["run", "scene.toml"]);
-    let files = h5_files(&dir.join("out"));
-    assert_eq!(files.len(), 1, "{files:?}");
-    files[0].clone()
+    run_one_file(dir, &config)
 }
 
 /// A one-frame file with the given box, positions and (optionally) velocities.

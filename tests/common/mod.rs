@@ -36,3 +36,13 @@ pub fn h5_files(dir: &Path) -> Vec<PathBuf> {
     files.sort();
     files
 }
+
+/// Writes `config` (a scene whose `[output] dir = "out"` gives one file) to `dir/scene.toml`,
+/// runs it and returns its one `*.h5` file.
+pub fn run_one_file(dir: &Path, config: &str) -> PathBuf {
+    std::fs::write(dir.join("scene.toml"), config).expect("config");
+    run_ok(dir, &["run", "scene.toml"]);
+    let files = h5_files(&dir.join("out"));
+    assert_eq!(files.len(), 1, "{files:?}");
+    files[0].clone()
+}
