@@ -15,6 +15,7 @@ use crate::plateau::{block_bounds, PlateauRule};
 use crate::sine::{self, SineInput, SineReport};
 use crate::slope::{self, Curve, Ensemble, SlopeResult, Span};
 use crate::stats::{fit_line, mean, mean_and_std_error};
+use crate::vacf::{self, GreenKubo, VacfFile};
 
 /// Identifier of the JSON layout written by `haff-analyze --format json`.
 pub const SCHEMA: &str = "haff-analyze/2";
@@ -314,6 +315,11 @@ pub struct GroupReport {
     /// Has the gas left the homogeneous cooling state? (MD; the verdicts and the warnings of
     /// [`crate::hcs`], the same as `haff run` prints.)
     pub hcs: Option<HcsVerdict>,
+    /// D* from the velocity autocorrelation (Green–Kubo form of (E 38), [`crate::vacf`]), with
+    /// its difference from `d_star`; absent unless the files hold `/vacf`
+    /// (`[output.vacf]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub green_kubo: Option<GreenKubo>,
     /// MD files left out of every estimate of the group because their run stopped early (a
     /// typed `/parameters@outcome`).
     pub excluded: Vec<FileOutcome>,
@@ -582,6 +588,7 @@ fn analyse_md(alpha: f64, all: &[MdTrajectory], settings: &Settings) -> Result<G
         writer_d_star: None,
         gas: None,
         hcs: None,
+        green_kubo: None,
         excluded,
         stopped: None,
         outcome_unknown,
@@ -837,8 +844,52 @@ fn analyse_md(alpha: f64, all: &[MdTrajectory], settings: &Settings) -> Result<G
     report.haff = assessment.haff.ok();
     report.homogeneity = assessment.homogeneity;
     report.cost = cost;
+    report.green_kubo = md_green_kubo(&trajs, dim, report.slope.as_ref(), &mut notes)?;
     report.notes = notes;
     Ok(report)
+}
+
+/// The Green–Kubo D* of an MD group ([`crate::vacf`]): one unit per trajectory file, the
+/// same trajectories as the MSD D*, paired with its per-trajectory plateau values.
+fn md_green_kubo(
+    trajs: &[&MdTrajectory],
+    dim: Dim,
+    slope: Option<&SlopeResult>,
+    notes: &mut Vec<String>,
+) -> Result<Option<GreenKubo>> {
+    let with: Vec<(&std::path::Path, &VacfFile)> = trajs
+        .iter()
+        .filter_map(|t| t.vacf.as_ref().map(|v| (t.path.as_path(), v)))
+        .collect();
+    if with.is_empty() {
+        return Ok(None);
+    }
+    if with.len() < trajs.len() {
+        let missing: Vec<String> = trajs
+            .iter()
+            .filter(|t| t.vacf.is_none())
+            .map(|t| file_label(&t.path))
+            .collect();
+        notes.push(format!(
+            "Green-Kubo D* not computed: {} of {} trajectories have no /vacf ({}); it would be \
+             over other trajectories than the MSD D*",
+            missing.len(),
+            trajs.len(),
+            missing.join(", ")
+        ));
+        return Ok(None);
+    }
+    let mut gk = vacf::group(&with, dim, "md_reduced_slope", notes)?;
+    if let Some(r) = slope {
+        let one_each = with.iter().all(|(_, v)| v.units.len() == 1);
+        vacf::compare(
+            &mut gk,
+            r.value,
+            r.std_error,
+            one_each.then_some(r.member_values.as_slice()),
+        );
+    }
+    Ok(Some(gk))
 }
 
 /// The file name of a path, for notes.
@@ -977,6 +1028,7 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
             .fit_from_tau
             .and_then(|from_tau| gas_shape_report(run, from_tau)),
         hcs: None,
+        green_kubo: None,
         excluded: Vec::new(),
         stopped,
         outcome_unknown: usize::from(run.outcome == Outcome::Unknown),
@@ -1159,6 +1211,27 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
     }
     if let Some(why) = report.cost.as_ref().and_then(|c| c.law_not_fitted.as_ref()) {
         notes.push(format!("cost law not fitted: {why}"));
+    }
+    if let Some(v) = &run.vacf {
+        // One unit per replica; paired with the MSD's per-replica plateau values.
+        let mut gk = vacf::group(&[(run.path.as_path(), v)], dim, report.method, &mut notes)?;
+        if let Some(d) = &report.d_star {
+            let per_unit = match &report.slope {
+                Some(r) if v.units.len() == run.replicas => Some(r.member_values.as_slice()),
+                Some(_) => {
+                    notes.push(format!(
+                        "Green-Kubo: vacf_units = {} but {} replicas: the difference is not \
+                         paired per replica (errors combined)",
+                        v.units.len(),
+                        run.replicas
+                    ));
+                    None
+                }
+                None => None,
+            };
+            vacf::compare(&mut gk, d.value, d.std_error, per_unit);
+        }
+        report.green_kubo = Some(gk);
     }
     report.notes = notes;
     Ok(report)

@@ -19,6 +19,8 @@
 //!   `sine_wave_number`, `fit_from_tau` and the writer's fit `d_star` with
 //!   `d_star_std_error`; observables `tau` and `msd/replicas` (reduced length^2, (E 36)) or
 //!   `sine/amplitude/replicas` (units of n0), `tagged_collisions_per_particle`.
+//! - Both, optional: the velocity autocorrelation `/vacf/*` with its `vacf_*` parameters
+//!   (`[output.vacf]`; read and checked by [`crate::vacf::read`]).
 //! - Both: `/parameters@outcome` ("completed", or a typed stop "inelastic_collapse",
 //!   "no_progress", "resource_bound", "float_range", or "at_rest", with `outcome_message`; the
 //!   file then holds the samples up to the stop). Files written before the attribute existed have none: their outcome is
@@ -206,6 +208,9 @@ pub struct MdTrajectory {
     pub tau: Vec<f64>,
     /// Homogeneity indicators, if recorded.
     pub homogeneity: Option<HomogeneitySeries>,
+    /// The velocity autocorrelation of `[output.vacf]` (`/vacf`), if recorded
+    /// ([`crate::vacf`]).
+    pub vacf: Option<crate::vacf::VacfFile>,
     /// How the run ended.
     pub outcome: Outcome,
     /// CPU seconds of the trajectory's job (from summary.json), or why they are not known.
@@ -282,6 +287,9 @@ pub struct DsmcRun {
     pub writer_d_star: Option<(f64, f64)>,
     /// The writer's fit start (`fit_from_tau`), if any.
     pub fit_from_tau: Option<f64>,
+    /// The velocity autocorrelation of `[output.vacf]` (`/vacf`), one unit per replica, if
+    /// recorded ([`crate::vacf`]).
+    pub vacf: Option<crate::vacf::VacfFile>,
     /// How the run ended.
     pub outcome: Outcome,
     /// CPU seconds of this alpha's run (summary.json), or why they are not known.
@@ -592,6 +600,7 @@ fn read_md(reader: &H5mdReader) -> Result<MdTrajectory> {
         msd: msd.value[..n].to_vec(),
         tau,
         homogeneity,
+        vacf: crate::vacf::read(reader)?,
         outcome: outcome_of(reader)?,
         cpu_seconds: Err("not looked up".into()),
         notes: Vec::new(),
@@ -777,6 +786,7 @@ fn read_dsmc(reader: &H5mdReader) -> Result<DsmcRun> {
         gas_shape,
         writer_d_star,
         fit_from_tau: opt(reader.parameter_f64("fit_from_tau"))?,
+        vacf: crate::vacf::read(reader)?,
         outcome: outcome_of(reader)?,
         cpu_seconds: Err("not looked up".into()),
         notes,

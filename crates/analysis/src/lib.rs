@@ -22,6 +22,7 @@
 //! - [`analysis`]: all of it per group, as a serialisable [`analysis::Report`];
 //!   [`report`]: table, JSON and CSV output.
 //! - [`stats`]: the statistics underneath.
+//! - [`vacf`]: D* from the velocity autocorrelation (Green–Kubo form of (E 38)).
 //! - [`velocity`]: `a2`, `a3` and `f(c)` from the speed histogram (`--speed-distribution`).
 
 #![deny(missing_docs)]
@@ -40,6 +41,7 @@ pub mod sine;
 pub mod slope;
 pub mod stats;
 pub mod sweep;
+pub mod vacf;
 pub mod velocity;
 
 pub use analysis::{analyse, Report, Settings, TargetError, SCHEMA};

@@ -75,6 +75,10 @@ pub const CSV_COLUMNS: &[&str] = &[
     "left_hcs",
     "excluded_files",
     "stopped_early",
+    "green_kubo_d_star",
+    "green_kubo_std_error",
+    "green_kubo_difference",
+    "green_kubo_difference_std_error",
     "notes",
 ];
 
@@ -161,6 +165,11 @@ pub fn to_csv(report: &Report) -> String {
                 .as_ref()
                 .map_or(String::new(), |s| s.outcome.clone()),
         );
+        let gk = g.green_kubo.as_ref();
+        row.push(csv_num(gk.map(|k| k.d_star)));
+        row.push(csv_num(gk.and_then(|k| k.std_error)));
+        row.push(csv_num(gk.and_then(|k| k.difference)));
+        row.push(csv_num(gk.and_then(|k| k.difference_std_error)));
         let mut notes: Vec<&str> = g.notes.iter().map(String::as_str).collect();
         if let Some(v) = &g.hcs {
             notes.extend(v.warnings.iter().map(String::as_str));
@@ -171,6 +180,59 @@ pub fn to_csv(report: &Report) -> String {
         out.push('\n');
     }
     out
+}
+
+/// The two estimators of D* side by side: the group's own (MSD slope, or sine) and the
+/// Green–Kubo integral of the VACF (docs/physics.md, Green–Kubo form of (E 38)), and their
+/// difference.
+fn green_kubo_table(g: &GroupReport, out: &mut String) {
+    let Some(k) = &g.green_kubo else {
+        return;
+    };
+    let own = match g.method {
+        "dsmc_sine" => "sine decay",
+        "md_reduced_slope" => "MSD slope S(t)",
+        _ => "MSD slope",
+    };
+    let _ = writeln!(
+        out,
+        "  D* by two estimators ({} units: {}):",
+        k.units, k.unit
+    );
+    let _ = writeln!(out, "  {:<16} {:>9} {:>10}", "estimator", "D*", "std err");
+    if let Some(d) = &g.d_star {
+        let _ = writeln!(
+            out,
+            "  {:<16} {:>9} {:>10}",
+            own,
+            num(d.value, 5),
+            err(Some(d.std_error), 5)
+        );
+    }
+    let _ = writeln!(
+        out,
+        "  {:<16} {:>9} {:>10}  (window tau {}, {} lags; quadrature error {}, truncation {})",
+        "Green-Kubo VACF",
+        num(k.d_star, 5),
+        err(k.std_error, 5),
+        num(k.window_tau, 3),
+        k.lags,
+        format!("{:.1e}", k.discretisation),
+        k.truncation
+            .map_or("n/a".to_string(), |t| format!("{t:.1e}"))
+    );
+    if let Some(diff) = k.difference {
+        let _ = writeln!(
+            out,
+            "  {:<16} {:>+9.5} {:>10}  ({}{})",
+            "GK - own",
+            diff,
+            err(k.difference_std_error, 5),
+            k.difference_method.unwrap_or("-"),
+            k.difference_z
+                .map_or(String::new(), |z| format!(", {} se", num(z, 2)))
+        );
+    }
 }
 
 fn group_table(g: &GroupReport, out: &mut String) {
@@ -256,6 +318,7 @@ fn group_table(g: &GroupReport, out: &mut String) {
             let _ = writeln!(out, "D* not measured");
         }
     }
+    green_kubo_table(g, out);
     if let Some(w) = &g.writer_d_star {
         let _ = writeln!(
             out,

@@ -198,6 +198,7 @@ fn md_trajectory(index: i64, d_star: f64, cluster_tau: Option<f64>, seed: u64) -
         }),
         outcome: Outcome::Completed,
         cpu_seconds: Ok(10.0),
+        vacf: None,
         notes: Vec::new(),
     }
 }
