@@ -90,6 +90,8 @@ pub struct SynthMd {
     pub outcome: Option<(&'static str, Option<&'static str>)>,
     /// Keep only the first samples (a run that stopped).
     pub keep: Option<usize>,
+    /// A `/vacf` to write (the Green–Kubo contract's layout), if any.
+    pub vacf: Option<SynthVacf>,
 }
 
 impl SynthMd {
@@ -112,6 +114,7 @@ impl SynthMd {
             omit: Vec::new(),
             outcome: Some(("completed", None)),
             keep: None,
+            vacf: None,
         }
     }
 
@@ -293,9 +296,158 @@ impl SynthMd {
             }
         }
         drop((t_obs, l_obs, tau_obs, m_obs, h_obs));
+        if let Some(v) = &self.vacf {
+            v.write(&w, 100 * (keep as i64 - 1), time[keep - 1]);
+        }
         w.finish().expect("finish");
         path
     }
+}
+
+/// A `/vacf` in the layout of the Green–Kubo contract (docs/physics.md, Green–Kubo form of
+/// (E 38); `haff_analysis::vacf`): written with `add_vector_series("vacf", ...)` and the
+/// `vacf_*` parameters, one row, unit-major.
+#[derive(Clone, Debug)]
+pub struct SynthVacf {
+    /// vacf_window_tau.
+    pub window_tau: f64,
+    /// vacf_origins_every_tau.
+    pub origins_every_tau: f64,
+    /// vacf_from_tau.
+    pub from_tau: f64,
+    /// vacf_unit.
+    pub unit: &'static str,
+    /// The units' sums.
+    pub units: Vec<haff_analysis::vacf::VacfUnit>,
+    /// Elements (`value`, `lag_tau`, `origins`) or attributes (`vacf_*`) to leave out.
+    pub omit: Vec<&'static str>,
+    /// vacf_lags to write instead of the true one (a malformed file).
+    pub lags_attr: Option<i64>,
+}
+
+impl SynthVacf {
+    /// Writes it into `w` (one row at `step`, `time`).
+    pub fn write(&self, w: &haff_io::h5md::H5mdWriter, step: i64, time: f64) {
+        let lags = self.units[0].value.len();
+        let omit = |n: &str| self.omit.contains(&n);
+        let flat = |f: &dyn Fn(&haff_analysis::vacf::VacfUnit) -> &Vec<f64>| -> Vec<f64> {
+            self.units
+                .iter()
+                .flat_map(|u| f(u).iter().copied())
+                .collect()
+        };
+        let width = self.units.len() * lags;
+        for (name, row, what) in [
+            (
+                "value",
+                flat(&|u| &u.value),
+                "sum over origins of mean w(tau0+s).w(tau0)",
+            ),
+            (
+                "lag_tau",
+                flat(&|u| &u.lag_tau),
+                "sum over origins of the lag, tau",
+            ),
+            (
+                "origins",
+                flat(&|u| &u.origins),
+                "origins that reached the lag",
+            ),
+        ] {
+            if !omit(name) {
+                let mut o = w
+                    .add_vector_series("vacf", name, width, Some(what))
+                    .unwrap();
+                o.append(step, time, &row).unwrap();
+            }
+        }
+        for (name, v) in [
+            ("vacf_window_tau", self.window_tau),
+            ("vacf_origins_every_tau", self.origins_every_tau),
+            ("vacf_from_tau", self.from_tau),
+        ] {
+            if !omit(name) {
+                w.set_parameter_f64(name, v).unwrap();
+            }
+        }
+        for (name, v) in [
+            ("vacf_units", self.units.len() as i64),
+            ("vacf_lags", self.lags_attr.unwrap_or(lags as i64)),
+        ] {
+            if !omit(name) {
+                w.set_parameter_i64(name, v).unwrap();
+            }
+        }
+        for (name, v) in [
+            ("vacf_unit", self.unit),
+            (
+                "vacf_temperature",
+                "measured kinetic temperature of the frame",
+            ),
+            (
+                "vacf_definition",
+                "C(s) = <w(tau0+s).w(tau0)>, w = v/sqrt(T(t)/m); D*_GK = (4/d^2) int_0^inf C(s) ds",
+            ),
+        ] {
+            if !omit(name) {
+                w.set_parameter_str(name, v).unwrap();
+            }
+        }
+    }
+}
+
+/// An Ornstein–Uhlenbeck velocity in `tau` (stationary, `dim` components of unit variance, so
+/// `C(s) = dim exp(-s/t_v)` and `D*_GK = (4/d^2) int C = 4 t_v/d`, docs/physics.md, Green–Kubo
+/// form of (E 38)), sampled every `h` by its exact AR(1) update
+/// `w' = phi w + sqrt(1 - phi^2) xi`, `phi = exp(-h/t_v)`, for `particles` particles and
+/// `samples` samples per unit; origins every `origin_every` samples from sample 0, each open
+/// for `lags` lags (while the run lasts). Returns the units' sums in the contract's layout.
+#[allow(clippy::too_many_arguments)]
+pub fn ou_units(
+    units: usize,
+    particles: usize,
+    dim: usize,
+    t_v: f64,
+    h: f64,
+    samples: usize,
+    origin_every: usize,
+    lags: usize,
+    seed: u64,
+) -> Vec<haff_analysis::vacf::VacfUnit> {
+    let mut r = rng(seed);
+    let phi = (-h / t_v).exp();
+    let kick = (1.0 - phi * phi).sqrt();
+    let comps = particles * dim;
+    (0..units)
+        .map(|_| {
+            let mut w: Vec<f64> = Vec::with_capacity(samples * comps);
+            for _ in 0..comps {
+                w.push(gauss(&mut r));
+            }
+            for i in 1..samples {
+                for c in 0..comps {
+                    let prev = w[(i - 1) * comps + c];
+                    w.push(phi * prev + kick * gauss(&mut r));
+                }
+            }
+            let mut u = haff_analysis::vacf::VacfUnit {
+                value: vec![0.0; lags],
+                lag_tau: vec![0.0; lags],
+                origins: vec![0.0; lags],
+            };
+            for o in (0..samples).step_by(origin_every) {
+                let w0 = &w[o * comps..(o + 1) * comps];
+                for j in 0..lags.min(samples - o) {
+                    let wj = &w[(o + j) * comps..(o + j + 1) * comps];
+                    let dot: f64 = w0.iter().zip(wj).map(|(a, b)| a * b).sum();
+                    u.value[j] += dot / particles as f64;
+                    u.lag_tau[j] += j as f64 * h;
+                    u.origins[j] += 1.0;
+                }
+            }
+            u
+        })
+        .collect()
 }
 
 /// A synthetic DSMC MSD file (3D, `replicas` replicas, first-Sonine bath): the reduced MSD of
@@ -306,6 +458,18 @@ pub fn write_dsmc_msd(
     outcome: Option<(&str, Option<&str>)>,
     omit: &[&str],
     seed: u64,
+) -> std::path::PathBuf {
+    write_dsmc_msd_vacf(dir, alpha, outcome, omit, seed, None)
+}
+
+/// [`write_dsmc_msd`] with a `/vacf` (its units should be the file's 8 replicas).
+pub fn write_dsmc_msd_vacf(
+    dir: &std::path::Path,
+    alpha: f64,
+    outcome: Option<(&str, Option<&str>)>,
+    omit: &[&str],
+    seed: u64,
+    vacf: Option<&SynthVacf>,
 ) -> std::path::PathBuf {
     use haff_io::h5md::{H5mdWriter, RunInfo};
     use haff_theory::{d_star_first_sonine, msd_reduced, Dim};
@@ -380,6 +544,9 @@ pub fn write_dsmc_msd(
         coll.append_scalar(i, t, 2.0 * tau).unwrap();
     }
     drop((tau_obs, msd_obs, coll));
+    if let Some(v) = vacf {
+        v.write(&w, 200, 40.0);
+    }
     w.finish().expect("finish");
     path
 }
