@@ -21,6 +21,11 @@ and the check of its own theory curves against the theory values the JSON carrie
 - md_haff.png               MD T(t)/T_Haff(t) against t nu0(0) (Haff's law (E 9), (E 14))
 - md_homogeneity.png        MD density-rms and flow-energy ratios to their ideal-gas values
 - cost_error.png            standard error of D* against CPU cost, with the 1/sqrt(cost) law
+- green_kubo.png            (only for inputs whose groups have `green_kubo`, runs with
+                            [output.vacf]) the Green-Kubo running integral (4/d^2) int_0^s C
+                            against the lag s in tau, per group, with its end value +- standard
+                            error and the group's own D* (MSD slope or sine) +- standard error
+                            (docs/physics.md, Green–Kubo form of (E 38))
 - velocity_distribution.png from `haff-analyze --speed-distribution --format json` (schema
                             "haff-analyze-speed/1"): f(c) of c = v/v0 from the measured speed
                             histograms (MD and DSMC) against the Maxwellian and the first
@@ -467,6 +472,44 @@ def fig4(groups):
     ax.set_ylabel("S(t) = (d<|Δr|²>/dt) / (2d D0_E(T(t)))")
     ax.set_title("MD reduced slope; thick: plateau D*, dashed: (E 31)")
     ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return (fig, series, []), None
+
+
+def fig_green_kubo(groups):
+    sel = [(p, i, g) for p, i, g in groups if g.get("green_kubo")]
+    if not sel:
+        return None, "no groups with green_kubo (runs without [output.vacf])"
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    series = []
+    for p, i, g in sel:
+        k = g["green_kubo"]
+        tag = f"{g['method']} α = {g['alpha']}"
+        x = [float(r[0]) for r in k["running_integral"]]
+        y = [float(r[1]) for r in k["running_integral"]]
+        (line,) = ax.plot(x, y, lw=1.0, label=f"{tag}: (4/d²)∫C")
+        color = line.get_color()
+        # The running integral's columns: green_kubo.running_integral[*] = [tau, D* so far].
+        series.append({"label": f"{tag} running integral", "x": x, "y": y, "source": "analysis",
+                       "json": p, "groups": [i], "fields": {},
+                       "columns": "green_kubo.running_integral[*][0] (x), [1] (y)"})
+        se = k.get("std_error")
+        ax.errorbar([x[-1]], [k["d_star"]], yerr=None if se is None else [se], fmt="o",
+                    color=color, ms=4, capsize=3)
+        series.append({"label": f"{tag} D*_GK", "x": [x[-1]], "y": [k["d_star"]],
+                       "yerr": [float("nan") if se is None else se],
+                       **ref(p, [i], y="green_kubo.d_star", yerr="green_kubo.std_error")})
+        d = g.get("d_star")
+        if d:
+            ax.axhline(d["value"], ls="--", color=color, lw=0.8)
+            if d.get("std_error") is not None:
+                ax.axhspan(d["value"] - d["std_error"], d["value"] + d["std_error"], color=color, alpha=0.15, lw=0)
+            series.append({"label": f"{tag} own D* ({g['method']})", "x": [x[0], x[-1]], "y": [d["value"]] * 2,
+                           **ref(p, [i], y="d_star.value")})
+    ax.set_xlabel("lag s (τ, (E 36))")
+    ax.set_ylabel("D*_GK so far = (4/d²) ∫₀ˢ C(s') ds'")
+    ax.set_title("Green–Kubo running integral; dashed: the group's own D* ± se")
+    ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     return (fig, series, []), None
 
@@ -1007,6 +1050,8 @@ def main():
         makers[f"dstar_alpha_d{dim}"] = (lambda p=path, r=rep: fig_dstar_alpha_full(p, r, groups, sweeps))
     if theories:
         makers["hcs_cumulants"] = lambda: fig_hcs_cumulants(theories, groups, sweeps)
+    if any(g.get("green_kubo") for _, _, g in groups):
+        makers["green_kubo"] = lambda: fig_green_kubo(groups)
     if any(g.get("bath") == "hcs" for _, _, g in groups):
         makers["hcs_speed_distribution"] = lambda: fig_hcs_speed_distribution(groups)
     if speeds:

@@ -211,13 +211,13 @@ fn green_kubo_table(g: &GroupReport, out: &mut String) {
     }
     let _ = writeln!(
         out,
-        "  {:<16} {:>9} {:>10}  (window tau {}, {} lags; quadrature error {}, truncation {})",
+        "  {:<16} {:>9} {:>10}  (window tau {}, {} lags; quadrature error {:.1e}, truncation {})",
         "Green-Kubo VACF",
         num(k.d_star, 5),
         err(k.std_error, 5),
         num(k.window_tau, 3),
         k.lags,
-        format!("{:.1e}", k.discretisation),
+        k.discretisation,
         k.truncation
             .map_or("n/a".to_string(), |t| format!("{t:.1e}"))
     );

@@ -212,7 +212,12 @@ fn malformed(f: impl FnOnce(&mut SynthVacf)) -> String {
 
 #[test]
 fn malformed_files_give_named_errors() {
-    let cases: Vec<(&str, Box<dyn FnOnce(&mut SynthVacf)>, &[&str])> = vec![
+    type Case = (
+        &'static str,
+        Box<dyn FnOnce(&mut SynthVacf)>,
+        &'static [&'static str],
+    );
+    let cases: Vec<Case> = vec![
         (
             "missing element",
             Box::new(|v| v.omit = vec!["origins"]),
