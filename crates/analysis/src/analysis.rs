@@ -845,6 +845,13 @@ fn analyse_md(alpha: f64, all: &[MdTrajectory], settings: &Settings) -> Result<G
     report.homogeneity = assessment.homogeneity;
     report.cost = cost;
     report.green_kubo = md_green_kubo(&trajs, dim, report.slope.as_ref(), &mut notes)?;
+    if let (Some(_), Some(b)) = (&report.green_kubo, cut_block) {
+        notes.push(format!(
+            "the MSD D* window is cut to the homogeneous period (tau < {:.3}), the VACF's origins \
+             are not: the Green-Kubo D* averages over the whole run from its vacf_from_tau",
+            tau[bounds[b].0]
+        ));
+    }
     report.notes = notes;
     Ok(report)
 }

@@ -723,4 +723,47 @@ mod tests {
         // The trapezoid is not exact for a quadratic (it overestimates a convex C).
         assert!(trap[5] - exact(s[5]) > 1e-3);
     }
+
+    fn gk_with(per_unit: &[f64]) -> GreenKubo {
+        let s = [0.0, 0.5, 1.0];
+        let units: Vec<VacfUnit> = per_unit
+            .iter()
+            .map(|&v| {
+                // C = value/origins = v on [0, 1]: in 2D the unit's D* = (4/4) int_0^1 C = v.
+                VacfUnit {
+                    value: vec![2.0 * v; 3],
+                    lag_tau: s.iter().map(|x| 2.0 * x).collect(),
+                    origins: vec![2.0; 3],
+                }
+            })
+            .collect();
+        let refs: Vec<&VacfUnit> = units.iter().collect();
+        estimate(&refs, 3, 1.0, Dim::Two, "u", "T", "dsmc_msd")
+    }
+
+    #[test]
+    fn difference_is_paired_per_unit_or_combined() {
+        // 2D: D* = (4/4) int_0^1 C = C for a constant C.
+        let mut gk = gk_with(&[1.0, 1.2, 1.1]);
+        assert!((gk.d_star - 1.1).abs() < 1e-12);
+        let msd = [0.9, 1.15, 1.0];
+        compare(&mut gk, 3.05 / 3.0, 0.5, Some(&msd));
+        // Differences 0.1, 0.05, 0.1: mean 1/12, sample sd 0.05/sqrt(3), se 0.05/3.
+        assert_eq!(gk.difference_method, Some("paired"));
+        assert!((gk.difference.unwrap() - 1.0 / 12.0).abs() < 1e-12);
+        assert!((gk.difference_std_error.unwrap() - 0.05 / 3.0).abs() < 1e-12);
+        // Combined: the two standard errors in quadrature, against the given value.
+        let mut gk = gk_with(&[1.0, 1.2, 1.1]);
+        let se_gk = gk.std_error.unwrap();
+        assert!((se_gk - 0.1 / 3f64.sqrt()).abs() < 1e-12);
+        compare(&mut gk, 1.0, 0.05, None);
+        assert_eq!(gk.difference_method, Some("combined"));
+        assert!((gk.difference.unwrap() - 0.1).abs() < 1e-12);
+        let se = (se_gk * se_gk + 0.0025).sqrt();
+        assert!((gk.difference_std_error.unwrap() - se).abs() < 1e-12);
+        // Per-unit values of other units than the GK's: not paired.
+        let mut gk = gk_with(&[1.0, 1.2, 1.1]);
+        compare(&mut gk, 1.0, 0.05, Some(&[1.0, 1.0]));
+        assert_eq!(gk.difference_method, Some("combined"));
+    }
 }
