@@ -329,7 +329,10 @@ fn check_unit(r: &H5mdReader, u: usize, unit: &VacfUnit, window_tau: f64) -> Res
             r,
             &lag_obj,
             format!(
-                "unit {u}: mean lag {} at lag {j} is not above the {} of lag {}",
+                "unit {u}: mean lag {} at lag {j} is not above the {} of lag {}: the origins' \
+                 lag grids differ too much to be averaged per lag (a sampling grid not uniform \
+                 in tau, e.g. every_time while the gas cools; sample uniformly in tau: MD \
+                 every_collisions_per_particle, DSMC every_tau)",
                 s[j],
                 s[j - 1],
                 j - 1

@@ -6,7 +6,7 @@
 //!     the plain trapezoid misses by `(h/t_v)^2/12`), the truncation estimate closes a short
 //!     window, and a non-uniform (MD-like) grid keeps the `O(h^4)` error;
 //! (b) a simulated Ornstein–Uhlenbeck velocity (exact AR(1) update, `C = d exp(-s/t_v)`), written
-//!     in the contract's file layout: `D*_GK` within 4 standard errors of the exact value, and
+//!     in the contract's file layout: `D*_GK` within 4 standard errors (z) of the exact value, and
 //!     over 1000 seeded repetitions the error bar covers the truth at the stated rate;
 //! (c) malformed files give named errors;
 //! (d) the text, CSV and JSON reports show both estimators, and a file without `/vacf` shows
@@ -153,9 +153,11 @@ fn ou_velocity_in_a_file_and_the_coverage_of_the_error_bar() {
     let se = gk.std_error.unwrap();
     assert_eq!(gk.units, 8);
     eprintln!("OU file: D*_GK = {} +- {se}, exact {exact}", gk.d_star);
+    // 8 replicas: the t variate (7 dof) mapped to z; |z| < 4 fails falsely with p = 6e-5.
+    let z = haff_numerics::stats::t_to_z((gk.d_star - exact) / se, 7.0);
     assert!(
-        (gk.d_star - exact).abs() < 4.0 * se,
-        "D*_GK = {} +- {se}, exact {exact}",
+        z.abs() < 4.0,
+        "D*_GK = {} +- {se}, exact {exact}, z = {z}",
         gk.d_star
     );
     assert!(se / exact < 0.02, "relative se {}", se / exact);
@@ -267,6 +269,18 @@ fn malformed_files_give_named_errors() {
             "lag 0",
             Box::new(|v| v.units[1].lag_tau[0] = 0.1),
             &["/vacf/lag_tau/value", "unit 1, lag 0"],
+        ),
+        (
+            "mean lag not increasing",
+            Box::new(|v| {
+                let o = v.units[3].origins[8];
+                v.units[3].lag_tau[8] = 0.65 * o;
+            }),
+            &[
+                "/vacf/lag_tau/value",
+                "unit 3: mean lag 0.65",
+                "not uniform in tau",
+            ],
         ),
         (
             "lag beyond the window",
