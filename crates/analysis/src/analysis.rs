@@ -886,7 +886,9 @@ fn md_green_kubo(
         ));
         return Ok(None);
     }
-    let mut gk = vacf::group(&with, dim, "md_reduced_slope", notes)?;
+    let Some(mut gk) = vacf::group(&with, dim, "md_reduced_slope", notes)? else {
+        return Ok(None);
+    };
     if let Some(r) = slope {
         let one_each = with.iter().all(|(_, v)| v.units.len() == 1);
         vacf::compare(
@@ -1222,7 +1224,7 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
     if let Some(v) = &run.vacf {
         // One unit per replica; paired with the MSD's per-replica plateau values.
         let mut gk = vacf::group(&[(run.path.as_path(), v)], dim, report.method, &mut notes)?;
-        if let Some(d) = &report.d_star {
+        if let (Some(gk), Some(d)) = (gk.as_mut(), &report.d_star) {
             let per_unit = match &report.slope {
                 Some(r) if v.units.len() == run.replicas => Some(r.member_values.as_slice()),
                 Some(_) => {
@@ -1236,9 +1238,9 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
                 }
                 None => None,
             };
-            vacf::compare(&mut gk, d.value, d.std_error, per_unit);
+            vacf::compare(gk, d.value, d.std_error, per_unit);
         }
-        report.green_kubo = Some(gk);
+        report.green_kubo = gk;
     }
     report.notes = notes;
     Ok(report)

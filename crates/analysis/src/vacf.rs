@@ -24,7 +24,10 @@
 //! A unit is an independent piece: the one trajectory of an MD file, a replica of a DSMC file.
 //! Every element and attribute is required once `/vacf` (or any `vacf_*` attribute) exists; a
 //! missing or inconsistent one is an error naming it ([`AnalysisError::Data`],
-//! [`AnalysisError::H5md`]). A file without either has no VACF ([`read`] gives `None`).
+//! [`AnalysisError::H5md`]). A file without either has no VACF ([`read`] gives `None`). A
+//! unit that reached fewer than [`MIN_LAGS`] lags (no origin opened: the MD writer then records
+//! one lag with `origins = 0`) is not an error: the group has no Green–Kubo estimate, and a note
+//! names the file ([`group`]).
 //!
 //! # Estimator ([`estimate`])
 //! Per unit `u`: `C_j = value_j / origins_j` and `s_j = lag_tau_j / origins_j` (the mean lag of
@@ -71,6 +74,10 @@ pub const VACF_ROOT: &str = "vacf";
 
 /// Standard errors beyond which `C` at the window end counts as nonzero.
 pub const END_VALUE_SIGMAS: f64 = 3.0;
+
+/// Lags every unit must reach for an estimate: lag 0 and two more, for the extrapolated
+/// quadrature ([`running_integral`]).
+pub const MIN_LAGS: usize = 3;
 
 /// One unit's sums as the file holds them (`lags` values each).
 #[derive(Clone, Debug, PartialEq)]
@@ -184,14 +191,11 @@ pub fn read(r: &H5mdReader) -> Result<Option<VacfFile>> {
         ));
     }
     let lags_i = r.parameter_i64("vacf_lags")?;
-    if lags_i < 3 {
+    if lags_i < 1 {
         return Err(data(
             r,
             param("vacf_lags"),
-            format!(
-                "{lags_i}: allowed: >= 3 (lag 0 and at least two more, for the extrapolated \
-                 quadrature)"
-            ),
+            format!("{lags_i}: allowed: >= 1 (lag 0, the origin itself)"),
         ));
     }
     let (units, lags) = (units_i as usize, lags_i as usize);
@@ -278,18 +282,10 @@ fn check_unit(r: &H5mdReader, u: usize, unit: &VacfUnit, window_tau: f64) -> Res
             ));
         }
     }
+    // Fewer than MIN_LAGS lags reached (no origin opened: an MD run given in time whose tau
+    // never reached from_tau, or a run that stopped early) is a valid file: the group decides
+    // ([`group`]: no estimate, and a note).
     let reached = unit.reached();
-    if reached < 3 {
-        return Err(data(
-            r,
-            &origins_obj,
-            format!(
-                "unit {u}: {reached} lag(s) reached by an origin; at least 3 are needed (no \
-                 origin opened, or the run ended within its first lags: run longer or lower \
-                 [output.vacf] from_tau)"
-            ),
-        ));
-    }
     for j in reached..unit.origins.len() {
         if unit.value[j] != 0.0 || unit.lag_tau[j] != 0.0 {
             return Err(data(
@@ -303,6 +299,9 @@ fn check_unit(r: &H5mdReader, u: usize, unit: &VacfUnit, window_tau: f64) -> Res
         }
     }
     let lag_obj = format!("dataset /{VACF_ROOT}/lag_tau/value");
+    if reached == 0 {
+        return Ok(());
+    }
     if unit.lag_tau[0] != 0.0 {
         return Err(data(
             r,
@@ -579,13 +578,14 @@ pub fn estimate(
 /// VACF, in the order of the group's members), with notes on what was done: the files must share
 /// the window, the origin spacing and the first origin (else [`AnalysisError::Data`] naming the
 /// file: not one ensemble); the lags integrated are those every unit reached (a note says so
-/// where a unit reached more).
+/// where a unit reached more). `None`, with a note naming the file, if a unit reached fewer
+/// than [`MIN_LAGS`] lags (no origin opened, or the run ended within the first lags).
 pub fn group(
     files: &[(&std::path::Path, &VacfFile)],
     dim: Dim,
     compared_with: &'static str,
     notes: &mut Vec<String>,
-) -> Result<GreenKubo> {
+) -> Result<Option<GreenKubo>> {
     let (p0, f0) = files[0];
     for &(p, f) in &files[1..] {
         if f.window_tau != f0.window_tau
@@ -608,6 +608,24 @@ pub fn group(
                     p0.display()
                 ),
             });
+        }
+    }
+    for &(p, f) in files {
+        if let Some((u, unit)) = f
+            .units
+            .iter()
+            .enumerate()
+            .find(|(_, unit)| unit.reached() < MIN_LAGS)
+        {
+            notes.push(format!(
+                "Green-Kubo D* not computed: {}: unit {u} of /vacf reached {} lag(s), at least \
+                 {MIN_LAGS} are needed (no origin opened, or the run ended within its first \
+                 lags: run longer or lower [output.vacf] from_tau)",
+                p.file_name()
+                    .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into()),
+                unit.reached()
+            ));
+            return Ok(None);
         }
     }
     let units: Vec<&VacfUnit> = files.iter().flat_map(|(_, f)| f.units.iter()).collect();
@@ -666,7 +684,7 @@ pub fn group(
                 .into(),
         );
     }
-    Ok(gk)
+    Ok(Some(gk))
 }
 
 /// Fills the difference against the group's own D* (`value`, `std_error`): paired when

@@ -246,9 +246,20 @@ fn malformed_files_give_named_errors() {
             &["/vacf/value/value", "width 168", "8 x 22"],
         ),
         (
-            "too few lags",
-            Box::new(|v| v.lags_attr = Some(2)),
-            &["vacf_lags", "allowed: >= 3"],
+            "no lags",
+            Box::new(|v| v.lags_attr = Some(0)),
+            &["vacf_lags", "allowed: >= 1"],
+        ),
+        (
+            "a lag no origin reached holds a value",
+            Box::new(|v| {
+                for u in &mut v.units {
+                    let last = u.origins.len() - 1;
+                    u.origins[last] = 0.0;
+                    u.lag_tau[last] = 0.0;
+                }
+            }),
+            &["/vacf/value/value", "unit 0, lag 20: no origin reached it"],
         ),
         (
             "window",
@@ -416,6 +427,71 @@ fn reports_show_both_estimators_and_nothing_without_vacf() {
         .notes
         .iter()
         .any(|n| n.contains("Green-Kubo D* not computed: 1 of 4")));
+}
+
+#[test]
+fn a_run_that_opened_no_origin_is_analysed_without_green_kubo() {
+    // As the MD writer records a run whose tau never reached from_tau: one lag, no origin.
+    let dir = tempfile::tempdir().unwrap();
+    let none = VacfUnit {
+        value: vec![0.0],
+        lag_tau: vec![0.0],
+        origins: vec![0.0],
+    };
+    let v = SynthVacf {
+        window_tau: 4.0,
+        origins_every_tau: 0.5,
+        from_tau: 30.0,
+        unit: "replica",
+        units: vec![none; 8],
+        omit: vec![],
+        lags_attr: None,
+    };
+    let path = common::write_dsmc_msd_vacf(dir.path(), 0.8, None, &[], 9, Some(&v));
+    let rep = analyse_paths(&[path], &Settings::default()).unwrap();
+    let g = &rep.groups[0];
+    assert!(g.green_kubo.is_none() && g.d_star.is_some());
+    assert!(
+        g.notes
+            .iter()
+            .any(|n| n.contains("Green-Kubo D* not computed")
+                && n.contains("alpha_0.8000.h5: unit 0 of /vacf reached 0 lag(s)")),
+        "{:?}",
+        g.notes
+    );
+    // Trailing lags no origin reached (an MD trajectory whose last origins were cut by the
+    // run's end reach fewer lags than the first): integrated over the lags every unit reached,
+    // and said so.
+    let dir = tempfile::tempdir().unwrap();
+    let mut units = ou_units(8, 20, 3, 0.9, 0.1, 100, 5, 21, 8);
+    for u in &mut units[..3] {
+        for j in 18..21 {
+            u.value[j] = 0.0;
+            u.lag_tau[j] = 0.0;
+            u.origins[j] = 0.0;
+        }
+    }
+    let v = SynthVacf {
+        window_tau: 2.0,
+        origins_every_tau: 0.5,
+        from_tau: 2.0,
+        unit: "replica",
+        units,
+        omit: vec![],
+        lags_attr: None,
+    };
+    let path = common::write_dsmc_msd_vacf(dir.path(), 0.8, None, &[], 9, Some(&v));
+    let rep = analyse_paths(&[path], &Settings::default()).unwrap();
+    let g = &rep.groups[0];
+    let k = g.green_kubo.as_ref().unwrap();
+    assert_eq!(k.lags, 18);
+    assert!(
+        g.notes
+            .iter()
+            .any(|n| n.contains("integrated over the 18 lags every unit reached")),
+        "{:?}",
+        g.notes
+    );
 }
 
 #[test]
