@@ -812,6 +812,75 @@ pub struct OutputConfig {
     /// The histogram of the scaled speed `c = v/v0` (every engine); absent means none is
     /// computed and none is written.
     pub speed_histogram: Option<SpeedHistogramOutput>,
+    /// The velocity autocorrelation function of `w = v / sqrt(T(t)/m)` for the Green–Kubo
+    /// estimator of `D*` (MD and the prescribed-bath DSMC, format_version 2); absent means none
+    /// is computed and none is written.
+    pub vacf: Option<VacfOutput>,
+}
+
+/// Default of `[output.vacf] window_tau`, the longest lag, in `tau` of (E 36).
+pub const DEFAULT_VACF_WINDOW_TAU: f64 = 10.0;
+/// Default of `[output.vacf] origins_every_tau`, the spacing of the time origins, in `tau`.
+pub const DEFAULT_VACF_ORIGINS_EVERY_TAU: f64 = 1.0;
+/// Largest `window_tau / origins_every_tau` (the stored origin velocities are
+/// `(window_tau / origins_every_tau + 1) x N x d` floats).
+pub const MAX_VACF_ACTIVE_ORIGINS: f64 = 10_000.0;
+
+/// `[output.vacf]`: the velocity autocorrelation function `C(s) = <w(tau0 + s) . w(tau0)>` of
+/// `w = v / sqrt(T(t)/m)` (docs/physics.md (E 36)-(E 38): `dl/dtau = w`, so
+/// `D*_GK = (4/d^2) int_0^inf C(s) ds`, dimensionless, `C(0) = d`), with `T` the bath's
+/// `T_H(t)` (prescribed-bath DSMC) or the frame's measured kinetic temperature (MD). Origins
+/// open at the first sample with `tau >= from_tau + k origins_every_tau`, each stays open for the
+/// samples with `tau - tau_origin <= window_tau`; the lags are the run's own (uniform) sampling
+/// grid. Computed on sampling ticks only, and only when this table is present (layout:
+/// docs/config.md "Velocity autocorrelation").
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct VacfOutput {
+    /// Longest lag in `tau` (E 36): finite, `> 0`, `< ` the run length in tau less `from_tau`
+    /// (default [`DEFAULT_VACF_WINDOW_TAU`]).
+    #[serde(default = "default_vacf_window_tau")]
+    pub window_tau: f64,
+    /// Spacing of the time origins in `tau`: finite, `> 0` (default
+    /// [`DEFAULT_VACF_ORIGINS_EVERY_TAU`]).
+    #[serde(default = "default_vacf_origins_every_tau")]
+    pub origins_every_tau: f64,
+    /// First origin in `tau`, `>= 0` and below the run length in tau. Default: `dsmc.fit_from_tau`
+    /// in DSMC scenes, [`DEFAULT_MD_SPEED_HISTOGRAM_FROM_TAU`] in MD scenes (the speed
+    /// histogram's rule).
+    pub from_tau: Option<f64>,
+}
+
+fn default_vacf_window_tau() -> f64 {
+    DEFAULT_VACF_WINDOW_TAU
+}
+
+fn default_vacf_origins_every_tau() -> f64 {
+    DEFAULT_VACF_ORIGINS_EVERY_TAU
+}
+
+impl VacfOutput {
+    /// `from_tau` of an MD scene (its default if not set).
+    pub fn md_from_tau(&self) -> f64 {
+        self.from_tau.unwrap_or(DEFAULT_MD_SPEED_HISTOGRAM_FROM_TAU)
+    }
+
+    /// `from_tau` of a DSMC scene (`fit_from_tau` if not set).
+    pub fn dsmc_from_tau(&self, dsmc: &DsmcScene) -> f64 {
+        self.from_tau.unwrap_or(dsmc.fit_from_tau)
+    }
+
+    /// Origins open at once at most: `floor(window_tau / origins_every_tau) + 1` (an origin is
+    /// open for `window_tau` after its opening and they open `origins_every_tau` apart; a
+    /// sample opens at most one).
+    pub fn active_origins(&self) -> usize {
+        let r = self.window_tau / self.origins_every_tau;
+        if r.is_finite() && r >= 0.0 {
+            (r.floor() as usize).saturating_add(1)
+        } else {
+            1
+        }
+    }
 }
 
 /// Default of `[output.speed_histogram] bins` (width 0.025 on `0 <= c < 6`).
@@ -1296,6 +1365,7 @@ impl Validator {
                     Some(md) => {
                         self.check_md(md);
                         self.check_md_histogram_window(md, &file.output);
+                        self.check_md_vacf(md, &file.output);
                     }
                     None => self.reject("md", "(missing)", "an [md] table, since kind = \"md\""),
                 }
@@ -1312,6 +1382,7 @@ impl Validator {
                     Some(dsmc) => {
                         self.check_dsmc(dsmc);
                         self.check_dsmc_histogram_window(dsmc, &file.output);
+                        self.check_dsmc_vacf(dsmc, &file.output);
                     }
                     None => {
                         self.reject("dsmc", "(missing)", "a [dsmc] table, since kind = \"dsmc\"")
@@ -1826,6 +1897,142 @@ impl Validator {
                     );
                 }
             }
+        }
+    }
+
+    /// `[output.vacf]` keys of every engine: the format version and the ranges of its keys.
+    fn check_vacf_keys(&mut self, v: &VacfOutput) {
+        if self.version == 1 {
+            self.reject(
+                "output.vacf",
+                "(a table)",
+                "not in format_version 1 (set format_version = 2 to use [output.vacf]; \
+                 docs/config.md)",
+            );
+        }
+        self.positive_range(
+            "output.vacf.window_tau",
+            v.window_tau,
+            None,
+            "a finite number > 0 (tau of (E 36)), below the run length in tau less from_tau",
+        );
+        self.positive_range(
+            "output.vacf.origins_every_tau",
+            v.origins_every_tau,
+            None,
+            "a finite number > 0 (tau of (E 36))",
+        );
+        if v.window_tau.is_finite()
+            && v.origins_every_tau.is_finite()
+            && v.origins_every_tau > 0.0
+            && v.window_tau / v.origins_every_tau > MAX_VACF_ACTIVE_ORIGINS
+        {
+            self.reject(
+                "output.vacf.origins_every_tau",
+                format_number(v.origins_every_tau),
+                &format!(
+                    "window_tau / origins_every_tau <= {} (each open origin stores N x d \
+                     velocities)",
+                    format_number(MAX_VACF_ACTIVE_ORIGINS)
+                ),
+            );
+        }
+        if let Some(t) = v.from_tau {
+            if !(t.is_finite() && t >= 0.0) {
+                self.reject(
+                    "output.vacf.from_tau",
+                    format_number(t),
+                    "a finite number >= 0 (tau of (E 36))",
+                );
+            }
+        }
+    }
+
+    /// `from_tau` (given or defaulted: `default_note` says which) and `window_tau` inside a run
+    /// of `run_tau` in tau (`what` names the run length's key).
+    fn check_vacf_window(
+        &mut self,
+        v: &VacfOutput,
+        from: f64,
+        run_tau: f64,
+        default_note: &str,
+        what: &str,
+    ) {
+        if !(from.is_finite() && run_tau.is_finite()) {
+            return;
+        }
+        if from >= run_tau {
+            let given = if v.from_tau.is_some() { "" } else { default_note };
+            self.reject(
+                "output.vacf.from_tau",
+                format!("{}{given}", format_number(from)),
+                &format!(
+                    "0 <= from_tau < the run length in tau{what} ({})",
+                    format_number(run_tau)
+                ),
+            );
+        } else if v.window_tau.is_finite() && v.window_tau >= run_tau - from {
+            self.reject(
+                "output.vacf.window_tau",
+                format_number(v.window_tau),
+                &format!(
+                    "0 < window_tau < the run length in tau{what} less from_tau ({} - {} = {})",
+                    format_number(run_tau),
+                    format_number(from),
+                    format_number(run_tau - from)
+                ),
+            );
+        }
+    }
+
+    /// A log sampling grid: the VACF's lags are the samples, which must be uniform.
+    fn check_vacf_grid(&mut self, grid: SamplingGrid, table: &str, uniform: &str) {
+        if let SamplingGrid::Log { points, .. } = grid {
+            self.reject(
+                "output.vacf",
+                format!("(a table, with {table}.sampling.log_points = {points})"),
+                &format!(
+                    "a uniform sampling grid ({table}.sampling.{uniform} or every_time): the \
+                     VACF's lags are the run's samples"
+                ),
+            );
+        }
+    }
+
+    /// `[output.vacf]` of an MD scene: a uniform grid, and with a run given in collisions per
+    /// particle `from_tau` and `window_tau` inside the run (about half the collisions per
+    /// particle in tau, as for the speed histogram; a run in `time` is not bounded here).
+    fn check_md_vacf(&mut self, md: &MdScene, output: &OutputConfig) {
+        let Some(v) = &output.vacf else { return };
+        self.check_vacf_keys(v);
+        self.check_vacf_grid(md.sampling_grid(), "md", "every_collisions_per_particle");
+        if let Some(cpp) = md.run.collisions_per_particle {
+            self.check_vacf_window(
+                v,
+                v.md_from_tau(),
+                0.5 * cpp,
+                " (the MD default; set from_tau lower or run longer)",
+                ", about half of md.run.collisions_per_particle",
+            );
+        }
+    }
+
+    /// `[output.vacf]` of a DSMC scene: a prescribed bath, a uniform grid, `from_tau` and
+    /// `window_tau` inside the run.
+    fn check_dsmc_vacf(&mut self, dsmc: &DsmcScene, output: &OutputConfig) {
+        let Some(v) = &output.vacf else { return };
+        self.check_vacf_keys(v);
+        if dsmc.bath == BathDistribution::Hcs {
+            self.reject(
+                "output.vacf",
+                "(a table, with dsmc.bath = \"hcs\")",
+                "only with bath = \"first_sonine\" or \"maxwellian\" (not supported by the \
+                 gas engine)",
+            );
+        }
+        self.check_vacf_grid(dsmc.sampling_grid(), "dsmc", "every_tau");
+        if let Some(run) = dsmc.run.tau {
+            self.check_vacf_window(v, v.dsmc_from_tau(dsmc), run, " (dsmc.fit_from_tau)", "");
         }
     }
 
