@@ -194,6 +194,9 @@ pub(crate) struct Shared<'a> {
     /// sqrt(T_bath/m))` (so `c = |v| / sqrt(2 T_bath/m)`), 0 for samples before `from_tau`;
     /// empty when no histogram is asked for.
     pub histogram_factors: &'a [f64],
+    /// `[output.vacf]`: the origins and lags of the velocity autocorrelation
+    /// ([`crate::vacf`]); `None` when not asked for.
+    pub vacf: Option<&'a crate::vacf::VacfSchedule>,
 }
 
 impl Shared<'_> {
@@ -282,6 +285,13 @@ pub(crate) struct Accumulators {
     /// The speed histogram of each of the block's replicas (`[output.speed_histogram]`;
     /// empty when not asked for). Not reset per pass: it accumulates over the run.
     pub histograms: Vec<haff_numerics::speed_histogram::SpeedHistogram>,
+    /// `[output.vacf]` ([`crate::vacf`]): each of the block's particles' `w` at its open
+    /// origins, particle `i`'s ring of `slots x D` at `i slots D` (empty when not asked for).
+    /// Not reset per pass.
+    pub vacf_rings: Vec<f64>,
+    /// `[output.vacf]`: per block replica `j` and lag `l` (index `j lags + l`) the sum over
+    /// particles and origins of `w(tau0 + s_l) . w(tau0)`. Not reset per pass.
+    pub vacf_sums: Vec<f64>,
 }
 
 impl Accumulators {
@@ -439,6 +449,35 @@ impl<const D: usize> Block<D> {
         ];
     }
 
+    /// Starts the velocity autocorrelation of [`crate::vacf`] (`slots` origins per particle,
+    /// `lags` lags). Fails only if the rings cannot be allocated.
+    pub fn enable_vacf(
+        &mut self,
+        slots: usize,
+        lags: usize,
+    ) -> Result<(), std::collections::TryReserveError> {
+        let ring = self.particles.len() * slots * D;
+        let acc = &mut self.acc;
+        acc.vacf_rings.try_reserve_exact(ring)?;
+        acc.vacf_rings.resize(ring, 0.0);
+        acc.vacf_sums.try_reserve_exact(self.replica_span * lags)?;
+        acc.vacf_sums.resize(self.replica_span * lags, 0.0);
+        Ok(())
+    }
+
+    /// Adds the block's velocity autocorrelation sums into the run's, `lags` per replica
+    /// (global replica index).
+    pub fn add_vacf_to(&self, out: &mut [f64], lags: usize) {
+        for (j, row) in self.acc.vacf_sums.chunks_exact(lags).enumerate() {
+            for (o, v) in out[(self.replica_lo + j) * lags..][..lags]
+                .iter_mut()
+                .zip(row)
+            {
+                *o += v;
+            }
+        }
+    }
+
     /// Adds the block's histograms into the run's, one per replica (global index).
     pub fn add_histograms_to(&self, out: &mut [haff_numerics::speed_histogram::SpeedHistogram]) {
         for (j, h) in self.acc.histograms.iter().enumerate() {
@@ -470,6 +509,7 @@ impl<const D: usize> Block<D> {
             let slot = Slot {
                 span: *replica_span,
                 replica: sh.replica_of(*start + i) - *replica_lo,
+                particle: i,
             };
             match sh.scheme {
                 SchemeKind::Exact => advance_exact(p, sh, rng, acc, slot, s0, s1),
@@ -487,6 +527,8 @@ impl<const D: usize> Block<D> {
 struct Slot {
     span: usize,
     replica: usize,
+    /// Index of the particle in its block (its `[output.vacf]` ring).
+    particle: usize,
 }
 
 /// Records particle `p` at sampling time `sh.times[s]`, sample `s - s0` of the pass.
@@ -513,6 +555,9 @@ fn record<const D: usize>(
             acc.histograms[slot.replica].add(u * f);
         }
     }
+    if let Some(vacf) = sh.vacf {
+        record_vacf(acc, vacf, p, s, sh.sample_inv_scales[s], slot);
+    }
     let u2 = u * u;
     acc.v2[k] += u2;
     let u4 = u2 * u2;
@@ -538,6 +583,36 @@ fn record<const D: usize>(
             let layer = ((pos[0].rem_euclid(length) * inv_width) as usize).min(layers - 1);
             acc.profile[k * layers + layer] += 1.0;
         }
+    }
+}
+
+/// `[output.vacf]` of particle `p` at sample `s` ([`crate::vacf`]): `w = v / sqrt(T_H/m)` as
+/// `(k_s v) x factor`; stored in its ring if `s` opens an origin, then `w . w(tau0)` added for
+/// every open origin.
+#[inline]
+fn record_vacf<const D: usize>(
+    acc: &mut Accumulators,
+    vacf: &crate::vacf::VacfSchedule,
+    p: &Particle<D>,
+    s: usize,
+    inv_scale: f64,
+    slot: Slot,
+) {
+    let f = vacf.factors[s];
+    let w: [f64; D] = std::array::from_fn(|j| p.v[j] * inv_scale * f);
+    let ring = &mut acc.vacf_rings[slot.particle * vacf.slots * D..][..vacf.slots * D];
+    let opens = vacf.opens[s];
+    if opens != crate::vacf::NO_ORIGIN {
+        ring[opens as usize * D..][..D].copy_from_slice(&w);
+    }
+    let sums = &mut acc.vacf_sums[slot.replica * vacf.lags..][..vacf.lags];
+    for &(o, lag) in vacf.pairs(s) {
+        let w0 = &ring[o as usize * D..][..D];
+        let mut c = 0.0;
+        for j in 0..D {
+            c += w[j] * w0[j];
+        }
+        sums[lag as usize] += c;
     }
 }
 

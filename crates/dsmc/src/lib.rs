@@ -54,6 +54,7 @@ pub mod kernel;
 pub mod rng;
 pub mod sim;
 pub mod tracer;
+pub mod vacf;
 
 pub use bath::{Bath, BathKind};
 pub use error::DsmcError;

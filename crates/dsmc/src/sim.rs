@@ -371,6 +371,8 @@ pub struct Outcome {
     /// The speed histogram of each replica (replica order), if asked for
     /// ([`Simulation::with_speed_histogram`], [`crate::hcs_gas::HcsParams::speed_histogram`]).
     pub speed_histograms: Option<Vec<haff_numerics::speed_histogram::SpeedHistogram>>,
+    /// The velocity autocorrelation per replica, if asked for ([`Simulation::with_vacf`]).
+    pub vacf: Option<crate::vacf::VacfSums>,
 }
 
 /// The particle blocks, in the run's dimension.
@@ -394,6 +396,8 @@ pub struct Simulation {
     /// The speed histogram asked for, and its factor per sample (`Shared::histogram_factors`).
     histogram: Option<crate::hcs_gas::SpeedHistogramParams>,
     histogram_factors: Vec<f64>,
+    /// `[output.vacf]`: the origins and lags ([`Simulation::with_vacf`]).
+    vacf: Option<crate::vacf::VacfSchedule>,
     /// The series kept for the fit, allocated (fallibly) by [`Simulation::new`] so that a run
     /// too large for the machine is refused before any work.
     series: Series,
@@ -620,6 +624,7 @@ impl Simulation {
             sample_inv_scales,
             histogram: None,
             histogram_factors: Vec::new(),
+            vacf: None,
             series,
             blocks: Blocks::Two(Vec::new()),
         };
@@ -679,6 +684,7 @@ impl Simulation {
             times: &self.params.sample_times,
             sample_inv_scales: &self.sample_inv_scales,
             histogram_factors: &self.histogram_factors,
+            vacf: self.vacf.as_ref(),
         }
     }
 
@@ -741,6 +747,55 @@ impl Simulation {
                 .iter_mut()
                 .for_each(|x| x.enable_histograms(h.bins, h.c_max)),
         }
+        Ok(self)
+    }
+
+    /// Asks for the velocity autocorrelation of the tagged particles ([`crate::vacf`]):
+    /// `w = v / sqrt(T_H(t)/m)` at the prescribed bath temperature, per replica, origins and
+    /// lags on the run's sampling times. Memory: `N x slots x d` floats, `slots` the origins
+    /// open at once (`window_tau / origins_every_tau + 1` on a grid finer than the origins);
+    /// costs one dot product per particle, sample and open origin; nothing if not called.
+    pub fn with_vacf(mut self, v: crate::vacf::VacfParams) -> Result<Self, DsmcError> {
+        let thermal_speed0 = (self.units.temperature0 / self.units.mass).sqrt();
+        let taus: Vec<f64> = self
+            .params
+            .sample_times
+            .iter()
+            .map(|&t| self.haff.tau(t))
+            .collect();
+        let factors: Vec<f64> = self
+            .params
+            .sample_times
+            .iter()
+            .zip(&self.sample_inv_scales)
+            .map(|(&t, &k)| {
+                // The thermal speed as the engine computes it (Shared::thermal_speed).
+                let thermal =
+                    thermal_speed0 * self.haff.collision_frequency(t) / self.haff.nu0_initial;
+                1.0 / (k * thermal)
+            })
+            .collect();
+        let schedule = crate::vacf::VacfSchedule::new(&v, &taus, factors)?;
+        let (slots, lags) = (schedule.slots, schedule.lags);
+        let failed = |e: std::collections::TryReserveError| DsmcError::OutOfMemory {
+            what: format!(
+                "the velocity autocorrelation's origins ({} particles x {slots} origins)",
+                self.params.n_particles
+            ),
+            bytes: schedule.ring_bytes(self.params.n_particles, self.params.dim.as_usize()),
+            why: e.to_string(),
+        };
+        match &mut self.blocks {
+            Blocks::Two(b) => b
+                .iter_mut()
+                .try_for_each(|x| x.enable_vacf(slots, lags))
+                .map_err(failed)?,
+            Blocks::Three(b) => b
+                .iter_mut()
+                .try_for_each(|x| x.enable_vacf(slots, lags))
+                .map_err(failed)?,
+        }
+        self.vacf = Some(schedule);
         Ok(self)
     }
 
@@ -947,6 +1002,27 @@ impl Simulation {
                     x.samples = samples as u64;
                 }
                 out
+            }),
+            vacf: self.vacf.as_ref().map(|v| {
+                let r = self.params.replicas;
+                let mut value = vec![0.0; r * v.lags];
+                match &blocks {
+                    Blocks::Two(b) => b.iter().for_each(|x| x.add_vacf_to(&mut value, v.lags)),
+                    Blocks::Three(b) => b.iter().for_each(|x| x.add_vacf_to(&mut value, v.lags)),
+                }
+                // Sums over the replica's particles to means.
+                for (row, &size) in value.chunks_exact_mut(v.lags).zip(&self.replica_sizes) {
+                    for x in row {
+                        *x /= size as f64;
+                    }
+                }
+                crate::vacf::VacfSums {
+                    lags: v.lags,
+                    value,
+                    lag_tau: v.lag_tau.clone(),
+                    origins: v.origins.clone(),
+                    slots: v.slots,
+                }
             }),
         })
     }

@@ -800,9 +800,21 @@ fn run_alpha_bath(
                 c_max: h.c_max,
                 from_tau: h.dsmc_from_tau(dsmc),
             });
+    let vacf = scene
+        .output
+        .vacf
+        .as_ref()
+        .map(|v| haff_dsmc::vacf::VacfParams {
+            window_tau: v.window_tau,
+            origins_every_tau: v.origins_every_tau,
+            from_tau: v.dsmc_from_tau(dsmc),
+        });
     let mut sim = Simulation::new(params)?;
     if let Some(h) = histogram {
         sim = sim.with_speed_histogram(h)?;
+    }
+    if let Some(v) = vacf {
+        sim = sim.with_vacf(v)?;
     }
     let clipped_mass = sim.bath().clipped_mass();
     let (file, partial, writer) = create_file(scene, out_dir, alpha, n_samples)?;
@@ -838,6 +850,29 @@ fn run_alpha_bath(
                 from_tau: h.from_tau,
                 speed: crate::speed_histogram::TAGGED_IN_BATH_SPEED,
                 unit: "replica (a block of tagged particles)",
+                step: n_samples.saturating_sub(1) as i64,
+                time: final_time,
+            },
+        )?;
+    }
+    if let (Some(sums), Some(v)) = (&outcome.vacf, vacf) {
+        let r = dsmc.replicas;
+        let repeat = |per_lag: &[f64]| -> Vec<f64> {
+            (0..r).flat_map(|_| per_lag.iter().copied()).collect()
+        };
+        crate::vacf::write(
+            &writer,
+            r,
+            sums.lags,
+            &sums.value,
+            &repeat(&sums.lag_tau),
+            &repeat(&sums.origins),
+            &crate::vacf::Meta {
+                window_tau: v.window_tau,
+                origins_every_tau: v.origins_every_tau,
+                from_tau: v.from_tau,
+                unit: "replica",
+                temperature: crate::vacf::BATH_TEMPERATURE,
                 step: n_samples.saturating_sub(1) as i64,
                 time: final_time,
             },

@@ -15,6 +15,7 @@ pub mod progress;
 pub mod resources;
 pub mod seeds;
 pub mod speed_histogram;
+pub mod vacf;
 pub mod tasks;
 
 use std::path::Path;

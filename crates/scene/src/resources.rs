@@ -249,7 +249,7 @@ pub fn check_scene(scene: &Scene, machine: Machine) -> Result<ResourceReport, Ve
     match &scene.body {
         SceneBody::Md(md) => check_md(scene, md, machine),
         SceneBody::Dsmc(dsmc) => {
-            let report = check_dsmc(dsmc, machine)?;
+            let report = check_dsmc(dsmc, scene.output.vacf.as_ref(), machine)?;
             // Last, the runner's own plan of every alpha (the engine's checks, e.g. the
             // temperature range and the step count), so that `haff run` refuses before it
             // touches the output (`--force` removes the earlier files first).
@@ -491,8 +491,17 @@ fn md_trajectory_memory(
     if positions > 0 {
         parts.push(("position snapshots", positions * vector));
     }
-    if obs.a2 || obs.homogeneity {
+    if obs.a2 || obs.homogeneity || scene.output.vacf.is_some() {
         parts.push(("velocity snapshots", n * vector));
+    }
+    if let Some(v) = &scene.output.vacf {
+        // The origins' w (md_run.rs `VacfState`), and per lag three sums (at most one lag per
+        // sample).
+        parts.push((
+            "VACF origin velocities",
+            vacf_origin_bytes(v, md.n_particles, md.dim)
+                .saturating_add((samples.max(0.0) as u64 + 1).saturating_mul(24)),
+        ));
     }
     if obs.homogeneity {
         // CoarseGrid: per cell a u32 count and a momentum vector; per particle a u32 cell.
@@ -738,7 +747,21 @@ fn dsmc_samples_upper_bound(grid: SamplingGrid, t_end: f64, tau_end: f64) -> f64
     }
 }
 
-fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<Violation>> {
+/// Bytes of `[output.vacf]`'s stored origin velocities: `active origins x N x d` f64
+/// (`window_tau / origins_every_tau + 1` origins open at once at most, the bound both engines
+/// stay within).
+fn vacf_origin_bytes(vacf: &haff_io::config::VacfOutput, n_particles: usize, dim: Dim) -> u64 {
+    (vacf.active_origins() as u64)
+        .saturating_mul(n_particles as u64)
+        .saturating_mul(dim.as_usize() as u64)
+        .saturating_mul(size_of::<f64>() as u64)
+}
+
+fn check_dsmc(
+    dsmc: &DsmcScene,
+    vacf: Option<&haff_io::config::VacfOutput>,
+    machine: Machine,
+) -> Result<ResourceReport, Vec<Violation>> {
     let mut problems = Vec::new();
     let alphas = dsmc.alpha.0.len();
     if alphas as u64 > MAX_FILES_PER_SCENE || alphas > MAX_ALPHA_VALUES {
@@ -918,6 +941,15 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
             layers,
         )
         .saturating_add(hdf5_chunk_buffer(dsmc.replicas.max(layers)))
+        .saturating_add(vacf.map_or(0, |v| {
+            // The rings of every particle, and per replica and lag three sums (at most one
+            // lag per sample).
+            vacf_origin_bytes(v, dsmc.n_particles, dsmc.dim).saturating_add(
+                (dsmc.replicas as u64)
+                    .saturating_mul(times.len() as u64)
+                    .saturating_mul(3 * size_of::<f64>() as u64),
+            )
+        }))
         .saturating_add(PROCESS_BASELINE_BYTES);
         if memory > memory_max {
             memory_max = memory;

@@ -680,6 +680,7 @@ impl HcsSimulation {
                 series: series_all,
                 fit_points: window.len(),
                 speed_histograms: self.params.speed_histogram.map(|_| histograms),
+                vacf: None,
             },
             a2: window_mean(&a2_all, &a2_rep),
             a3: window_mean(&a3_all, &a3_rep),
