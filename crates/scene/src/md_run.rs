@@ -873,6 +873,8 @@ struct LoopState {
     unwrapped_start: Vec<f64>,
     /// `[output.speed_histogram]`: the trajectory's histogram so far.
     speed_histogram: Option<SpeedHistogram>,
+    /// `[output.vacf]`: the trajectory's velocity autocorrelation so far.
+    vacf: Option<crate::vacf::MdVacf>,
 }
 
 impl Mark {
@@ -970,6 +972,13 @@ impl LoopState {
                 e.u64(h.samples);
             }
         }
+        match &self.vacf {
+            None => e.u64(0),
+            Some(v) => {
+                e.u64(1);
+                v.encode(&mut e);
+            }
+        }
         e.bytes
     }
 
@@ -1039,6 +1048,14 @@ impl LoopState {
             }
             tag => return Err(format!("bad speed histogram tag {tag}")),
         };
+        // Checkpoints written before `[output.vacf]` existed end here: no VACF (and
+        // `check_shape` refuses them for a scene that asks for one).
+        let tag = if d.at_end() { 0 } else { d.u64()? };
+        let vacf = match tag {
+            0 => None,
+            1 => Some(crate::vacf::MdVacf::decode(&mut d)?),
+            tag => return Err(format!("bad VACF tag {tag}")),
+        };
         d.finish()?;
         Ok(LoopState {
             k,
@@ -1057,6 +1074,7 @@ impl LoopState {
             recorded,
             unwrapped_start,
             speed_histogram,
+            vacf,
         })
     }
 
@@ -1116,6 +1134,14 @@ impl LoopState {
         if !histogram_ok {
             return Err("its speed histogram does not fit [output.speed_histogram]".to_string());
         }
+        let vacf_ok = match (&self.vacf, &sampler.vacf) {
+            (None, None) => true,
+            (Some(v), Some(_)) => v.fits(sampler.n * sampler.d),
+            _ => false,
+        };
+        if !vacf_ok {
+            return Err("its velocity autocorrelation does not fit [output.vacf]".to_string());
+        }
         if self.unwrapped_start.len() != sampler.tagged * sampler.d {
             return Err("its tagged start positions do not fit this scene".to_string());
         }
@@ -1151,6 +1177,8 @@ struct Sampler {
     half_nu_at_unit_t: f64,
     /// `[output.speed_histogram]`, if asked for.
     speed_histogram: Option<HistogramSpec>,
+    /// `[output.vacf]`, if asked for.
+    vacf: Option<crate::vacf::MdVacfSpec>,
     haff: HaffCooling,
 }
 
@@ -1163,6 +1191,7 @@ impl Sampler {
         grid: &mut Option<CoarseGrid<V>>,
         positions: &mut Vec<V>,
         velocities: &mut Vec<V>,
+        vacf_components: &mut Vec<f64>,
         start: &[V],
     ) {
         let t = sim.real_time();
@@ -1218,9 +1247,26 @@ impl Sampler {
             .speed_histogram
             .filter(|h| st.tau_e36 >= h.from_tau - 1e-9 * h.from_tau.max(1.0))
             .and(st.speed_histogram.as_mut());
-        if self.a2 || self.homogeneity || histogram.is_some() {
+        let vacf = self.vacf.as_ref().zip(st.vacf.as_mut());
+        if self.a2 || self.homogeneity || histogram.is_some() || vacf.is_some() {
             velocities.clear();
             velocities.extend(sim.velocities());
+        }
+        if let Some((spec, acc)) = vacf {
+            // w = v / sqrt(T/m) with the frame's kinetic temperature in the same (rescaled)
+            // units as the velocities: scale-invariant (m = 1; the total momentum is zero).
+            let moments = VelocityMoments::of(velocities);
+            vacf_components.clear();
+            for v in velocities.iter() {
+                vacf_components.extend((0..V::D).map(|k| v.get(k)));
+            }
+            acc.add_sample(
+                spec,
+                st.tau_e36,
+                st.samples as u64,
+                vacf_components,
+                moments.temperature(),
+            );
         }
         if self.a2 || histogram.is_some() {
             let moments = VelocityMoments::of(velocities);
@@ -1405,6 +1451,27 @@ fn write_trajectory_file(
             },
         )?;
     }
+    if let (Some(v), Some(spec)) = (&st.vacf, &scene.output.vacf) {
+        let last = r.steps.len().checked_sub(1);
+        let lags = v.value.len();
+        crate::vacf::write(
+            &writer,
+            1,
+            lags,
+            &v.finish_value(p.n),
+            &v.lag_tau,
+            &v.origins,
+            &crate::vacf::Meta {
+                window_tau: spec.window_tau,
+                origins_every_tau: spec.origins_every_tau,
+                from_tau: spec.md_from_tau(),
+                unit: "trajectory",
+                temperature: crate::vacf::MEASURED_TEMPERATURE,
+                step: last.map_or(0, |i| r.steps[i]),
+                time: last.map_or(0.0, |i| r.times[i]),
+            },
+        )?;
+    }
     writer.set_parameter_str("outcome", outcome.name())?;
     if let Some(message) = outcome.message() {
         writer.set_parameter_str("outcome_message", message)?;
@@ -1573,6 +1640,15 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
                 c_max: h.c_max,
                 from_tau: h.md_from_tau(),
             }),
+        vacf: scene
+            .output
+            .vacf
+            .as_ref()
+            .map(|v| crate::vacf::MdVacfSpec {
+                window_tau: v.window_tau,
+                origins_every_tau: v.origins_every_tau,
+                from_tau: v.md_from_tau(),
+            }),
         // Replaced below by the law from the start temperature.
         haff: HaffCooling::new(job.alpha, dim, density, 1.0, 1.0, 1.0, contact_value),
     };
@@ -1654,6 +1730,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
                 speed_histogram: sampler
                     .speed_histogram
                     .map(|h| SpeedHistogram::new(h.bins, h.c_max)),
+                vacf: sampler.vacf.map(|_| crate::vacf::MdVacf::new()),
             };
             (sim, st)
         }
@@ -1700,6 +1777,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         .collect();
     let mut positions: Vec<V> = Vec::new();
     let mut velocities: Vec<V> = Vec::new();
+    let mut vacf_components: Vec<f64> = Vec::new();
     let mut grid = obs
         .homogeneity
         .then(|| CoarseGrid::<V>::new(obs.coarse_grid, sim.box_side()));
@@ -1726,6 +1804,7 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
                 &mut grid,
                 &mut positions,
                 &mut velocities,
+                &mut vacf_components,
                 &unwrapped_start,
             );
             let done = (end.fraction(&sim).clamp(0.0, 1.0) * PROGRESS_UNITS as f64) as u64;
@@ -2129,6 +2208,7 @@ mod tests {
             recorded: Recorded::default(),
             unwrapped_start: vec![1.0, 2.0, 3.0, 4.0],
             speed_histogram,
+            vacf: None,
         }
     }
 
@@ -2138,13 +2218,10 @@ mod tests {
     #[test]
     fn checkpoints_with_and_without_the_histogram_field_decode() {
         let bytes = loop_state(None).encode();
-        let (old, tag) = bytes.split_at(bytes.len() - 8);
-        assert_eq!(
-            tag,
-            0u64.to_le_bytes(),
-            "the histogram tag is the last field"
-        );
-        for b in [&bytes[..], old] {
+        // The histogram tag, then the VACF tag, are the last fields.
+        let (old, tags) = bytes.split_at(bytes.len() - 16);
+        assert_eq!(tags, [0u8; 16], "the histogram and VACF tags are the last fields");
+        for b in [&bytes[..], old, &bytes[..bytes.len() - 8]] {
             let st = LoopState::decode(b).expect("decodes");
             assert!(st.speed_histogram.is_none());
             assert_eq!((st.k, st.samples, st.unwrapped_start.len()), (7, 3, 4));
@@ -2158,6 +2235,47 @@ mod tests {
         assert_eq!(back.sums.to_array(), h.sums.to_array());
         let with = loop_state(Some(h)).encode();
         assert!(LoopState::decode(&with[..with.len() - 3]).is_err());
+    }
+
+    /// A checkpoint with a VACF in progress (open origins, per-lag sums) decodes to the same
+    /// state and continues to the same sums as the uninterrupted accumulator; one without the
+    /// VACF field (before `[output.vacf]`) decodes with none; a cut one is refused.
+    #[test]
+    fn checkpoints_keep_the_vacf_state() {
+        let spec = crate::vacf::MdVacfSpec {
+            window_tau: 1.0,
+            origins_every_tau: 0.5,
+            from_tau: 0.0,
+        };
+        let mut a = crate::vacf::MdVacf::new();
+        let frame = |s: u64| -> Vec<f64> {
+            (0..6).map(|i| ((s * 7 + i) as f64 * 0.37).sin()).collect()
+        };
+        for s in 0..5 {
+            a.add_sample(&spec, 0.3 * s as f64, s, &frame(s), 0.4);
+        }
+        let mut st = loop_state(None);
+        st.vacf = Some(a.clone());
+        let bytes = st.encode();
+        let mut back = LoopState::decode(&bytes).expect("decodes");
+        assert_eq!(back, st);
+        assert!(LoopState::decode(&bytes[..bytes.len() - 5]).is_err());
+        let mut b = back.vacf.take().expect("vacf");
+        for s in 5..9 {
+            a.add_sample(&spec, 0.3 * s as f64, s, &frame(s), 0.4);
+            b.add_sample(&spec, 0.3 * s as f64, s, &frame(s), 0.4);
+        }
+        assert_eq!(a, b);
+        // Lag 0 of every origin is the mean |w|^2 = <|v|^2> / T; here T is not the frames'
+        // own, so compare with the direct sum. Samples 0.3 apart in tau, origin targets 0.5
+        // apart: the first samples at or past 0, 0.5, 1, 1.5, 2 are at tau 0, 0.6, 1.2, 1.5,
+        // 2.1 (samples 0, 2, 4, 5, 7).
+        assert_eq!(a.origins[0], 5.0);
+        let direct: f64 = [0u64, 2, 4, 5, 7]
+            .iter()
+            .map(|&s| frame(s).iter().map(|v| v * v / 0.4).sum::<f64>())
+            .sum();
+        assert!((a.value[0] - direct).abs() < 1e-12 * direct);
     }
 
     /// A grid far finer than the dynamics (every_collisions_per_particle = 2e-300:
