@@ -76,7 +76,11 @@ fn vacf_units(r: &H5mdReader) -> Vec<(Vec<f64>, Vec<f64>)> {
         .map(|u| {
             let range = u * lags..(u + 1) * lags;
             let o = &origins[range.clone()];
-            let c = value[range.clone()].iter().zip(o).map(|(v, n)| v / n).collect();
+            let c = value[range.clone()]
+                .iter()
+                .zip(o)
+                .map(|(v, n)| v / n)
+                .collect();
             let s = lag_tau[range].iter().zip(o).map(|(v, n)| v / n).collect();
             (c, s)
         })
@@ -134,7 +138,12 @@ fn md_green_kubo_agrees_with_the_msd_slope_of_the_same_trajectories() {
         let units = vacf_units(&r);
         assert_eq!(units.len(), 1);
         let (c, s) = &units[0];
-        assert!((c[0] - d).abs() < 1e-9, "C(0) = {} in {}", c[0], f.display());
+        assert!(
+            (c[0] - d).abs() < 1e-9,
+            "C(0) = {} in {}",
+            c[0],
+            f.display()
+        );
         assert_eq!(s[0], 0.0);
         // The window: the last mean lag within window_tau = 10 (MD's tau is measured).
         let last = *s.last().expect("lags");
@@ -185,7 +194,11 @@ fn dsmc_vacf_layout_lag_zero_and_thread_count() {
     );
     let r = H5mdReader::open(&fa[0]).expect("open");
     assert_eq!(r.parameter_i64("vacf_units").expect("units"), 8);
-    assert_eq!(r.parameter_i64("vacf_lags").expect("lags"), 41, "4 tau at 0.1, lag 0 too");
+    assert_eq!(
+        r.parameter_i64("vacf_lags").expect("lags"),
+        41,
+        "4 tau at 0.1, lag 0 too"
+    );
     assert_eq!(r.parameter_str("vacf_unit").expect("unit"), "replica");
     assert_eq!(
         r.parameter_str("vacf_temperature").expect("T"),
@@ -198,14 +211,20 @@ fn dsmc_vacf_layout_lag_zero_and_thread_count() {
     ] {
         assert_eq!(r.parameter_f64(name).expect(name), v);
     }
-    assert!(r.parameter_str("vacf_definition").expect("def").contains("D*_GK"));
+    assert!(r
+        .parameter_str("vacf_definition")
+        .expect("def")
+        .contains("D*_GK"));
     let origins = r.series("vacf", "origins").expect("origins").value;
     // Origins at tau 0, 0.5, ..., 12 (25); those up to tau 8 (17) reach the last lag.
     assert_eq!((origins[0], origins[40]), (25.0, 17.0));
     let units = vacf_units(&r);
     let c0: Vec<f64> = units.iter().map(|(c, _)| c[0]).collect();
     let (m, se) = mean_se(&c0);
-    assert!((m - 3.0).abs() < 4.0 * se, "C(0) = {m} +- {se}, expected d = 3");
+    assert!(
+        (m - 3.0).abs() < 4.0 * se,
+        "C(0) = {m} +- {se}, expected d = 3"
+    );
     for (_, s) in &units {
         for (j, x) in s.iter().enumerate() {
             assert!((x - 0.1 * j as f64).abs() < 1e-9, "lag {j}: {x}");

@@ -71,7 +71,11 @@ impl VacfSchedule {
     /// the last sample (no origin would open).
     pub fn new(p: &VacfParams, taus: &[f64], factors: Vec<f64>) -> Result<Self, DsmcError> {
         if !(p.window_tau.is_finite() && p.window_tau > 0.0) {
-            return Err(invalid("vacf.window_tau", p.window_tau, "a finite number > 0"));
+            return Err(invalid(
+                "vacf.window_tau",
+                p.window_tau,
+                "a finite number > 0",
+            ));
         }
         if !(p.origins_every_tau.is_finite() && p.origins_every_tau > 0.0) {
             return Err(invalid(

@@ -12,7 +12,10 @@
 //!   within 4 of its standard errors (the spread of the per-replica differences). The window
 //!   (10 tau against a velocity decay time of about 0.8 tau) leaves `e^-12` of the integral out,
 //!   the trapezoid's `h^2` error is removed by the Richardson step (its remaining `h^4` is below
-//!   1e-6 here), so the band is statistical only.
+//!   1e-6 here), so the band is statistical only. Measured: D*_GK = 1.0228 +- 0.0026, paired
+//!   difference -0.0004 +- 0.0034 (64000 particles, 16 replicas, 40 tau): the band, 4 x 0.34 %,
+//!   sees a bias of about 1.5 % of D* (the MSD slope's own noise dominates the paired spread).
+//!   Asserted: the paired standard error below 0.5 % of D*.
 //! - The `/vacf` numbers are bit-identical on 1 and 2 threads (the DSMC determinism rule).
 
 use haff_dsmc::vacf::{VacfParams, VacfSums};
@@ -56,10 +59,17 @@ fn per_replica(v: &VacfSums, d: f64) -> Vec<(f64, f64)> {
     let h = v.lag_tau[1] / v.origins[1];
     for j in 0..lags {
         let s = v.lag_tau[j] / v.origins[j];
-        assert!((s - j as f64 * h).abs() < 1e-9, "lag {j}: mean lag {s}, grid {h}");
+        assert!(
+            (s - j as f64 * h).abs() < 1e-9,
+            "lag {j}: mean lag {s}, grid {h}"
+        );
     }
     // An even number of intervals for the step of 2h.
-    let m = if (lags - 1) % 2 == 0 { lags - 1 } else { lags - 2 };
+    let m = if (lags - 1) % 2 == 0 {
+        lags - 1
+    } else {
+        lags - 2
+    };
     v.value
         .chunks_exact(lags)
         .map(|row| {

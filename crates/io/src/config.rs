@@ -1962,7 +1962,11 @@ impl Validator {
             return;
         }
         if from >= run_tau {
-            let given = if v.from_tau.is_some() { "" } else { default_note };
+            let given = if v.from_tau.is_some() {
+                ""
+            } else {
+                default_note
+            };
             self.reject(
                 "output.vacf.from_tau",
                 format!("{}{given}", format_number(from)),

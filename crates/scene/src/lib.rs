@@ -15,8 +15,8 @@ pub mod progress;
 pub mod resources;
 pub mod seeds;
 pub mod speed_histogram;
-pub mod vacf;
 pub mod tasks;
+pub mod vacf;
 
 use std::path::Path;
 

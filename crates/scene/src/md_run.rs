@@ -1191,7 +1191,6 @@ impl Sampler {
         grid: &mut Option<CoarseGrid<V>>,
         positions: &mut Vec<V>,
         velocities: &mut Vec<V>,
-        vacf_components: &mut Vec<f64>,
         start: &[V],
     ) {
         let t = sim.real_time();
@@ -1256,15 +1255,11 @@ impl Sampler {
             // w = v / sqrt(T/m) with the frame's kinetic temperature in the same (rescaled)
             // units as the velocities: scale-invariant (m = 1; the total momentum is zero).
             let moments = VelocityMoments::of(velocities);
-            vacf_components.clear();
-            for v in velocities.iter() {
-                vacf_components.extend((0..V::D).map(|k| v.get(k)));
-            }
-            acc.add_sample(
+            acc.add_frame(
                 spec,
                 st.tau_e36,
                 st.samples as u64,
-                vacf_components,
+                velocities,
                 moments.temperature(),
             );
         }
@@ -1640,15 +1635,11 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
                 c_max: h.c_max,
                 from_tau: h.md_from_tau(),
             }),
-        vacf: scene
-            .output
-            .vacf
-            .as_ref()
-            .map(|v| crate::vacf::MdVacfSpec {
-                window_tau: v.window_tau,
-                origins_every_tau: v.origins_every_tau,
-                from_tau: v.md_from_tau(),
-            }),
+        vacf: scene.output.vacf.as_ref().map(|v| crate::vacf::MdVacfSpec {
+            window_tau: v.window_tau,
+            origins_every_tau: v.origins_every_tau,
+            from_tau: v.md_from_tau(),
+        }),
         // Replaced below by the law from the start temperature.
         haff: HaffCooling::new(job.alpha, dim, density, 1.0, 1.0, 1.0, contact_value),
     };
@@ -1777,7 +1768,6 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
         .collect();
     let mut positions: Vec<V> = Vec::new();
     let mut velocities: Vec<V> = Vec::new();
-    let mut vacf_components: Vec<f64> = Vec::new();
     let mut grid = obs
         .homogeneity
         .then(|| CoarseGrid::<V>::new(obs.coarse_grid, sim.box_side()));
@@ -1804,7 +1794,6 @@ fn run_trajectory<V: Vector, Q: EventQueue>(
                 &mut grid,
                 &mut positions,
                 &mut velocities,
-                &mut vacf_components,
                 &unwrapped_start,
             );
             let done = (end.fraction(&sim).clamp(0.0, 1.0) * PROGRESS_UNITS as f64) as u64;
@@ -2220,7 +2209,10 @@ mod tests {
         let bytes = loop_state(None).encode();
         // The histogram tag, then the VACF tag, are the last fields.
         let (old, tags) = bytes.split_at(bytes.len() - 16);
-        assert_eq!(tags, [0u8; 16], "the histogram and VACF tags are the last fields");
+        assert_eq!(
+            tags, [0u8; 16],
+            "the histogram and VACF tags are the last fields"
+        );
         for b in [&bytes[..], old, &bytes[..bytes.len() - 8]] {
             let st = LoopState::decode(b).expect("decodes");
             assert!(st.speed_histogram.is_none());
@@ -2248,9 +2240,8 @@ mod tests {
             from_tau: 0.0,
         };
         let mut a = crate::vacf::MdVacf::new();
-        let frame = |s: u64| -> Vec<f64> {
-            (0..6).map(|i| ((s * 7 + i) as f64 * 0.37).sin()).collect()
-        };
+        let frame =
+            |s: u64| -> Vec<f64> { (0..6).map(|i| ((s * 7 + i) as f64 * 0.37).sin()).collect() };
         for s in 0..5 {
             a.add_sample(&spec, 0.3 * s as f64, s, &frame(s), 0.4);
         }

@@ -128,6 +128,8 @@ pub struct MdVacf {
     open: Vec<Origin>,
     /// Buffers of closed origins (not saved in checkpoints).
     free: Vec<Vec<f64>>,
+    /// The sample's velocity components (scratch of [`MdVacf::add_frame`]).
+    scratch: Vec<f64>,
     /// Per lag, the sum over origins of the mean `w(tau0 + s) . w(tau0)`.
     pub value: Vec<f64>,
     /// Per lag, the sum over origins of `tau - tau0`.
@@ -149,6 +151,7 @@ impl MdVacf {
             next: 0,
             open: Vec::new(),
             free: Vec::new(),
+            scratch: Vec::new(),
             value: Vec::new(),
             lag_tau: Vec::new(),
             origins: Vec::new(),
@@ -211,6 +214,24 @@ impl MdVacf {
         }
     }
 
+    /// [`MdVacf::add_sample`] for a frame's velocity vectors.
+    pub fn add_frame<V: haff_md::Vector>(
+        &mut self,
+        spec: &MdVacfSpec,
+        tau: f64,
+        sample: u64,
+        velocities: &[V],
+        temperature: f64,
+    ) {
+        let mut c = std::mem::take(&mut self.scratch);
+        c.clear();
+        for v in velocities {
+            c.extend((0..V::D).map(|k| v.get(k)));
+        }
+        self.add_sample(spec, tau, sample, &c, temperature);
+        self.scratch = c;
+    }
+
     /// `/vacf/value`: the per-lag sums over origins of the mean over the `n_particles`
     /// particles (`value` holds sums over the particles).
     pub fn finish_value(&self, n_particles: usize) -> Vec<f64> {
@@ -259,6 +280,7 @@ impl MdVacf {
             next,
             open,
             free: Vec::new(),
+            scratch: Vec::new(),
             value: d.f64s()?,
             lag_tau: d.f64s()?,
             origins: d.f64s()?,
