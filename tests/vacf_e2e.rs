@@ -15,10 +15,16 @@
 //!   tagged particles are distributed as the bath at every time), and byte-identical files on
 //!   1 and 2 threads.
 //! - Without the table nothing is written.
+//! - An MD run SIGKILLed after its first checkpoint and resumed with `--resume` writes the same
+//!   bytes (the `/vacf` sums, open origins and their stored velocities survive the checkpoint)
+//!   as an uninterrupted run.
 
 mod common;
 
-use common::{h5_files, run_ok};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::{h5_files, haff, run_ok};
 use haff_io::h5md::H5mdReader;
 
 const MD: &str = r#"
@@ -252,4 +258,82 @@ fn without_the_table_nothing_is_written() {
         .expect("parameters")
         .iter()
         .any(|n| n.starts_with("vacf")));
+}
+
+/// One MD trajectory of several seconds, checkpointed every 0.3 s of wall time, with origins
+/// open across most checkpoints (window 20 tau, origins every 5 tau, samples about 1 tau
+/// apart).
+const CHECKPOINTED: &str = r#"
+format_version = 2
+kind = "md"
+seed = 5
+[md]
+dim = 2
+n_particles = 4000
+packing_fraction = 0.2
+alpha = 0.95
+equilibration_collisions_per_particle = 2
+run = { collisions_per_particle = 400 }
+sampling = { every_collisions_per_particle = 2 }
+observables = { msd = "all" }
+[output]
+checkpoint_seconds = 0.3
+[output.vacf]
+window_tau = 20
+origins_every_tau = 5
+from_tau = 2
+"#;
+
+#[test]
+fn killed_and_resumed_md_run_keeps_the_vacf() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path();
+    std::fs::write(dir.join("scene.toml"), CHECKPOINTED).expect("config");
+    run_ok(dir, &["run", "scene.toml", "--out", "a", "--threads", "1"]);
+    let a = h5_files(&dir.join("a"));
+    assert_eq!(a.len(), 1);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_haff"))
+        .args(["run", "scene.toml", "--out", "b", "--threads", "1"])
+        .current_dir(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn haff");
+    let b_dir = dir.join("b");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let found = std::fs::read_dir(&b_dir).ok().is_some_and(|entries| {
+            entries
+                .filter_map(|e| e.ok())
+                .any(|e| e.file_name().to_string_lossy().ends_with(".h5.ckpt"))
+        });
+        if found {
+            break;
+        }
+        assert!(
+            child.try_wait().expect("wait").is_none(),
+            "run B ended before its first checkpoint: the scene is too short for this machine"
+        );
+        assert!(Instant::now() < deadline, "no checkpoint within 60 s");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    child.kill().expect("SIGKILL");
+    child.wait().expect("reap");
+    assert!(
+        h5_files(&b_dir).is_empty(),
+        "the trajectory finished before the kill: the scene is too short for this machine"
+    );
+    let out = haff(dir, &["run", "scene.toml", "--out", "b", "--resume"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "resume failed:\n{stderr}");
+    assert!(stderr.contains("resumed from its checkpoint"), "{stderr}");
+    let b = h5_files(&b_dir);
+    assert_eq!(b.len(), 1);
+    assert!(
+        std::fs::read(&a[0]).expect("read") == std::fs::read(&b[0]).expect("read"),
+        "the resumed file differs from the uninterrupted one"
+    );
+    let r = H5mdReader::open(&b[0]).expect("open");
+    let origins = r.series("vacf", "origins").expect("origins").value;
+    assert!(origins[0] >= 10.0, "origins: {}", origins[0]);
 }
