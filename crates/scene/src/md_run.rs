@@ -1448,14 +1448,21 @@ fn write_trajectory_file(
     }
     if let (Some(v), Some(spec)) = (&st.vacf, &scene.output.vacf) {
         let last = r.steps.len().checked_sub(1);
-        let lags = v.value.len();
+        // A run given in time whose tau never reached from_tau opened no origin: one lag
+        // with no origin (origins = 0), not an empty dataset.
+        let pad = |x: Vec<f64>| if x.is_empty() { vec![0.0] } else { x };
+        let (value, lag_tau, origins) = (
+            pad(v.finish_value(p.n)),
+            pad(v.lag_tau.clone()),
+            pad(v.origins.clone()),
+        );
         crate::vacf::write(
             &writer,
             1,
-            lags,
-            &v.finish_value(p.n),
-            &v.lag_tau,
-            &v.origins,
+            value.len(),
+            &value,
+            &lag_tau,
+            &origins,
             &crate::vacf::Meta {
                 window_tau: spec.window_tau,
                 origins_every_tau: spec.origins_every_tau,
