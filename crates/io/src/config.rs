@@ -870,15 +870,17 @@ impl VacfOutput {
         self.from_tau.unwrap_or(dsmc.fit_from_tau)
     }
 
-    /// Origins open at once at most: `floor(window_tau / origins_every_tau) + 1` (an origin is
-    /// open for `window_tau` after its opening and they open `origins_every_tau` apart; a
-    /// sample opens at most one).
+    /// A bound on the origins open at once: `floor(window_tau / origins_every_tau) + 2`. An
+    /// origin is open for `window_tau` after its opening and a sample opens at most one; the
+    /// targets `from_tau + k origins_every_tau` of the origins opened after the oldest open one
+    /// lie in a window of length `window_tau` (at most `floor(window/every) + 1` of them), the
+    /// oldest one adds one. On a grid finer than the origins' spacing it is `+ 1`.
     pub fn active_origins(&self) -> usize {
         let r = self.window_tau / self.origins_every_tau;
         if r.is_finite() && r >= 0.0 {
-            (r.floor() as usize).saturating_add(1)
+            (r.floor() as usize).saturating_add(2)
         } else {
-            1
+            2
         }
     }
 }

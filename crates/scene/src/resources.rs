@@ -747,9 +747,9 @@ fn dsmc_samples_upper_bound(grid: SamplingGrid, t_end: f64, tau_end: f64) -> f64
     }
 }
 
-/// Bytes of `[output.vacf]`'s stored origin velocities: `active origins x N x d` f64
-/// (`window_tau / origins_every_tau + 1` origins open at once at most, the bound both engines
-/// stay within).
+/// Bytes of `[output.vacf]`'s stored origin velocities: `active origins x N x d` f64, with
+/// the bound [`haff_io::config::VacfOutput::active_origins`] on the origins open at once
+/// (`window_tau / origins_every_tau + 1` on a grid finer than the origins, `+ 2` at most).
 fn vacf_origin_bytes(vacf: &haff_io::config::VacfOutput, n_particles: usize, dim: Dim) -> u64 {
     (vacf.active_origins() as u64)
         .saturating_mul(n_particles as u64)
@@ -1030,6 +1030,21 @@ mod tests {
         threads: 2,
         physical_memory: Some(1 << 40),
     };
+
+    /// `[output.vacf]` adds at least its stored origin velocities, `(window/every + 2) x N x d`
+    /// f64 (1000 particles here), to the estimated peak memory of both engines.
+    #[test]
+    fn vacf_origins_are_counted_in_the_peak_memory() {
+        let vacf = "[output.vacf]\nwindow_tau = 8\norigins_every_tau = 0.5\nfrom_tau = 1\n";
+        let bytes = |s: &Scene| check_scene(s, BIG_MACHINE).expect("fits").memory_bytes;
+        let md_run = "trajectories = 1\nrun = { collisions_per_particle = 40 }";
+        let (m0, m1) = (md(md_run), md(&format!("{md_run}\n{vacf}")));
+        let origins = (8.0f64 / 0.5) as u64 + 2;
+        assert!(bytes(&m1) >= bytes(&m0) + origins * 1000 * 2 * 8);
+        let dsmc_run = "alpha = 0.8\nrun = { tau = 12 }";
+        let (d0, d1) = (dsmc(dsmc_run), dsmc(&format!("{dsmc_run}\n{vacf}")));
+        assert!(bytes(&d1) >= bytes(&d0) + origins * 1000 * 3 * 8);
+    }
 
     #[test]
     fn mem_total_is_read_in_kib() {
