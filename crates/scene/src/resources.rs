@@ -812,6 +812,7 @@ fn check_dsmc(
     let mut memory_alpha = f64::NAN;
     // Problems of the same kind at several alphas are reported once, at the first.
     let (mut run_reported, mut grid_reported, mut fit_reported) = (false, false, false);
+    let mut vacf_reported = false;
     for &alpha in dsmc.alpha.0.iter().take(MAX_ALPHA_VALUES) {
         // The bath's Haff law, exactly the one the run uses: the conversion is exact for DSMC.
         let haff = units.haff(alpha);
@@ -924,6 +925,34 @@ fn check_dsmc(
                     ));
                     fit_reported = true;
                 }
+            }
+        }
+        // `[output.vacf]` inside the run in tau: the config validation checks a run given in
+        // tau, this one a run given in time (its length in tau under the bath's Haff law).
+        if let Some(v) = vacf.filter(|_| !vacf_reported) {
+            let from = v.dsmc_from_tau(dsmc);
+            if from >= tau_end {
+                problems.push(violation(
+                    "output.vacf.from_tau",
+                    format_number(from),
+                    format!(
+                        "0 <= from_tau < the run length in tau ({tau_end:.6} at alpha = \
+                         {alpha}: {run_text} converted with the bath's Haff law)"
+                    ),
+                ));
+                vacf_reported = true;
+            } else if v.window_tau >= tau_end - from {
+                problems.push(violation(
+                    "output.vacf.window_tau",
+                    format_number(v.window_tau),
+                    format!(
+                        "0 < window_tau < the run length in tau less from_tau ({:.6} at alpha = \
+                         {alpha}: {run_text} converted with the bath's Haff law, from_tau {})",
+                        tau_end - from,
+                        format_number(from)
+                    ),
+                ));
+                vacf_reported = true;
             }
         }
         samples_max = samples_max.max(times.len());
