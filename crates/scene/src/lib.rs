@@ -16,6 +16,7 @@ pub mod resources;
 pub mod seeds;
 pub mod speed_histogram;
 pub mod tasks;
+pub mod vacf;
 
 use std::path::Path;
 

@@ -249,7 +249,7 @@ pub fn check_scene(scene: &Scene, machine: Machine) -> Result<ResourceReport, Ve
     match &scene.body {
         SceneBody::Md(md) => check_md(scene, md, machine),
         SceneBody::Dsmc(dsmc) => {
-            let report = check_dsmc(dsmc, machine)?;
+            let report = check_dsmc(dsmc, scene.output.vacf.as_ref(), machine)?;
             // Last, the runner's own plan of every alpha (the engine's checks, e.g. the
             // temperature range and the step count), so that `haff run` refuses before it
             // touches the output (`--force` removes the earlier files first).
@@ -491,8 +491,17 @@ fn md_trajectory_memory(
     if positions > 0 {
         parts.push(("position snapshots", positions * vector));
     }
-    if obs.a2 || obs.homogeneity {
+    if obs.a2 || obs.homogeneity || scene.output.vacf.is_some() {
         parts.push(("velocity snapshots", n * vector));
+    }
+    if let Some(v) = &scene.output.vacf {
+        // The origins' w (md_run.rs `VacfState`), and per lag three sums (at most one lag per
+        // sample).
+        parts.push((
+            "VACF origin velocities",
+            vacf_origin_bytes(v, md.n_particles, md.dim)
+                .saturating_add((samples.max(0.0) as u64 + 1).saturating_mul(24)),
+        ));
     }
     if obs.homogeneity {
         // CoarseGrid: per cell a u32 count and a momentum vector; per particle a u32 cell.
@@ -738,7 +747,21 @@ fn dsmc_samples_upper_bound(grid: SamplingGrid, t_end: f64, tau_end: f64) -> f64
     }
 }
 
-fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<Violation>> {
+/// Bytes of `[output.vacf]`'s stored origin velocities: `active origins x N x d` f64, with
+/// the bound [`haff_io::config::VacfOutput::active_origins`] on the origins open at once
+/// (`window_tau / origins_every_tau + 1` on a grid finer than the origins, `+ 2` at most).
+fn vacf_origin_bytes(vacf: &haff_io::config::VacfOutput, n_particles: usize, dim: Dim) -> u64 {
+    (vacf.active_origins() as u64)
+        .saturating_mul(n_particles as u64)
+        .saturating_mul(dim.as_usize() as u64)
+        .saturating_mul(size_of::<f64>() as u64)
+}
+
+fn check_dsmc(
+    dsmc: &DsmcScene,
+    vacf: Option<&haff_io::config::VacfOutput>,
+    machine: Machine,
+) -> Result<ResourceReport, Vec<Violation>> {
     let mut problems = Vec::new();
     let alphas = dsmc.alpha.0.len();
     if alphas as u64 > MAX_FILES_PER_SCENE || alphas > MAX_ALPHA_VALUES {
@@ -789,6 +812,7 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
     let mut memory_alpha = f64::NAN;
     // Problems of the same kind at several alphas are reported once, at the first.
     let (mut run_reported, mut grid_reported, mut fit_reported) = (false, false, false);
+    let mut vacf_reported = false;
     for &alpha in dsmc.alpha.0.iter().take(MAX_ALPHA_VALUES) {
         // The bath's Haff law, exactly the one the run uses: the conversion is exact for DSMC.
         let haff = units.haff(alpha);
@@ -903,6 +927,34 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
                 }
             }
         }
+        // `[output.vacf]` inside the run in tau: the config validation checks a run given in
+        // tau, this one a run given in time (its length in tau under the bath's Haff law).
+        if let Some(v) = vacf.filter(|_| !vacf_reported) {
+            let from = v.dsmc_from_tau(dsmc);
+            if from >= tau_end {
+                problems.push(violation(
+                    "output.vacf.from_tau",
+                    format_number(from),
+                    format!(
+                        "0 <= from_tau < the run length in tau ({tau_end:.6} at alpha = \
+                         {alpha}: {run_text} converted with the bath's Haff law)"
+                    ),
+                ));
+                vacf_reported = true;
+            } else if v.window_tau >= tau_end - from {
+                problems.push(violation(
+                    "output.vacf.window_tau",
+                    format_number(v.window_tau),
+                    format!(
+                        "0 < window_tau < the run length in tau less from_tau ({:.6} at alpha = \
+                         {alpha}: {run_text} converted with the bath's Haff law, from_tau {})",
+                        tau_end - from,
+                        format_number(from)
+                    ),
+                ));
+                vacf_reported = true;
+            }
+        }
         samples_max = samples_max.max(times.len());
         // The gas engine (bath = "hcs") has its own memory model.
         let engine_estimate = if dsmc.bath == haff_io::config::BathDistribution::Hcs {
@@ -918,6 +970,15 @@ fn check_dsmc(dsmc: &DsmcScene, machine: Machine) -> Result<ResourceReport, Vec<
             layers,
         )
         .saturating_add(hdf5_chunk_buffer(dsmc.replicas.max(layers)))
+        .saturating_add(vacf.map_or(0, |v| {
+            // The rings of every particle, and per replica and lag three sums (at most one
+            // lag per sample).
+            vacf_origin_bytes(v, dsmc.n_particles, dsmc.dim).saturating_add(
+                (dsmc.replicas as u64)
+                    .saturating_mul(times.len() as u64)
+                    .saturating_mul(3 * size_of::<f64>() as u64),
+            )
+        }))
         .saturating_add(PROCESS_BASELINE_BYTES);
         if memory > memory_max {
             memory_max = memory;
@@ -998,6 +1059,21 @@ mod tests {
         threads: 2,
         physical_memory: Some(1 << 40),
     };
+
+    /// `[output.vacf]` adds at least its stored origin velocities, `(window/every + 2) x N x d`
+    /// f64 (1000 particles here), to the estimated peak memory of both engines.
+    #[test]
+    fn vacf_origins_are_counted_in_the_peak_memory() {
+        let vacf = "[output.vacf]\nwindow_tau = 8\norigins_every_tau = 0.5\nfrom_tau = 1\n";
+        let bytes = |s: &Scene| check_scene(s, BIG_MACHINE).expect("fits").memory_bytes;
+        let md_run = "trajectories = 1\nrun = { collisions_per_particle = 40 }";
+        let (m0, m1) = (md(md_run), md(&format!("{md_run}\n{vacf}")));
+        let origins = (8.0f64 / 0.5) as u64 + 2;
+        assert!(bytes(&m1) >= bytes(&m0) + origins * 1000 * 2 * 8);
+        let dsmc_run = "alpha = 0.8\nrun = { tau = 12 }";
+        let (d0, d1) = (dsmc(dsmc_run), dsmc(&format!("{dsmc_run}\n{vacf}")));
+        assert!(bytes(&d1) >= bytes(&d0) + origins * 1000 * 3 * 8);
+    }
 
     #[test]
     fn mem_total_is_read_in_kib() {
