@@ -16,12 +16,11 @@
 //! `vacf_lags`, `vacf_unit`, `vacf_temperature`, `vacf_definition` (docs/config.md "Velocity
 //! autocorrelation").
 
+// The root group is the one the analysis reads.
+use haff_analysis::vacf::VACF_ROOT as ROOT;
 use haff_io::h5md::H5mdWriter;
 
 use crate::error::Result;
-
-/// The root group (the analysis reads it as `haff_analysis::vacf::VACF_ROOT`).
-const ROOT: &str = "vacf";
 
 /// `vacf_definition`.
 pub const DEFINITION: &str =
