@@ -11,9 +11,16 @@
 //!
 //! The wall time includes the set-up. Results are bit-identical for every thread count, so the
 //! collision counts of a row pair agree.
+//!
+//! `--scheme-error` prints instead the step error of the paper's time-stepped DSMC
+//! (`scheme = "fixed_step"`) against its run time, next to the exact scheme, on the paper's
+//! MSD scene for spheres (`configs/paper/fig2_msd_spheres.toml`: first-Sonine bath, 10 replicas,
+//! sampling every 0.1 in `tau`, fit from `tau = 5`) at alpha = 0.5, shortened (see
+//! [`run_scheme_error`]).
 
 use anyhow::{Context, Result};
-use haff_dsmc::bench::{run_case, run_hcs_case};
+use haff_dsmc::bench::{run_case, run_hcs_case, run_scheme_case};
+use haff_dsmc::Scheme;
 use haff_theory::Dim;
 
 /// Default number of tagged particles of a case (the paper's).
@@ -131,5 +138,116 @@ pub fn run(n_particles: usize, tau: f64, threads: &[usize], bath: &str) -> Resul
     println!(
         "(speedup: collisions/s relative to the first thread count listed, same d and engine)"
     );
+    Ok(())
+}
+
+/// Default tagged particles of the `--scheme-error` cases.
+pub const SCHEME_ERROR_PARTICLES: usize = 100_000;
+/// Default run length of the `--scheme-error` cases, `tau` (the fixed step's cost grows as
+/// `exp(zeta* tau)`: its steps are fixed in time while the mean free time grows).
+pub const SCHEME_ERROR_TAU: f64 = 15.0;
+/// Start of the `D*` fit of the `--scheme-error` cases, `tau` (the paper's transient).
+pub const SCHEME_ERROR_FIT_FROM_TAU: f64 = 5.0;
+/// Restitution coefficient of the `--scheme-error` cases.
+pub const SCHEME_ERROR_ALPHA: f64 = 0.5;
+
+/// `haff bench dsmc --scheme-error`: the exact scheme and the fixed step at each of `steps`
+/// (initial mean free times) on the same scene (spheres, MSD, first-Sonine bath, alpha =
+/// [`SCHEME_ERROR_ALPHA`], `n_particles` in 10 replicas, to `tau`, fit from
+/// [`SCHEME_ERROR_FIT_FROM_TAU`]), each case an independent random stream, in a pool of
+/// `threads` threads. Prints per case D*, its standard error (10 replicas), the deviation from
+/// the exact scheme in combined standard errors, CPU and wall seconds, and collisions per CPU
+/// second.
+pub fn run_scheme_error(n_particles: usize, tau: f64, threads: usize, steps: &[f64]) -> Result<()> {
+    if n_particles < 10 {
+        anyhow::bail!("--particles: {n_particles} is not allowed; allowed: an integer >= 10");
+    }
+    if !(tau.is_finite() && tau > SCHEME_ERROR_FIT_FROM_TAU) {
+        anyhow::bail!(
+            "--tau: {tau} is not allowed; allowed: a finite number > {SCHEME_ERROR_FIT_FROM_TAU} \
+             (the fit starts there)"
+        );
+    }
+    if threads == 0 {
+        anyhow::bail!("--threads: 0 is not allowed; allowed: an integer >= 1");
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the worker threads")?;
+    let alpha = SCHEME_ERROR_ALPHA;
+    println!(
+        "haff bench dsmc --scheme-error: step error of the paper's fixed-step DSMC against the \
+         exact scheme"
+    );
+    println!("machine: {}", crate::bench_cmd::machine_description());
+    println!(
+        "scene: configs/paper/fig2_msd_spheres.toml at alpha = {alpha}: d = 3, MSD (E 38), \
+         first-Sonine bath, N = {n_particles} tagged particles in 10 replicas, tau = {tau}, \
+         sampling every 0.1 tau, D* fitted over tau >= {SCHEME_ERROR_FIT_FROM_TAU}; {threads} \
+         thread(s); each case its own random stream"
+    );
+    println!(
+        "time_step in initial mean free times lambda/sqrt(2 T(0)/m) (the paper's: 0.05); \
+         dev = (D* - D*_exact) / combined s.e.; theory (E 31): D* = {:.5}",
+        haff_theory::d_star_first_sonine(alpha, Dim::Three)
+    );
+    println!(
+        "{:<22} {:>9} {:>9} {:>8} {:>10} {:>9} {:>9} {:>13} {:>14}",
+        "scheme",
+        "D*",
+        "s.e.",
+        "dev",
+        "D*-exact",
+        "CPU s",
+        "wall s",
+        "collisions",
+        "collisions/s"
+    );
+    let mut cases = vec![Scheme::Exact];
+    cases.extend(steps.iter().map(|&time_step| Scheme::FixedStep { time_step }));
+    let mut exact: Option<(f64, f64)> = None;
+    for (stream, &scheme) in cases.iter().enumerate() {
+        let r = pool.install(|| {
+            run_scheme_case(
+                Dim::Three,
+                n_particles,
+                alpha,
+                tau,
+                SCHEME_ERROR_FIT_FROM_TAU,
+                scheme,
+                stream as u64,
+            )
+        })?;
+        let se = r.std_error.unwrap_or(f64::NAN);
+        let (dev, diff) = match exact {
+            None => {
+                exact = Some((r.d_star, se));
+                ("-".to_string(), "-".to_string())
+            }
+            Some((d0, se0)) => (
+                format!("{:+.1}", (r.d_star - d0) / (se * se + se0 * se0).sqrt()),
+                format!("{:+.5}", r.d_star - d0),
+            ),
+        };
+        let label = match scheme.time_step() {
+            None => "exact".to_string(),
+            Some(h) => format!("fixed_step dt={h}"),
+        };
+        let cpu = r.cpu_s.unwrap_or(f64::NAN);
+        println!(
+            "{:<22} {:>9.5} {:>9.5} {:>8} {:>10} {:>9.2} {:>9.2} {:>13} {:>14.4e}",
+            label,
+            r.d_star,
+            se,
+            dev,
+            diff,
+            cpu,
+            r.wall_s,
+            r.collisions,
+            r.collisions as f64 / cpu
+        );
+    }
+    println!("(collisions/s: tagged-particle collisions per CPU second, all threads)");
     Ok(())
 }

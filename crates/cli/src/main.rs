@@ -204,17 +204,27 @@ enum BenchEngine {
         #[arg(long, default_value = "fast")]
         queue: String,
     },
-    /// DSMC tagged particles, on 1 and 2 threads, d = 2 and 3.
+    /// DSMC tagged particles, on 1 and 2 threads, d = 2 and 3; or (`--scheme-error`) the step
+    /// error of the paper's fixed-step DSMC against the exact scheme.
     Dsmc {
-        /// Tagged particles per case.
-        #[arg(long, default_value_t = bench_dsmc::DEFAULT_PARTICLES)]
-        particles: usize,
-        /// Run length in tau.
-        #[arg(long, default_value_t = bench_dsmc::DEFAULT_TAU)]
-        tau: f64,
-        /// Thread counts, comma separated.
-        #[arg(long, default_value = "1,2")]
-        threads: String,
+        /// Tagged particles per case (default 250000; 100000 with --scheme-error).
+        #[arg(long)]
+        particles: Option<usize>,
+        /// Run length in tau (default 40; 15 with --scheme-error).
+        #[arg(long)]
+        tau: Option<f64>,
+        /// Thread counts, comma separated (default 1,2; with --scheme-error one count, default
+        /// 2).
+        #[arg(long)]
+        threads: Option<String>,
+        /// Instead of the throughput: D*, its standard error, the deviation from the exact
+        /// scheme, CPU seconds and collisions per second of the exact scheme and the fixed step
+        /// (`scheme = "fixed_step"`) at each of --steps, spheres, MSD, alpha = 0.5.
+        #[arg(long)]
+        scheme_error: bool,
+        /// Fixed steps of --scheme-error, initial mean free times, comma separated.
+        #[arg(long, default_value = "0.2,0.1,0.05,0.025", requires = "scheme_error")]
+        steps: String,
         /// Which engines: `first_sonine` (tagged particles in the prescribed bath), `hcs`
         /// (the gas itself, `bath = "hcs"`) or `both`.
         #[arg(long, default_value = "both")]
@@ -371,7 +381,33 @@ fn dispatch(command: Command) -> Result<()> {
                 tau,
                 threads,
                 bath,
-            } => bench_dsmc::run(particles, tau, &parse_list("--threads", &threads)?, &bath),
+                scheme_error,
+                steps,
+            } => {
+                if scheme_error {
+                    let threads = parse_list("--threads", threads.as_deref().unwrap_or("2"))?;
+                    let [threads] = threads[..] else {
+                        anyhow::bail!(
+                            "--threads: {threads:?} is not allowed with --scheme-error; allowed: \
+                             one thread count"
+                        );
+                    };
+                    let steps: Vec<f64> = parse_list("--steps", &steps)?;
+                    bench_dsmc::run_scheme_error(
+                        particles.unwrap_or(bench_dsmc::SCHEME_ERROR_PARTICLES),
+                        tau.unwrap_or(bench_dsmc::SCHEME_ERROR_TAU),
+                        threads,
+                        &steps,
+                    )
+                } else {
+                    bench_dsmc::run(
+                        particles.unwrap_or(bench_dsmc::DEFAULT_PARTICLES),
+                        tau.unwrap_or(bench_dsmc::DEFAULT_TAU),
+                        &parse_list("--threads", threads.as_deref().unwrap_or("1,2"))?,
+                        &bath,
+                    )
+                }
+            }
         },
     }
 }

@@ -978,15 +978,16 @@ fn dsmc_cases(quick: bool) -> Vec<DsmcCase> {
     c.every_tau = 0.1;
     c.fit_from_tau = 1.0;
     cases.push(c);
-    // The stepped scheme with steps of 1 (the config's largest) and 20 initial mean free times,
-    // where a collision probability per step would be nu0 h = 1.1 and 23: it has none to cap.
+    // The refreshed scheme with refresh intervals of 1 (the config's largest) and 20 initial
+    // mean free times, where a collision probability per step would be nu0 h = 1.1 and 23: it
+    // has none to cap (exact for any interval).
     for h in [1.0, 20.0] {
         let mut c = base(
-            format!("d=3 alpha=0 stepped time_step={h} N={n}"),
+            format!("d=3 alpha=0 refreshed time_step={h} N={n}"),
             Dim::Three,
             0.0,
         );
-        c.scheme = Scheme::Stepped { time_step: h };
+        c.scheme = Scheme::Refreshed { time_step: h };
         c.tau = 12.0;
         c.reference = Reference::ExactScheme;
         cases.push(c);

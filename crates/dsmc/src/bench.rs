@@ -1,5 +1,6 @@
-//! Throughput benchmark: tagged-particle collisions per second of wall time (wired into
-//! `haff bench dsmc` by the CLI).
+//! Throughput benchmark: tagged-particle collisions per second of wall time, and the step error
+//! of the paper's fixed-step DSMC against the exact scheme (wired into `haff bench dsmc` by the
+//! CLI).
 
 use std::time::Instant;
 
@@ -123,5 +124,75 @@ pub fn run_hcs_case(
         wall_s,
         collisions_per_s: collisions as f64 / wall_s,
         particle_collisions_per_s: 2.0 * collisions as f64 / wall_s,
+    })
+}
+
+/// Result of one case of the step-error comparison ([`run_scheme_case`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SchemeCaseResult {
+    /// The scheme run.
+    pub scheme: Scheme,
+    /// Fitted `D*` (MSD slope over `tau >= fit_from_tau`, (E 38)).
+    pub d_star: f64,
+    /// Its standard error from the spread of the 10 replicas.
+    pub std_error: Option<f64>,
+    /// Collisions carried out.
+    pub collisions: u64,
+    /// Wall time of the run (s), set-up included.
+    pub wall_s: f64,
+    /// CPU seconds of the process over the run, all threads (`None` if the clock is not
+    /// available).
+    pub cpu_s: Option<f64>,
+}
+
+/// The step-error workload: the MSD method (E 38) in the first-Sonine bath, spheres or disks
+/// `dim`, restitution `alpha`, `n_particles` particles in 10 replicas, to `tau`, sampled every
+/// 0.1 in `tau`, `D*` fitted over `tau >= fit_from_tau`, with `scheme`, in the current rayon
+/// pool; seed 1 and random stream `stream` (give each case its own, so that the cases are
+/// independent and their differences have the combined standard error).
+pub fn run_scheme_case(
+    dim: Dim,
+    n_particles: usize,
+    alpha: f64,
+    tau: f64,
+    fit_from_tau: f64,
+    scheme: Scheme,
+    stream: u64,
+) -> Result<SchemeCaseResult, DsmcError> {
+    let haff = crate::kernel::Units::new(dim).haff(alpha);
+    let samples = (tau / 0.1).round().max(1.0) as usize;
+    let sample_times: Vec<f64> = (0..=samples)
+        .map(|i| haff.time(tau * i as f64 / samples as f64))
+        .collect();
+    let params = Params {
+        dim,
+        alpha,
+        bath: BathKind::FirstSonine,
+        method: Method::Msd,
+        scheme,
+        n_particles,
+        replicas: 10.min(n_particles),
+        sample_times,
+        fit_from_tau,
+        seed: 1,
+        stream,
+        number_density: None,
+    };
+    let cpu0 = haff_numerics::cpu_time::process_cpu_seconds();
+    let start = Instant::now();
+    let sim = Simulation::new(params)?;
+    let outcome = sim.run(|_| Ok::<(), DsmcError>(()))?;
+    let wall_s = start.elapsed().as_secs_f64();
+    let cpu_s = match (cpu0, haff_numerics::cpu_time::process_cpu_seconds()) {
+        (Some(a), Some(b)) => Some(b - a),
+        _ => None,
+    };
+    Ok(SchemeCaseResult {
+        scheme,
+        d_star: outcome.d_star.value,
+        std_error: outcome.d_star.std_error,
+        collisions: outcome.collisions,
+        wall_s,
+        cpu_s,
     })
 }

@@ -25,16 +25,64 @@
 //! streams freely. There is no time step and hence no time-step error: sampling times only stop
 //! the particle to record it.
 //!
-//! # The stepped reference scheme ([`SchemeKind::Stepped`])
-//! For comparison with a time-stepped DSMC, the same thinning with a majorant refreshed once per
-//! time step `h`: within step `[k h, (k+1) h)` candidates arrive at the constant rate
-//! `C (|v| + M1 sqrt(T(k h)))` (which bounds the rate for the rest of the step because `T`
-//! decreases), come from stream A with probability `|v| / (|v| + M1 sqrt(T(k h)))` and otherwise
-//! from the speed-biased bath at `T(t)`, and are accepted with probability
-//! `|v - v1| / (|v| + r |v1|)`, `r = sqrt(T(k h)/T(t)) >= 1`. Also exact for any `h` (the majorant
-//! holds for any partner velocity); `h` only sets the cost and the refresh granularity. Its cost
-//! grows with the number of steps, so it is meant for tests. The step index is an integer that
-//! must stay exact in `f64` (`t / h <= 2^53`, checked by `Simulation::new`).
+//! # The refreshed scheme ([`SchemeKind::Refreshed`]): exact, majorant refreshed every `h`
+//! The same thinning with a majorant refreshed once per interval `h`: within
+//! `[k h, (k+1) h)` candidates arrive at the constant rate `C (|v| + M1 sqrt(T(k h)))` (which
+//! bounds the rate for the rest of the interval because `T` decreases), come from stream A with
+//! probability `|v| / (|v| + M1 sqrt(T(k h)))` and otherwise from the speed-biased bath at
+//! `T(t)`, and are accepted with probability `|v - v1| / (|v| + r |v1|)`,
+//! `r = sqrt(T(k h)/T(t)) >= 1`. Exact for any `h` (the majorant holds for any partner
+//! velocity; no collision probability per step is formed): `h` only sets the cost and the
+//! refresh granularity, there is no step error. Its cost grows with the number of intervals, so
+//! it is meant for tests. The interval index is an integer that must stay exact in `f64`
+//! (`t / h <= 2^53`, checked by `Simulation::new`).
+//!
+//! # The fixed-step scheme ([`SchemeKind::FixedStep`]): the paper's DSMC, O(h) step error
+//! Brey et al. 2000, Sec. III: a DSMC in the sense of Bird (G. A. Bird, *Molecular Gas Dynamics
+//! and the Direct Simulation of Gas Flows*, Clarendon, Oxford, 1994: free motion and collisions
+//! uncoupled over a time step), with the step `dt = 0.05 lambda / sqrt(2 T(0)/m)` fixed in time
+//! ("the time interval over which it is assumed that there are not correlations between free
+//! motion and collisions"; small against the mean free time, which only grows as the bath
+//! cools). Here, per step `[t_k, t_k + h)`, `t_k = k h` (`h` in time units
+//! `sigma sqrt(m/T(0))`, `h = time_step x lambda / sqrt(2 T(0)/m)`), each tagged particle
+//!
+//! 1. streams freely for the whole step with its velocity `v` (`x += v h`), then
+//! 2. meets one partner `v1` drawn from the bath at `T(t_k + h)` and collides with it with the
+//!    probability `1 - exp(-C |v - v1| h)` (the probability of at least one event of the
+//!    partner's collision rate `C |v - v1|` (1/time, [`crate::kernel`]) over the step; drawn as
+//!    `E < C |v - v1| h` with `E` a unit exponential, so it is never above 1 and nothing is
+//!    capped), with the impact direction and restitution rule of the exact scheme.
+//!
+//! So a particle collides at most once per step, and the collision takes effect at the end of
+//! the step. A sample inside a step records the position `x_k + v (t_s - t_k)` and the velocity
+//! before the step's collision. Over one step the exact process (rate `nu(v) = C <|v - v1|>`,
+//! partners drawn afresh at each collision) and this one differ by `O((nu h)^2)` in the
+//! probability of every outcome; over the `~1/(nu h)` steps of a mean free time these add up to
+//! a step error of relative size `O(nu h)`, `nu ~ nu0(T(t))` (E 35). Its sources:
+//!
+//! - too few collisions: the mean number per step is
+//!   `<1 - exp(-C |g| h)> = C <|g|> h - (C h)^2 <|g|^2> / 2 + ...` against `nu h = C <|g|> h`
+//!   of the exact process, so the collision rate is low by the relative amount
+//!   `(C h / 2) <|g|^2> / <|g|> = (nu h / 2) <|g|^2> / <|g|>^2` (`0.59 nu h` for Maxwellian
+//!   velocities, `<g^2>/<g>^2 = 3 pi / 8`): `nu h / 2` of it because at most one collision
+//!   happens per step (`P(>= 1) = 1 - exp(-nu h)` in the exact process), the rest because one
+//!   partner is held over the step (Jensen: `<exp(-C |g| h)> >= exp(-nu h)`). Fewer collisions
+//!   lengthen the free paths, so `D*` comes out high;
+//! - the splitting (step 1 before step 2): the velocity is held over whole steps and a
+//!   collision takes effect at the step's end instead of at its time inside the step, so the
+//!   displacement is `h sum_k v_k` instead of `int v dt`: an `O(h^2)` error of each step's
+//!   displacement, correlated with the collision;
+//! - the bath held at `T(t_k + h)` over the step, colder than over most of it: partner speeds
+//!   low by the relative amount `~ zeta h / 4` (Haff's law (E 9); `zeta = zeta* nu0`).
+//!
+//! All of them vanish linearly as `h -> 0`. The step is fixed in time while the mean free time
+//! grows as `sqrt(T(0)/T(t))`, so `nu h` falls as `sqrt(T(t)/T(0)) = 1 / (1 + zeta(0) t / 2)`
+//! (the paper's argument for a fixed step): the bias of a `D*` fitted over a window is the window
+//! average of a bias `~ nu(t) h`, still linear in `h`. Measured against the exact scheme by
+//! `haff bench dsmc --scheme-error` and tested (`crates/dsmc/tests/time_step.rs`): at
+//! alpha = 0.5 in 3D, `D*(dt) - D*(exact) = +0.45 dt` (dt in initial mean free times) over
+//! `tau` in `[3, 10]`, with the collision rate low by `0.23 dt`. The cost is one bath partner
+//! per particle and step, however rarely the particle collides.
 //!
 //! # Exact scaling: runs to `T ~ 1e-500`
 //! Velocities are kept in real units (`sigma sqrt(T(0)/m)`): speeds scale as `sqrt(T(t))`, so a
@@ -62,8 +110,14 @@ use haff_theory::HaffCooling;
 pub(crate) enum SchemeKind {
     /// Event-driven two-stream thinning, no time step.
     Exact,
-    /// Thinning with a majorant refreshed every `step` time units.
-    Stepped {
+    /// Thinning with a majorant refreshed every `step` time units: exact, no step error.
+    Refreshed {
+        /// Refresh interval, time units `sigma sqrt(m/T(0))`.
+        step: f64,
+    },
+    /// The paper's time-stepped DSMC: free flight for `step`, then at most one collision with
+    /// a probability per step; O(step) error (module docs).
+    FixedStep {
         /// Step length, time units `sigma sqrt(m/T(0))`.
         step: f64,
     },
@@ -473,8 +527,11 @@ impl<const D: usize> Block<D> {
             };
             match sh.scheme {
                 SchemeKind::Exact => advance_exact(p, sh, rng, acc, slot, s0, s1),
-                SchemeKind::Stepped { step } => {
-                    advance_stepped(p, sh, rng, acc, slot, s0, s1, step)
+                SchemeKind::Refreshed { step } => {
+                    advance_refreshed(p, sh, rng, acc, slot, s0, s1, step)
+                }
+                SchemeKind::FixedStep { step } => {
+                    advance_fixed_step(p, sh, rng, acc, slot, s0, s1, step)
                 }
             }
         }
@@ -577,15 +634,30 @@ fn attempt<const D: usize>(
     if bound * bound >= g2s {
         return false;
     }
+    collide(p, &g, g2s, inv_scale, sh, rng);
+    true
+}
+
+/// The accepted collision of `p` with relative velocity `g` (`g2s = |inv_scale g|^2`): the
+/// impact direction ([`impact`]) and the restitution rule `v' = v - (1+alpha)/2 (s.g) s`
+/// (docs/physics.md), the new speed from scaled components (module docs, "Exact scaling").
+#[inline]
+fn collide<const D: usize>(
+    p: &mut Particle<D>,
+    g: &[f64; D],
+    g2s: f64,
+    inv_scale: f64,
+    sh: &Shared,
+    rng: &mut BlockRng,
+) {
     let g_norm = g2s.sqrt() / inv_scale;
-    let w = impact(&g, g_norm, rng);
+    let w = impact(g, g_norm, rng);
     for (v, wj) in p.v.iter_mut().zip(&w) {
         *v -= sh.half_one_plus_alpha * wj;
     }
     let vs = p.v.map(|x| x * inv_scale);
     p.speed = dot(&vs, &vs).sqrt() / inv_scale;
     p.collisions += 1;
-    true
 }
 
 /// The exact two-stream scheme (module documentation).
@@ -644,10 +716,11 @@ fn advance_exact<const D: usize>(
     }
 }
 
-/// The stepped reference scheme (module documentation).
+/// The refreshed scheme: exact thinning with the majorant refreshed every `h` (module
+/// documentation).
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn advance_stepped<const D: usize>(
+fn advance_refreshed<const D: usize>(
     p: &mut Particle<D>,
     sh: &Shared,
     rng: &mut BlockRng,
@@ -702,5 +775,58 @@ fn advance_stepped<const D: usize>(
             sh,
             rng,
         );
+    }
+}
+
+/// The fixed-step scheme, the paper's time-stepped DSMC (module documentation): per step of
+/// length `h` (time units), free flight for `h`, then one bath partner at the step's end and a
+/// collision with probability `1 - exp(-C |v - v1| h)`. The particle always rests at a step
+/// boundary `p.t = k h` between calls (the samples inside a step are recorded by free flight
+/// from it), so a pass ends without a partial step.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn advance_fixed_step<const D: usize>(
+    p: &mut Particle<D>,
+    sh: &Shared,
+    rng: &mut BlockRng,
+    acc: &mut Accumulators,
+    slot: Slot,
+    s0: usize,
+    s1: usize,
+    h: f64,
+) {
+    // p.t is exactly k h (set below from the integer k), so the rounding recovers k.
+    let mut k = (p.t / h).round() as u64;
+    let mut s = s0;
+    // Collision rate per unit relative speed times the step: C h (1/speed).
+    let ch = sh.rate_per_speed * h;
+    loop {
+        let t_next = (k + 1) as f64 * h;
+        // Samples up to the step's end see the free flight with the velocity before its
+        // collision.
+        while s < s1 && sh.times[s] <= t_next {
+            record(acc, sh, p, s, s0, slot);
+            s += 1;
+        }
+        if s == s1 {
+            return;
+        }
+        stream_to(p, t_next);
+        k += 1;
+        let scale = sh.thermal_speed(t_next);
+        let inv_scale = inverse_power_of_two(scale);
+        let c1: [f64; D] = sh.bath.sample(rng, sh.variates);
+        let mut gs = [0.0; D];
+        let mut g = [0.0; D];
+        for j in 0..D {
+            g[j] = p.v[j] - c1[j] * scale;
+            gs[j] = g[j] * inv_scale;
+        }
+        let g2s = dot(&gs, &gs);
+        // Collide iff E < C |g| h (probability 1 - exp(-C |g| h)), compared squared and scaled.
+        let e = sh.variates.exp.sample(rng) / ch * inv_scale;
+        if e * e < g2s {
+            collide(p, &g, g2s, inv_scale, sh, rng);
+        }
     }
 }

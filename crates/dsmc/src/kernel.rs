@@ -54,8 +54,8 @@ pub struct Units {
     pub temperature0: f64,
     /// Mean free path `lambda` ([`mean_free_path`]), sigma.
     pub mean_free_path: f64,
-    /// Initial mean free time `lambda / sqrt(2 T(0)/m)`, the unit of `time_step` (the paper's
-    /// Sec. III), in `sigma sqrt(m/T(0))`.
+    /// Initial mean free time `lambda / sqrt(2 T(0)/m)`, the unit of `time_step` of the
+    /// refreshed and fixed-step schemes (the paper's Sec. III), in `sigma sqrt(m/T(0))`.
     pub mean_free_time: f64,
     /// `nu0(T(0))` (E 35), 1/time.
     pub nu0_initial: f64,

@@ -7,8 +7,9 @@
 //! - [`bath`]: the bath distribution (first Sonine (E 11), clipped, or Maxwellian) and its exact
 //!   samplers;
 //! - [`kernel`]: the collision kernel, the impact-direction sampler and the units;
-//! - `engine`: the exact event-driven two-stream thinning scheme (and a stepped reference
-//!   scheme), documented there;
+//! - `engine`: the exact event-driven two-stream thinning scheme, its exact variant with a
+//!   majorant refreshed at fixed intervals, and the paper's time-stepped DSMC (O(dt) step
+//!   error), documented there;
 //! - [`sim`]: a run for one `alpha`, its samples and the fitted `D*` (MSD (E 38) or sine decay
 //!   (E 41)-(E 42));
 //! - [`fit`]: least-squares estimators; [`mod@bench`]: throughput measurement;
@@ -27,13 +28,17 @@
 //! `|v1| f_t / <|v1|>_t` (its rate falls with the Haff temperature, so its own points are
 //! thinned with the rate at the previous point); a candidate is a collision with probability
 //! `|v - v1| / (|v| + |v1|)`, partner drawn at the candidate's time. This is the
-//! Boltzmann–Lorentz dynamics exactly for any collision count between samples. A stepped
-//! variant ([`Scheme::Stepped`]: majorant refreshed every time step) exists for checks.
+//! Boltzmann–Lorentz dynamics exactly for any collision count between samples. An exact
+//! variant with the majorant refreshed at fixed intervals ([`Scheme::Refreshed`]) exists for
+//! checks, and the paper's time-stepped DSMC ([`Scheme::FixedStep`]: free flight for a step,
+//! then at most one collision with a probability per step; O(dt) step error) for measuring the
+//! step error of the method the paper used.
 //!
 //! # Range and invariants
 //! `0 <= alpha <= 1`, any `N >= 1`, runs down to a bath temperature `e^-1300 T(0)` (squares are
 //! taken of exactly rescaled velocities, so nothing underflows; the files carry `ln T`), any
-//! step of the stepped scheme; everything else is refused with a typed [`DsmcError`] before any
+//! refresh interval of the refreshed scheme, `0 < time_step <= 1` of the fixed-step one;
+//! everything else is refused with a typed [`DsmcError`] before any
 //! work. What a caller (e.g. a stress harness) can assert about a run, with its statistical
 //! tolerance, is listed in the [`sim`] module documentation.
 //!
@@ -61,6 +66,7 @@ pub use fit::Estimate;
 pub use kernel::{impact, impact_factor, inverse_power_of_two, mean_free_path, Units};
 pub use sim::{
     check_run_tau, estimated_peak_bytes, ln_bath_temperature, Method, Observables, Outcome, Params,
-    Sample, Scheme, Simulation, SineGeometry, BLOCK_SIZE, COLLISION_RATE_BIAS_BOUND, MAX_STEPS,
+    Sample, Scheme, Simulation, SineGeometry, BLOCK_SIZE, COLLISION_RATE_BIAS_BOUND,
+    MAX_FIXED_TIME_STEP, MAX_STEPS,
     MIN_LN_TEMPERATURE, PASS_SAMPLES, TEMPERATURE_RATIO_BIAS_BOUND,
 };

@@ -19,9 +19,12 @@
 //!   `T ~ 2e-308` the plain temperatures of a [`Sample`] underflow (to subnormal numbers, then 0);
 //!   their exact logarithms [`Sample::ln_temperature`], [`Sample::ln_temperature_bath`] and the
 //!   ratio [`Sample::temperature_ratio`] do not.
-//! - The stepped scheme accepts any step `h > 0` (it stays exact: no collision probability per
-//!   step is ever formed, so nothing can exceed 1 or be capped), as long as the run has at most
-//!   [`MAX_STEPS`] steps (the step index must be exact in `f64`).
+//! - The refreshed scheme accepts any refresh interval `h > 0` (it stays exact: no collision
+//!   probability per step is ever formed, so nothing can exceed 1 or be capped), as long as the
+//!   run has at most [`MAX_STEPS`] intervals (the interval index must be exact in `f64`). The
+//!   fixed-step scheme (the paper's DSMC, O(h) step error) accepts
+//!   `0 < time_step <=` [`MAX_FIXED_TIME_STEP`] initial mean free times and at most
+//!   [`MAX_STEPS`] steps.
 //! - The memory a run needs is checked before it is allocated, and the large vectors are
 //!   allocated fallibly: a run too large for the machine is a [`DsmcError::OutOfMemory`], not an
 //!   abort.
@@ -86,9 +89,16 @@ pub const PASS_SAMPLES: usize = 16;
 /// components at `T ~ e^-1340`) is kept on purpose.
 pub const MIN_LN_TEMPERATURE: f64 = -1300.0;
 
-/// Most steps of the stepped scheme to the last sampling time: `2^53`, above which the step
-/// index `k` is no longer exact in `f64` and `k h` could not mark the step boundaries.
+/// Most steps (refresh intervals) of the refreshed and fixed-step schemes to the last sampling
+/// time: `2^53`, above which the step index `k` is no longer exact in `f64` and `k h` could not
+/// mark the step boundaries.
 pub const MAX_STEPS: f64 = 9_007_199_254_740_992.0;
+
+/// Largest `time_step` of the fixed-step scheme, initial mean free times
+/// `lambda / sqrt(2 T(0)/m)`: one. At that step a thermal particle collides with probability
+/// `~1 - exp(-nu0 h) = 0.68` per step at `T(0)` (`nu0 h = 1.13` for spheres, (E 35)) and the
+/// O(h) step error (`engine` module docs) is of order one; the paper's step is 0.05.
+pub const MAX_FIXED_TIME_STEP: f64 = 1.0;
 
 /// Bound on `|T_tagged / T_bath - 1|` in the stationary state, for every `alpha` in `[0, 1]`
 /// and `d` in {2, 3} (invariant 2 of the module docs).
@@ -235,19 +245,37 @@ pub enum Scheme {
     /// Event-driven two-stream thinning: exact, no time step (the default).
     Exact,
     /// Thinning with the majorant refreshed every `time_step` initial mean free times
-    /// `lambda / sqrt(2 T(0)/m)`: also exact, slower; for checks.
-    Stepped {
-        /// Step in units of the initial mean free time.
+    /// `lambda / sqrt(2 T(0)/m)`: also exact (no step error; `time_step` only sets the cost),
+    /// slower; for checks.
+    Refreshed {
+        /// Refresh interval in units of the initial mean free time.
+        time_step: f64,
+    },
+    /// The paper's time-stepped DSMC (Brey et al. 2000, Sec. III; Bird 1994): per step of
+    /// `time_step` initial mean free times, free flight for the step, then at most one
+    /// collision with the probability `1 - exp(-C |v - v1| h)` for a partner drawn at the step's
+    /// end. Not exact: O(`time_step`) step error (sources in the `engine` module docs).
+    FixedStep {
+        /// Step in units of the initial mean free time, in `(0, MAX_FIXED_TIME_STEP]`.
         time_step: f64,
     },
 }
 
 impl Scheme {
-    /// `exact` or `stepped`.
+    /// `exact`, `refreshed` or `fixed_step` (the config's names).
     pub fn name(&self) -> &'static str {
         match self {
             Scheme::Exact => "exact",
-            Scheme::Stepped { .. } => "stepped",
+            Scheme::Refreshed { .. } => "refreshed",
+            Scheme::FixedStep { .. } => "fixed_step",
+        }
+    }
+
+    /// The time step (refresh interval) in initial mean free times; `None` for the exact scheme.
+    pub fn time_step(&self) -> Option<f64> {
+        match *self {
+            Scheme::Exact => None,
+            Scheme::Refreshed { time_step } | Scheme::FixedStep { time_step } => Some(time_step),
         }
     }
 }
@@ -450,6 +478,42 @@ pub(crate) fn check_sampling(
     Ok(end)
 }
 
+/// The step `time_step` (initial mean free times) of the refreshed or fixed-step scheme in time
+/// units, checked: finite, `> 0`, at most `max` if given, and at most [`MAX_STEPS`] steps to the
+/// last sampling time `t_end` (time units). The error names `time_step`, its value and range.
+fn checked_step(
+    time_step: f64,
+    max: Option<f64>,
+    t_end: f64,
+    units: &Units,
+) -> Result<f64, DsmcError> {
+    let in_range = time_step.is_finite() && time_step > 0.0 && max.is_none_or(|m| time_step <= m);
+    if !in_range {
+        return Err(invalid(
+            "time_step",
+            time_step,
+            &match max {
+                None => "a finite number > 0 (initial mean free times)".to_string(),
+                Some(m) => format!("0 < time_step <= {m} (initial mean free times)"),
+            },
+        ));
+    }
+    let step = time_step * units.mean_free_time;
+    if t_end / step > MAX_STEPS {
+        return Err(invalid(
+            "time_step",
+            time_step,
+            &format!(
+                "at most 2^53 steps to the last sampling time t = {t_end:.6e}: a step >= {:.6e} \
+                 initial mean free times (this one needs {:.3e} steps)",
+                t_end / MAX_STEPS / units.mean_free_time,
+                t_end / step
+            ),
+        ));
+    }
+    Ok(step)
+}
+
 fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> DsmcError {
     DsmcError::InvalidParameter {
         name,
@@ -473,7 +537,8 @@ fn try_vec<T>(len: usize, what: &str) -> Result<Vec<T>, DsmcError> {
 
 impl Simulation {
     /// Every check of [`Simulation::new`] that needs no allocation: parameter ranges, the
-    /// lowest temperature, the stepped scheme's step count and the addressable memory. For
+    /// lowest temperature, the step range and count of the refreshed and fixed-step schemes
+    /// and the addressable memory. For
     /// validating a batch of runs before any of them starts.
     pub fn check(params: &Params) -> Result<(), DsmcError> {
         Self::checked(params).map(|_| ())
@@ -503,29 +568,12 @@ impl Simulation {
         check_run_tau(&haff, haff.tau(t_end))?;
         let scheme = match p.scheme {
             Scheme::Exact => SchemeKind::Exact,
-            Scheme::Stepped { time_step } => {
-                if !(time_step.is_finite() && time_step > 0.0) {
-                    return Err(invalid(
-                        "time_step",
-                        time_step,
-                        "a finite number > 0 (initial mean free times)",
-                    ));
-                }
-                let step = time_step * units.mean_free_time;
-                if t_end / step > MAX_STEPS {
-                    return Err(invalid(
-                        "time_step",
-                        time_step,
-                        &format!(
-                            "at most 2^53 steps to the last sampling time t = {t_end:.6e}: a step \
-                             >= {:.6e} initial mean free times (this one needs {:.3e} steps)",
-                            t_end / MAX_STEPS / units.mean_free_time,
-                            t_end / step
-                        ),
-                    ));
-                }
-                SchemeKind::Stepped { step }
-            }
+            Scheme::Refreshed { time_step } => SchemeKind::Refreshed {
+                step: checked_step(time_step, None, t_end, &units)?,
+            },
+            Scheme::FixedStep { time_step } => SchemeKind::FixedStep {
+                step: checked_step(time_step, Some(MAX_FIXED_TIME_STEP), t_end, &units)?,
+            },
         };
         let layers = match p.method {
             Method::Sine(g) => g.layers,
@@ -566,7 +614,8 @@ impl Simulation {
     ///
     /// Refused before any work: parameters out of range ([`DsmcError::InvalidParameter`]), a
     /// last sampling time where the bath would be colder than `exp(MIN_LN_TEMPERATURE)`
-    /// ([`DsmcError::TemperatureBelowRange`]), a stepped run of more than [`MAX_STEPS`] steps,
+    /// ([`DsmcError::TemperatureBelowRange`]), a refreshed or fixed-step run of more than
+    /// [`MAX_STEPS`] steps or a fixed step above [`MAX_FIXED_TIME_STEP`],
     /// and a run whose memory ([`estimated_peak_bytes`]) cannot be addressed or allocated
     /// ([`DsmcError::OutOfMemory`]).
     pub fn new(params: Params) -> Result<Simulation, DsmcError> {

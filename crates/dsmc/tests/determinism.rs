@@ -72,19 +72,35 @@ fn results_do_not_depend_on_the_thread_count() {
         }),
         ..msd
     };
-    let stepped = Setup {
-        scheme: Scheme::Stepped { time_step: 0.1 },
+    let refreshed = Setup {
+        scheme: Scheme::Refreshed { time_step: 0.1 },
         ..msd
     };
-    for setup in [msd, sine, stepped] {
+    // The paper's fixed step, with the MSD and (samples inside the steps, at positions
+    // streamed from the step's start) the sine method.
+    let fixed_step = Setup {
+        scheme: Scheme::FixedStep { time_step: 0.1 },
+        ..msd
+    };
+    let fixed_step_sine = Setup {
+        scheme: Scheme::FixedStep { time_step: 0.3 },
+        ..sine
+    };
+    for setup in [msd, sine, refreshed, fixed_step, fixed_step_sine] {
         let one = fingerprint(&setup, 1);
         let two = fingerprint(&setup, 2);
         assert!(one.len() > 100);
         assert_eq!(one, two);
     }
-    // A different seed gives different numbers.
+    // A different seed gives different numbers, and so does another scheme or step.
     let other = fingerprint(&Setup { seed: 1, ..msd }, 2);
     assert_ne!(fingerprint(&msd, 2), other);
+    let half = Setup {
+        scheme: Scheme::FixedStep { time_step: 0.05 },
+        ..msd
+    };
+    assert_ne!(fingerprint(&fixed_step, 2), fingerprint(&half, 2));
+    assert_ne!(fingerprint(&fixed_step, 2), fingerprint(&msd, 2));
 }
 
 /// Only `n sigma^(d-1)` enters the Boltzmann–Lorentz equation, and the reduced variables absorb

@@ -1,5 +1,5 @@
 //! The DSMC engine at the edges of its range: `alpha = 0`, one particle, runs to a bath
-//! temperature below `1e-300`, huge steps of the stepped scheme, and inputs it must refuse
+//! temperature below `1e-300`, huge refresh intervals of the refreshed scheme, and inputs it must refuse
 //! cleanly (typed errors before any work, never a panic, an abort or a hang).
 //!
 //! Physics checks here compare a run with an independent expectation (scale invariance of the
@@ -249,12 +249,12 @@ fn one_particle_runs_without_a_standard_error() {
     }
 }
 
-/// The stepped scheme is exact for any step: at 20 initial mean free times per step (a naive
+/// The refreshed scheme is exact for any refresh interval: at 20 initial mean free times (a naive
 /// collision probability `nu h` per step would be ~23) and at the config maximum 1, `D*`, the
 /// collision rate and the tagged temperature agree with the exact scheme within 4 combined
 /// standard errors. A capped per-step probability would show up as too few collisions.
 #[test]
-fn the_stepped_scheme_is_exact_for_any_step() {
+fn the_refreshed_scheme_is_exact_for_any_interval() {
     let base = Setup {
         every_tau: 0.5,
         fit_from_tau: 3.0,
@@ -268,44 +268,81 @@ fn the_stepped_scheme_is_exact_for_any_step() {
             "h = {h}: nu0 h = {:.2}",
             units.nu0_initial * units.mean_free_time * h
         );
-        let stepped = LateAverages::measure(Setup {
-            scheme: Scheme::Stepped { time_step: h },
+        let refreshed = LateAverages::measure(Setup {
+            scheme: Scheme::Refreshed { time_step: h },
             seed,
             ..base
         });
-        println!("exact {exact:?}\nstepped h = {h}: {stepped:?}");
+        println!("exact {exact:?}\nrefreshed h = {h}: {refreshed:?}");
         for (a, b, what) in [
-            (exact.d_star, stepped.d_star, "D*"),
+            (exact.d_star, refreshed.d_star, "D*"),
             (
                 exact.total_collision_rate,
-                stepped.total_collision_rate,
+                refreshed.total_collision_rate,
                 "collisions / (2 tau)",
             ),
             (
                 exact.temperature_ratio,
-                stepped.temperature_ratio,
+                refreshed.temperature_ratio,
                 "T/T_bath",
             ),
         ] {
             let sigma = (a.1 * a.1 + b.1 * b.1).sqrt();
             assert!(
                 (a.0 - b.0).abs() < 4.0 * sigma,
-                "h = {h}, {what}: exact {a:?} vs stepped {b:?}"
+                "h = {h}, {what}: exact {a:?} vs refreshed {b:?}"
             );
         }
     }
 }
 
-/// A stepped run with more than 2^53 steps is refused (its step index would not be exact; it
-/// would also never end). Regression: it used to be accepted, and past 2^64 steps the index
-/// wrapped around.
+/// A refreshed or fixed-step run with more than 2^53 steps is refused (its step index would not
+/// be exact; it would also never end). Regression: it used to be accepted, and past 2^64 steps
+/// the index wrapped around.
 #[test]
-fn stepped_runs_with_too_many_steps_are_refused() {
+fn runs_with_too_many_steps_are_refused() {
+    for scheme in [
+        Scheme::Refreshed { time_step: 1e-10 },
+        Scheme::FixedStep { time_step: 1e-10 },
+    ] {
+        let mut p = Setup::msd(0.5, 10, 1.0).params();
+        p.scheme = scheme;
+        p.sample_times = vec![0.0, 1e7];
+        let err = Simulation::new(p).err().expect("refused").to_string();
+        assert!(err.contains("time_step") && err.contains("2^53"), "{err}");
+    }
+}
+
+/// The fixed step must be in `(0, MAX_FIXED_TIME_STEP]` initial mean free times (the refreshed
+/// interval only `> 0`): each refusal names `time_step`, the value and the range; the largest
+/// fixed step runs.
+#[test]
+fn fixed_steps_out_of_range_are_refused_by_name() {
+    use haff_dsmc::MAX_FIXED_TIME_STEP;
+    for bad in [0.0, -0.1, f64::NAN, f64::INFINITY, 1.0 + 1e-12, 5.0] {
+        let mut p = Setup::msd(0.5, 10, 1.0).params();
+        p.scheme = Scheme::FixedStep { time_step: bad };
+        let err = Simulation::new(p).err().expect("refused").to_string();
+        assert!(
+            err.contains("time_step")
+                && err.contains(&bad.to_string())
+                && err.contains(&format!("0 < time_step <= {MAX_FIXED_TIME_STEP}")),
+            "{bad}: {err}"
+        );
+    }
+    // The refreshed scheme accepts intervals beyond one mean free time (it is exact for any).
     let mut p = Setup::msd(0.5, 10, 1.0).params();
-    p.scheme = Scheme::Stepped { time_step: 1e-10 };
-    p.sample_times = vec![0.0, 1e7];
-    let err = Simulation::new(p).err().expect("refused").to_string();
-    assert!(err.contains("time_step") && err.contains("2^53"), "{err}");
+    p.scheme = Scheme::Refreshed { time_step: 5.0 };
+    assert!(Simulation::new(p).is_ok());
+    let mut p = Setup::msd(0.5, 10, 1.0).params();
+    p.scheme = Scheme::FixedStep {
+        time_step: MAX_FIXED_TIME_STEP,
+    };
+    let outcome = Simulation::new(p)
+        .expect("the largest step is valid")
+        .run(|_| Ok::<(), haff_dsmc::DsmcError>(()))
+        .expect("runs");
+    assert!(outcome.d_star.value.is_finite() && outcome.collisions > 0);
 }
 
 /// Sampling lists and replica counts whose series cannot be addressed are refused with a typed

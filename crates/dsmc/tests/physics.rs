@@ -7,7 +7,7 @@
 mod common;
 
 use common::Setup;
-use haff_dsmc::{BathKind, Method, Params, Scheme, SineGeometry};
+use haff_dsmc::{BathKind, Method, Params, SineGeometry};
 use haff_theory::{d_star_first_sonine, Dim, CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVERGED_SPHERES};
 
 /// Elastic spheres in a Maxwellian bath: the DSMC solves the Boltzmann–Lorentz equation exactly,
@@ -158,61 +158,6 @@ fn msd_and_sine_methods_agree() {
     );
     assert!(b.std_error.expect("10 replicas") / b.value < 0.025);
     assert!((a.value - b.value).abs() < 3.0 * combined);
-}
-
-/// The stepped scheme refreshes its majorant every time step; it is exact for any step, so
-/// halving the step (0.05 -> 0.025 initial mean free times, the paper's value and half of it)
-/// changes D* by less than the statistical error, and both agree with the event-driven scheme.
-#[test]
-fn halving_the_time_step_does_not_change_d_star() {
-    let base = Setup {
-        fit_from_tau: 3.0,
-        ..Setup::msd(0.9, 200_000, 10.0)
-    };
-    let exact = base.run();
-    let coarse = Setup {
-        scheme: Scheme::Stepped { time_step: 0.05 },
-        seed: 11,
-        ..base
-    }
-    .run();
-    let fine = Setup {
-        scheme: Scheme::Stepped { time_step: 0.025 },
-        seed: 12,
-        ..base
-    }
-    .run();
-    let (e, c, f) = (
-        &exact.outcome.d_star,
-        &coarse.outcome.d_star,
-        &fine.outcome.d_star,
-    );
-    let sigma_cf = (c.std_error.expect("10 replicas").powi(2)
-        + f.std_error.expect("10 replicas").powi(2))
-    .sqrt();
-    println!(
-        "alpha 0.9: exact {:.5} +- {:.5}; step 0.05: {:.5} +- {:.5}; step 0.025: {:.5} +- {:.5}; \
-         halving changes D* by {:+.5} = {:+.2} s.e. of the difference",
-        e.value,
-        e.std_error.expect("10 replicas"),
-        c.value,
-        c.std_error.expect("10 replicas"),
-        f.value,
-        f.std_error.expect("10 replicas"),
-        f.value - c.value,
-        (f.value - c.value) / sigma_cf
-    );
-    assert!((f.value - c.value).abs() < 3.0 * sigma_cf);
-    for s in [c, f] {
-        let sigma = (s.std_error.expect("10 replicas").powi(2)
-            + e.std_error.expect("10 replicas").powi(2))
-        .sqrt();
-        assert!((s.value - e.value).abs() < 3.0 * sigma);
-    }
-    // The collision counts agree too (same rate, exact for any step).
-    let rate = |r: &common::Run| r.final_tagged_collisions / (2.0 * r.final_tau);
-    assert!((rate(&coarse) - rate(&exact)).abs() < 0.005);
-    assert!((rate(&fine) - rate(&exact)).abs() < 0.005);
 }
 
 /// Disks work too: alpha = 1 Maxwellian bath, against the converged Boltzmann–Lorentz value

@@ -688,15 +688,18 @@ pub struct DsmcScene {
     #[serde(default)]
     pub bath: BathDistribution,
     /// Collision generation: `"exact"` (default: event-driven thinning with a majorant kept
-    /// current, no time step) or `"stepped"` (the majorant refreshed only every `time_step`,
-    /// at the paper's step by default). Both are exact, with no step error: the stepped scheme
-    /// forms no collision probability per step (docs/physics.md, Numerical setups of the engines), so `time_step`
-    /// changes the cost, not the result.
+    /// current, no time step), `"refreshed"` (the same thinning with the majorant refreshed only
+    /// every `time_step`; also exact, no step error: it forms no collision probability per step,
+    /// so `time_step` changes the cost, not the result) or `"fixed_step"` (the paper's
+    /// time-stepped DSMC: free flight for `time_step`, then at most one collision with a
+    /// probability per step; an O(`time_step`) step error). docs/physics.md, Numerical setups
+    /// of the engines; `crates/dsmc/src/engine.rs`. `"stepped"`, this scheme's former name, is
+    /// read as `"refreshed"` with a note.
     #[serde(default)]
     pub scheme: DsmcScheme,
-    /// Time step of the stepped scheme, in units of the initial mean free time
-    /// `lambda / sqrt(2 T(0)/m)`, in `(0, 1]` (default 0.05, the paper's); only with
-    /// `scheme = "stepped"`.
+    /// Refresh interval of the refreshed scheme or step of the fixed-step scheme, in units of
+    /// the initial mean free time `lambda / sqrt(2 T(0)/m)`, in `(0, 1]` (default 0.05, the
+    /// paper's step); only with `scheme = "refreshed"` or `"fixed_step"`.
     #[serde(default)]
     pub time_step: Option<f64>,
     /// Run length.
@@ -724,19 +727,39 @@ fn default_dsmc_particles() -> usize {
     250_000
 }
 
-/// Default majorant-refresh interval of the stepped DSMC scheme (the paper's time step),
-/// initial mean free times.
+/// Default `time_step` of the refreshed and fixed-step DSMC schemes (the paper's time step,
+/// Brey et al. 2000, Sec. III), initial mean free times.
 pub const DEFAULT_DSMC_TIME_STEP: f64 = 0.05;
 
 /// `[dsmc] scheme`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "snake_case")]
 pub enum DsmcScheme {
     /// Event-driven two-stream thinning: exact, no time step.
     #[default]
     Exact,
-    /// Fixed time step with the collision majorant refreshed every step (also exact).
+    /// The thinning with the collision majorant refreshed every `time_step`: also exact, no
+    /// step error.
+    Refreshed,
+    /// The paper's time-stepped DSMC: free flight for `time_step`, then at most one collision
+    /// with a probability per step; O(`time_step`) step error.
+    FixedStep,
+    /// `"stepped"`, the former name of [`DsmcScheme::Refreshed`] (same behaviour): accepted in
+    /// files and replaced by `Refreshed` with a note when the file is read, so a loaded
+    /// [`Scene`] never holds it.
     Stepped,
+}
+
+impl DsmcScheme {
+    /// The config name: `exact`, `refreshed`, `fixed_step` (or `stepped`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            DsmcScheme::Exact => "exact",
+            DsmcScheme::Refreshed => "refreshed",
+            DsmcScheme::FixedStep => "fixed_step",
+            DsmcScheme::Stepped => "stepped",
+        }
+    }
 }
 
 impl DsmcScene {
@@ -746,11 +769,14 @@ impl DsmcScene {
             .grid_or(SamplingGrid::EveryTau(DEFAULT_EVERY_TAU))
     }
 
-    /// The stepped scheme's time step (its default if not set); `None` for the exact scheme.
-    pub fn stepped_time_step(&self) -> Option<f64> {
+    /// The `time_step` of the refreshed or fixed-step scheme (its default if not set), initial
+    /// mean free times; `None` for the exact scheme.
+    pub fn scheme_time_step(&self) -> Option<f64> {
         match self.scheme {
             DsmcScheme::Exact => None,
-            DsmcScheme::Stepped => Some(self.time_step.unwrap_or(DEFAULT_DSMC_TIME_STEP)),
+            DsmcScheme::Refreshed | DsmcScheme::FixedStep | DsmcScheme::Stepped => {
+                Some(self.time_step.unwrap_or(DEFAULT_DSMC_TIME_STEP))
+            }
         }
     }
 }
@@ -987,6 +1013,7 @@ pub fn parse_scene(path: &Path, text: &str) -> Result<Scene, ConfigError> {
             .is_some();
         translate_version_1(&mut body, equilibration_given, &mut notes);
     }
+    translate_scheme_names(&mut body, &mut notes);
     let mut scene = Scene {
         source_path: path.to_path_buf(),
         source_text: text.to_string(),
@@ -1110,6 +1137,23 @@ fn translate_version_1(body: &mut SceneBody, equilibration_given: bool, notes: &
                     format_number(tau)
                 ));
             }
+        }
+    }
+}
+
+/// Reads the DSMC scheme's former name `"stepped"` (any format version) as `"refreshed"`, the
+/// same exact scheme, with a note: it refreshes an exact majorant every `time_step` and has no
+/// step error, while `"fixed_step"` is the paper's time-stepped DSMC.
+fn translate_scheme_names(body: &mut SceneBody, notes: &mut Vec<String>) {
+    if let SceneBody::Dsmc(dsmc) = body {
+        if dsmc.scheme == DsmcScheme::Stepped {
+            dsmc.scheme = DsmcScheme::Refreshed;
+            notes.push(
+                "dsmc.scheme = \"stepped\" read as dsmc.scheme = \"refreshed\" (its new name, \
+                 same behaviour: exact, the majorant refreshed every time_step, no step error; \
+                 the paper's time-stepped DSMC is scheme = \"fixed_step\")"
+                    .to_string(),
+            );
         }
     }
 }
@@ -1669,16 +1713,17 @@ impl Validator {
         self.check_particles("dsmc.n_particles", dsmc.n_particles, 1);
         self.check_alpha("dsmc", &dsmc.alpha);
         match (dsmc.scheme, dsmc.time_step) {
-            (DsmcScheme::Stepped, Some(dt)) => self.positive_range(
+            (DsmcScheme::Exact, Some(dt)) => self.reject(
+                "dsmc.time_step",
+                format_number(dt),
+                "only with scheme = \"refreshed\" or \"fixed_step\" (the exact scheme has no \
+                 time step)",
+            ),
+            (_, Some(dt)) => self.positive_range(
                 "dsmc.time_step",
                 dt,
                 Some(1.0),
                 "0 < time_step <= 1 (units of the initial mean free time)",
-            ),
-            (DsmcScheme::Exact, Some(dt)) => self.reject(
-                "dsmc.time_step",
-                format_number(dt),
-                "only with scheme = \"stepped\" (the exact scheme has no time step)",
             ),
             (_, None) => {}
         }
@@ -1741,12 +1786,12 @@ impl Validator {
 
     /// The keys `bath = "hcs"` restricts (the gas engine, `haff_dsmc::hcs_gas`).
     fn check_hcs_bath(&mut self, dsmc: &DsmcScene) {
-        if dsmc.scheme == DsmcScheme::Stepped {
+        if dsmc.scheme != DsmcScheme::Exact {
             self.reject(
                 "dsmc.scheme",
-                "\"stepped\"",
+                format!("\"{}\"", dsmc.scheme.name()),
                 "\"exact\" with bath = \"hcs\" (the gas engine is event-driven with an exact \
-                 majorant; it has no stepped variant)",
+                 majorant; it has no refreshed or fixed-step variant)",
             );
         }
         if dsmc.replicas == 0 || dsmc.replicas.saturating_mul(2) > dsmc.n_particles {

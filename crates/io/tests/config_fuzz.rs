@@ -335,7 +335,7 @@ fn check_one(text: &str) -> Result<Verdict, TestCaseError> {
                 }
                 SceneBody::Dsmc(dsmc) => {
                     let _ = dsmc.sampling_grid();
-                    let step = dsmc.stepped_time_step();
+                    let step = dsmc.scheme_time_step();
                     prop_assert!(
                         step.is_none_or(|s| s > 0.0 && s <= 1.0),
                         "time step {step:?}"

@@ -2,7 +2,9 @@
 //! to `alpha_<alpha>.h5` (H5MD), with a printed summary and `summary.json`.
 //!
 //! The engine runs the scheme the scene names: the exact event-driven thinning of `haff_dsmc`
-//! (default, no time step) or the stepped variant with the configured `time_step`.
+//! (default, no time step), its exact variant with the majorant refreshed every `time_step`
+//! (`refreshed`), or the paper's time-stepped DSMC with an O(`time_step`) step error
+//! (`fixed_step`).
 //!
 //! Before any work, the run length is checked against the lowest temperature the engine
 //! represents ([`haff_dsmc::check_run_tau`], the error names `dsmc.run.tau` or `dsmc.run.time`) and the sample count against [`MAX_SAMPLES_PER_RUN`] (computed by
@@ -29,7 +31,9 @@ use haff_dsmc::{
     check_run_tau, BathKind, Method, Observables, Outcome, Params, Scheme, Simulation,
     SineGeometry, Units, BLOCK_SIZE,
 };
-use haff_io::config::{BathDistribution, DsmcMethod, DsmcScene, SamplingGrid, Scene, SceneBody};
+use haff_io::config::{
+    BathDistribution, DsmcMethod, DsmcScene, DsmcScheme, SamplingGrid, Scene, SceneBody,
+};
 use haff_io::h5md::{H5mdWriter, ObservableWriter, RunInfo};
 use haff_numerics::cpu_time::process_cpu_seconds as cpu_seconds;
 use haff_theory::{
@@ -165,10 +169,7 @@ pub fn run(scene: &Scene, _dsmc: &DsmcScene, out_dir: &Path, options: &RunOption
             "dim": u32::from(dsmc.dim),
             "method": method_name(dsmc.method),
             "bath": dsmc.bath.name(),
-            "scheme": match dsmc.stepped_time_step() {
-                Some(time_step) => Scheme::Stepped { time_step }.name(),
-                None => Scheme::Exact.name(),
-            },
+            "scheme": scheme_of(dsmc).name(),
             "n_particles": dsmc.n_particles,
             "replicas": dsmc.replicas,
             "fit_from_tau": dsmc.fit_from_tau,
@@ -494,6 +495,18 @@ fn print_summary(r: &AlphaResult) {
     println!("  -> {}", r.file.display());
 }
 
+/// The engine scheme a scene names (`dsmc.scheme`, with its `time_step` or the default).
+fn scheme_of(dsmc: &DsmcScene) -> Scheme {
+    let step = dsmc.scheme_time_step();
+    match (dsmc.scheme, step) {
+        (DsmcScheme::FixedStep, Some(time_step)) => Scheme::FixedStep { time_step },
+        (DsmcScheme::Refreshed | DsmcScheme::Stepped, Some(time_step)) => {
+            Scheme::Refreshed { time_step }
+        }
+        _ => Scheme::Exact,
+    }
+}
+
 fn method_name(method: DsmcMethod) -> &'static str {
     match method {
         DsmcMethod::Msd => "msd",
@@ -736,10 +749,7 @@ pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, alpha: f64) -> Result<Plan> {
         alpha,
         bath,
         method,
-        scheme: match dsmc.stepped_time_step() {
-            Some(time_step) => Scheme::Stepped { time_step },
-            None => Scheme::Exact,
-        },
+        scheme: scheme_of(dsmc),
         n_particles: dsmc.n_particles,
         replicas: dsmc.replicas,
         sample_times: times,
@@ -1053,7 +1063,7 @@ fn write_parameters(
         "rng",
         "xoshiro256++ per block, seeded by splitmix64 of (seed, stream = FNV-1a of the point key, block)",
     )?;
-    if let Some(time_step) = dsmc.stepped_time_step() {
+    if let Some(time_step) = dsmc.scheme_time_step() {
         w.set_parameter_f64("time_step", time_step)?;
         w.set_parameter_str(
             "time_step_unit",
