@@ -100,6 +100,17 @@ fn version_1_configs_are_read_with_notes() {
         stderr.contains("dsmc.run.collisions_per_particle = 8 read as dsmc.run.tau = 8"),
         "{stderr}"
     );
+    // The DSMC scheme's former name "stepped" (any version) is read as "refreshed", with a note.
+    let out = haff(&["check", "tests/configs/good/dsmc_stepped_former_name.toml"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains(
+            "note: dsmc.scheme = \"stepped\" read as dsmc.scheme = \"refreshed\" (its new name, \
+             same behaviour"
+        ),
+        "{stderr}"
+    );
     let out = haff(&["check", "tests/configs/good/md_minimal.toml"]);
     assert!(out.status.success());
     assert!(!String::from_utf8_lossy(&out.stderr).contains("note:"));

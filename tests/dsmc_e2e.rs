@@ -471,10 +471,13 @@ fn hcs_bath_files_and_summary_hold_the_documented_numbers() {
 
 /// The bad configs of the gas engine are refused before any file is written, naming the key.
 #[test]
-fn hcs_bath_refuses_the_stepped_scheme_and_one_particle_gases() {
+fn hcs_bath_refuses_the_refreshed_and_fixed_step_schemes_and_one_particle_gases() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path();
     for (edit, key) in [
+        ("scheme = \"refreshed\"\n", "dsmc.scheme = \"refreshed\""),
+        ("scheme = \"fixed_step\"\n", "dsmc.scheme = \"fixed_step\""),
+        // The former name of "refreshed", refused under its own name.
         ("scheme = \"stepped\"\n", "dsmc.scheme = \"stepped\""),
         ("replicas = 5000\n", "dsmc.replicas = 5000"),
     ] {

@@ -2262,6 +2262,41 @@ run = { tau = 20 }
         assert!(scene.notes.is_empty());
     }
 
+    /// `scheme = "stepped"`, the former name of the exact refreshed scheme, is read as
+    /// `"refreshed"` with one note, in either format version; `"refreshed"` and `"fixed_step"`
+    /// are read as written without notes, with the default step if none is given.
+    #[test]
+    fn the_former_scheme_name_is_read_as_refreshed_with_a_note() {
+        for version in ["format_version = 2", "format_version = 1"] {
+            let text = DSMC.replace("format_version = 2", version)
+                + "scheme = \"stepped\"\ntime_step = 0.1\n";
+            let scene = parse(&text).expect("valid");
+            let SceneBody::Dsmc(dsmc) = &scene.body else {
+                panic!("dsmc")
+            };
+            assert_eq!(dsmc.scheme, DsmcScheme::Refreshed);
+            assert_eq!(dsmc.scheme_time_step(), Some(0.1));
+            assert_eq!(scene.notes.len(), 1, "{:?}", scene.notes);
+            assert!(scene.notes[0].starts_with(
+                "dsmc.scheme = \"stepped\" read as dsmc.scheme = \"refreshed\""
+            ));
+        }
+        for (name, scheme) in [
+            ("refreshed", DsmcScheme::Refreshed),
+            ("fixed_step", DsmcScheme::FixedStep),
+        ] {
+            let scene = parse(&(DSMC.to_string() + &format!("scheme = \"{name}\"\n")))
+                .expect("valid");
+            let SceneBody::Dsmc(dsmc) = &scene.body else {
+                panic!("dsmc")
+            };
+            assert_eq!(dsmc.scheme, scheme);
+            assert_eq!(dsmc.scheme.name(), name);
+            assert_eq!(dsmc.scheme_time_step(), Some(DEFAULT_DSMC_TIME_STEP));
+            assert!(scene.notes.is_empty());
+        }
+    }
+
     /// Version 2 refuses the keys whose meaning changed, naming the key and what to use.
     #[test]
     fn version_2_refuses_keys_of_the_other_engine() {
