@@ -141,8 +141,8 @@ pub fn run(n_particles: usize, tau: f64, threads: &[usize], bath: &str) -> Resul
     Ok(())
 }
 
-/// Default tagged particles of the `--scheme-error` cases.
-pub const SCHEME_ERROR_PARTICLES: usize = 100_000;
+/// Default tagged particles of the `--scheme-error` cases (the paper's).
+pub const SCHEME_ERROR_PARTICLES: usize = 250_000;
 /// Default run length of the `--scheme-error` cases, `tau` (the fixed step's cost grows as
 /// `exp(zeta* tau)`: its steps are fixed in time while the mean free time grows).
 pub const SCHEME_ERROR_TAU: f64 = 15.0;
@@ -157,7 +157,9 @@ pub const SCHEME_ERROR_ALPHA: f64 = 0.5;
 /// [`SCHEME_ERROR_FIT_FROM_TAU`]), each case an independent random stream, in a pool of
 /// `threads` threads. Prints per case D*, its standard error (10 replicas), the deviation from
 /// the exact scheme in combined standard errors, CPU and wall seconds, and collisions per CPU
-/// second.
+/// second, and the standard error scaled to one CPU second (`s.e. sqrt(CPU s)`: the standard
+/// error falls as `1/sqrt(N)` and the cost grows as `N`, so this compares the schemes' statistical
+/// error at equal cost).
 pub fn run_scheme_error(n_particles: usize, tau: f64, threads: usize, steps: &[f64]) -> Result<()> {
     if n_particles < 10 {
         anyhow::bail!("--particles: {n_particles} is not allowed; allowed: an integer >= 10");
@@ -194,18 +196,14 @@ pub fn run_scheme_error(n_particles: usize, tau: f64, threads: usize, steps: &[f
     );
     println!(
         "{:<22} {:>9} {:>9} {:>8} {:>10} {:>9} {:>9} {:>13} {:>14}",
-        "scheme",
-        "D*",
-        "s.e.",
-        "dev",
-        "D*-exact",
-        "CPU s",
-        "wall s",
-        "collisions",
-        "collisions/s"
+        "scheme", "D*", "s.e.", "dev", "D*-exact", "CPU s", "wall s", "collisions", "collisions/s"
     );
     let mut cases = vec![Scheme::Exact];
-    cases.extend(steps.iter().map(|&time_step| Scheme::FixedStep { time_step }));
+    cases.extend(
+        steps
+            .iter()
+            .map(|&time_step| Scheme::FixedStep { time_step }),
+    );
     let mut exact: Option<(f64, f64)> = None;
     for (stream, &scheme) in cases.iter().enumerate() {
         let r = pool.install(|| {
@@ -236,7 +234,7 @@ pub fn run_scheme_error(n_particles: usize, tau: f64, threads: usize, steps: &[f
         };
         let cpu = r.cpu_s.unwrap_or(f64::NAN);
         println!(
-            "{:<22} {:>9.5} {:>9.5} {:>8} {:>10} {:>9.2} {:>9.2} {:>13} {:>14.4e}",
+            "{:<22} {:>9.5} {:>9.5} {:>8} {:>10} {:>9.2} {:>9.2} {:>13} {:>14.4e} {:>11.5}",
             label,
             r.d_star,
             se,
@@ -245,9 +243,13 @@ pub fn run_scheme_error(n_particles: usize, tau: f64, threads: usize, steps: &[f
             cpu,
             r.wall_s,
             r.collisions,
-            r.collisions as f64 / cpu
+            r.collisions as f64 / cpu,
+            se * cpu.sqrt()
         );
     }
-    println!("(collisions/s: tagged-particle collisions per CPU second, all threads)");
+    println!(
+        "(collisions/s: tagged-particle collisions per CPU second, all threads; s.e.@1CPUs = \
+         s.e. x sqrt(CPU s), the standard error of a run of one CPU second)"
+    );
     Ok(())
 }

@@ -207,7 +207,7 @@ enum BenchEngine {
     /// DSMC tagged particles, on 1 and 2 threads, d = 2 and 3; or (`--scheme-error`) the step
     /// error of the paper's fixed-step DSMC against the exact scheme.
     Dsmc {
-        /// Tagged particles per case (default 250000; 100000 with --scheme-error).
+        /// Tagged particles per case (default 250000).
         #[arg(long)]
         particles: Option<usize>,
         /// Run length in tau (default 40; 15 with --scheme-error).

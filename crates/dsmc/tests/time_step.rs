@@ -1,4 +1,4 @@
-//! The time step of the two stepped schemes against the exact scheme, on one scene: spheres,
+//! The time step of the refreshed and fixed-step schemes against the exact scheme, on one scene: spheres,
 //! alpha = 0.5, first-Sonine bath, MSD method (E 38), to tau = 10, D* fitted over tau >= 3.
 //!
 //! - `scheme = "refreshed"` (`Scheme::Refreshed`) refreshes an exact majorant every
@@ -23,7 +23,7 @@ use haff_dsmc::{Params, Scheme};
 const K: f64 = 4.0;
 /// Replicas of every run.
 const REPLICAS: usize = 20;
-/// Tagged particles of the stepped runs: standard error of D* ~0.35 %.
+/// Tagged particles of the refreshed and fixed-step runs: standard error of D* ~0.35 %.
 const N_STEPPED: usize = 150_000;
 /// Tagged particles of the exact run (cheap): standard error ~0.2 %.
 const N_EXACT: usize = 400_000;
@@ -87,8 +87,14 @@ fn halving_the_refresh_interval_does_not_change_d_star() {
         d_f - d_c,
         (d_f - d_c) / sigma
     );
-    assert!(sigma < 0.008, "the runs must resolve the step effect: {sigma}");
-    assert!((d_f - d_c).abs() < K * sigma, "{d_c} vs {d_f} (s.e. {sigma})");
+    assert!(
+        sigma < 0.008,
+        "the runs must resolve the step effect: {sigma}"
+    );
+    assert!(
+        (d_f - d_c).abs() < K * sigma,
+        "{d_c} vs {d_f} (s.e. {sigma})"
+    );
     for (d, se) in [(d_c, se_c), (d_f, se_f)] {
         let sigma = (se * se + se_e * se_e).sqrt();
         assert!(
@@ -143,7 +149,10 @@ fn the_fixed_step_error_is_first_order_in_the_step() {
             d - d_e,
             (d - d_e) / sigma
         );
-        assert!(d - d_e > K * sigma, "h = {h}: {d} vs exact {d_e} (s.e. {sigma})");
+        assert!(
+            d - d_e > K * sigma,
+            "h = {h}: {d} vs exact {d_e} (s.e. {sigma})"
+        );
     }
     const KAPPA: f64 = 0.5;
     for i in 0..2 {
@@ -166,5 +175,8 @@ fn the_fixed_step_error_is_first_order_in_the_step() {
     let deficit = |r: &Run| 1.0 - collision_rate(r) / collision_rate(exact_run);
     let (low, high) = (deficit(&runs[0].0), deficit(&runs[1].0));
     println!("collision-rate deficit: h = 0.1: {low:.5}, h = 0.2: {high:.5}");
-    assert!(low > 0.0 && (high / low / 2.0 - 1.0).abs() < 0.2, "{low} {high}");
+    assert!(
+        low > 0.0 && (high / low / 2.0 - 1.0).abs() < 0.2,
+        "{low} {high}"
+    );
 }

@@ -2268,25 +2268,38 @@ run = { tau = 20 }
     #[test]
     fn the_former_scheme_name_is_read_as_refreshed_with_a_note() {
         for version in ["format_version = 2", "format_version = 1"] {
-            let text = DSMC.replace("format_version = 2", version)
-                + "scheme = \"stepped\"\ntime_step = 0.1\n";
+            let text = DSMC.replace("format_version = 2", version).replace(
+                "run = { tau = 20 }",
+                if version.ends_with('1') {
+                    "run = { collisions_per_particle = 20 }"
+                } else {
+                    "run = { tau = 20 }"
+                },
+            ) + "scheme = \"stepped\"\ntime_step = 0.1\n";
             let scene = parse(&text).expect("valid");
             let SceneBody::Dsmc(dsmc) = &scene.body else {
                 panic!("dsmc")
             };
             assert_eq!(dsmc.scheme, DsmcScheme::Refreshed);
             assert_eq!(dsmc.scheme_time_step(), Some(0.1));
-            assert_eq!(scene.notes.len(), 1, "{:?}", scene.notes);
-            assert!(scene.notes[0].starts_with(
-                "dsmc.scheme = \"stepped\" read as dsmc.scheme = \"refreshed\""
-            ));
+            // Version 1 also translates its run length.
+            assert!(
+                scene.notes.len() == 1 + usize::from(version.ends_with('1')),
+                "{:?}",
+                scene.notes
+            );
+            assert!(scene
+                .notes
+                .last()
+                .expect("a note")
+                .starts_with("dsmc.scheme = \"stepped\" read as dsmc.scheme = \"refreshed\""));
         }
         for (name, scheme) in [
             ("refreshed", DsmcScheme::Refreshed),
             ("fixed_step", DsmcScheme::FixedStep),
         ] {
-            let scene = parse(&(DSMC.to_string() + &format!("scheme = \"{name}\"\n")))
-                .expect("valid");
+            let scene =
+                parse(&(DSMC.to_string() + &format!("scheme = \"{name}\"\n"))).expect("valid");
             let SceneBody::Dsmc(dsmc) = &scene.body else {
                 panic!("dsmc")
             };
