@@ -1,6 +1,7 @@
 //! The DSMC engine at the edges of its range: `alpha = 0`, one particle, runs to a bath
-//! temperature below `1e-300`, huge refresh intervals of the refreshed scheme, and inputs it must refuse
-//! cleanly (typed errors before any work, never a panic, an abort or a hang).
+//! temperature below `1e-300`, huge refresh intervals of the refreshed scheme, the largest
+//! fixed step, and inputs it must refuse cleanly (typed errors before any work, never a panic,
+//! an abort or a hang).
 //!
 //! Physics checks here compare a run with an independent expectation (scale invariance of the
 //! homogeneous cooling state in `tau`, or another scheme), with tolerances from the measured

@@ -1,5 +1,6 @@
-//! The time step of the refreshed and fixed-step schemes against the exact scheme, on one scene: spheres,
-//! alpha = 0.5, first-Sonine bath, MSD method (E 38), to tau = 10, D* fitted over tau >= 3.
+//! The time step of the refreshed and fixed-step schemes against the exact scheme, on one
+//! scene: spheres, alpha = 0.5, first-Sonine bath, MSD method (E 38), to tau = 10, D* fitted
+//! over tau >= 3.
 //!
 //! - `scheme = "refreshed"` (`Scheme::Refreshed`) refreshes an exact majorant every
 //!   `time_step` and has no step error: halving its step changes nothing.
