@@ -95,9 +95,9 @@ pub const MIN_LN_TEMPERATURE: f64 = -1300.0;
 pub const MAX_STEPS: f64 = 9_007_199_254_740_992.0;
 
 /// Largest `time_step` of the fixed-step scheme, initial mean free times
-/// `lambda / sqrt(2 T(0)/m)`: one. At that step a thermal particle collides with probability
-/// `~1 - exp(-nu0 h) = 0.68` per step at `T(0)` (`nu0 h = 1.13` for spheres, (E 35)) and the
-/// O(h) step error (`engine` module docs) is of order one; the paper's step is 0.05.
+/// `lambda / sqrt(2 T(0)/m)`: one. At that step the exact process has `nu0 h = 1.13`
+/// collisions per particle and step at `T(0)` (spheres, (E 35)), against at most one here, so
+/// the O(h) step error (`engine` module docs) is of order one; the paper's step is 0.05.
 pub const MAX_FIXED_TIME_STEP: f64 = 1.0;
 
 /// Bound on `|T_tagged / T_bath - 1|` in the stationary state, for every `alpha` in `[0, 1]`
@@ -538,8 +538,7 @@ fn try_vec<T>(len: usize, what: &str) -> Result<Vec<T>, DsmcError> {
 impl Simulation {
     /// Every check of [`Simulation::new`] that needs no allocation: parameter ranges, the
     /// lowest temperature, the step range and count of the refreshed and fixed-step schemes
-    /// and the addressable memory. For
-    /// validating a batch of runs before any of them starts.
+    /// and the addressable memory. For validating a batch of runs before any of them starts.
     pub fn check(params: &Params) -> Result<(), DsmcError> {
         Self::checked(params).map(|_| ())
     }
