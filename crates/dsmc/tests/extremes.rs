@@ -335,7 +335,11 @@ fn fixed_steps_out_of_range_are_refused_by_name() {
     let mut p = Setup::msd(0.5, 10, 1.0).params();
     p.scheme = Scheme::Refreshed { time_step: 5.0 };
     assert!(Simulation::new(p).is_ok());
-    let mut p = Setup::msd(0.5, 10, 1.0).params();
+    let mut p = Setup {
+        fit_from_tau: 1.0,
+        ..Setup::msd(0.5, 100, 4.0)
+    }
+    .params();
     p.scheme = Scheme::FixedStep {
         time_step: MAX_FIXED_TIME_STEP,
     };
