@@ -70,10 +70,10 @@ fn collision_rate(run: &Run) -> f64 {
 }
 
 /// The refreshed scheme has no step error: halving its refresh interval (0.2 -> 0.1 initial
-/// mean free times) changes D* by less than K standard errors of the difference (~0.012, 0.7 %),
-/// and both agree with the exact scheme within K combined standard errors. At the same steps
-/// the fixed-step scheme (next test) is off by ~0.1 and ~0.045 (~15 and ~7 standard errors) and
-/// its halving changes D* by ~0.055 (~6 standard errors): a step dependence of that size fails
+/// mean free times) changes D* by less than K standard errors of the difference (4 x ~0.006 =
+/// ~0.023, 1.4 %), and both agree with the exact scheme within K combined standard errors. At
+/// the same steps the fixed-step scheme (next test) is off by ~0.1 and ~0.04 (~15 and ~6
+/// standard errors) and its halving changes D* by ~0.06: a step dependence of that size fails
 /// here. The collision rates agree with the exact scheme's to 0.5 % (their standard errors are
 /// ~0.06 %: ~20 collisions per particle, Poisson-like spread, 1.5e5 particles; the fixed step
 /// is ~5 % low at step 0.2).
@@ -116,19 +116,19 @@ fn halving_the_refresh_interval_does_not_change_d_star() {
 /// The paper's fixed step has an O(dt) error: with `Delta(h) = D*(h) - D*(exact)` at the steps
 /// h = 0.4, 0.2, 0.1 initial mean free times,
 ///
-/// 1. the error is resolved: `Delta(h) > K` of its standard errors at every step (~7 at 0.1,
-///    ~25 at 0.4), and it is positive (the sources in `crates/dsmc/src/engine.rs`: too few
+/// 1. the error is resolved: `Delta(h) > K` of its standard errors at every step (~6 at 0.1,
+///    ~35 at 0.4), and it is positive (the sources in `crates/dsmc/src/engine.rs`: too few
 ///    collisions and a velocity held over whole steps both lengthen the free paths);
 /// 2. it is linear in h: `Delta(2h) - 2 Delta(h) = D(2h) - 2 D(h) + D(exact)` vanishes for
 ///    (h, 2h) = (0.1, 0.2) and (0.2, 0.4), within K of its standard error
-///    `sqrt(s(2h)^2 + 4 s(h)^2 + s_e^2)` (~0.015) plus the O(h^2) remainder: for
+///    `sqrt(s(2h)^2 + 4 s(h)^2 + s_e^2)` (~0.013) plus the O(h^2) remainder: for
 ///    `Delta(h) = b h (1 + kappa h)`, `Delta(2h) - 2 Delta(h) = 2 kappa h Delta(h)`, with
 ///    `|kappa| <= 0.5` per initial mean free time (a run of this scene at h = 0.8 gave
 ///    Delta(0.8) / Delta(0.4) = 2.37, i.e. kappa = 0.5), at most 0.02 at h = 0.2. The (0.1, 0.2)
 ///    relation is the first-order Richardson extrapolation `2 D(0.1) - D(0.2)` meeting the exact
 ///    value. A second-order error of the same size at h = 0.4 (`Delta = c h^2`) would give
-///    `Delta(0.4) - 2 Delta(0.2) = 0.08 c = Delta(0.4) / 2 ~ 0.09`, outside the band; no step
-///    error fails 1.
+///    `Delta(0.4) - 2 Delta(0.2) = 0.08 c = Delta(0.4) / 2 ~ 0.095`, outside the band (~0.075);
+///    no step error fails 1.
 ///
 /// The collisions are fewer by the at-most-one-per-step rule, also linearly: the deficit of
 /// the rate at h = 0.2 is twice that at 0.1 within 20 % (its standard errors are ~0.06 % of
