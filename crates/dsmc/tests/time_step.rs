@@ -1,6 +1,8 @@
 //! The time step of the refreshed and fixed-step schemes against the exact scheme, on one
-//! scene: spheres, alpha = 0.5, first-Sonine bath, MSD method (E 38), to tau = 10, D* fitted
-//! over tau >= 3.
+//! scene: spheres, alpha = 0.9 (the paper's Fig. 2 range; the bath cools slowly, so the step
+//! stays a large fraction of the mean free time over the run and a run is cheap), first-Sonine
+//! bath, MSD method (E 38), to tau = 10, D* fitted over tau >= 3. The step error at
+//! alpha = 0.5 on the paper's scene is measured by `haff bench dsmc --scheme-error`.
 //!
 //! - `scheme = "refreshed"` (`Scheme::Refreshed`) refreshes an exact majorant every
 //!   `time_step` and has no step error: halving its step changes nothing.
@@ -24,16 +26,14 @@ use haff_dsmc::{Params, Scheme};
 const K: f64 = 4.0;
 /// Replicas of every run.
 const REPLICAS: usize = 20;
-/// Tagged particles of the refreshed and fixed-step runs: standard error of D* ~0.35 %.
-const N_STEPPED: usize = 150_000;
-/// Tagged particles of the exact run (cheap): standard error ~0.2 %.
-const N_EXACT: usize = 400_000;
+/// Tagged particles of every run: standard error of D* ~0.002 (0.2 %).
+const N: usize = 500_000;
 
 /// The scene of both tests.
 fn scene(n_particles: usize) -> Setup {
     Setup {
         fit_from_tau: 3.0,
-        ..Setup::msd(0.5, n_particles, 10.0)
+        ..Setup::msd(0.9, n_particles, 10.0)
     }
 }
 
@@ -61,8 +61,12 @@ fn run(scheme: Scheme, n_particles: usize, seed: u64) -> (Run, f64, f64) {
 /// The exact scheme's run, shared by the tests.
 fn exact() -> &'static (Run, f64, f64) {
     static EXACT: OnceLock<(Run, f64, f64)> = OnceLock::new();
-    EXACT.get_or_init(|| run(Scheme::Exact, N_EXACT, 1))
+    EXACT.get_or_init(|| run(Scheme::Exact, N, 1))
 }
+
+/// Bound on the relative O(h^2) term of the fixed step's error, per initial mean free time
+/// (the fixed-step test's docs).
+const KAPPA: f64 = 0.6;
 
 /// Collisions per tagged particle and per `2 tau` at the end of a run.
 fn collision_rate(run: &Run) -> f64 {
@@ -70,18 +74,18 @@ fn collision_rate(run: &Run) -> f64 {
 }
 
 /// The refreshed scheme has no step error: halving its refresh interval (0.2 -> 0.1 initial
-/// mean free times) changes D* by less than K standard errors of the difference (4 x ~0.006 =
-/// ~0.023, 1.4 %), and both agree with the exact scheme within K combined standard errors. At
-/// the same steps the fixed-step scheme (next test) is off by ~0.1 and ~0.04 (~15 and ~6
-/// standard errors) and its halving changes D* by ~0.06: a step dependence of that size fails
-/// here. The collision rates agree with the exact scheme's to 0.5 % (their standard errors are
-/// ~0.06 %: ~20 collisions per particle, Poisson-like spread, 1.5e5 particles; the fixed step
-/// is ~5 % low at step 0.2).
+/// mean free times) changes D* by less than K standard errors of the difference (4 x ~0.003 =
+/// ~0.012, 1 %), and both agree with the exact scheme within K combined standard errors. At
+/// the same steps the fixed-step scheme (next test) is off by ~0.086 and ~0.043 (~30 and ~15
+/// standard errors) and its halving changes D* by ~0.043: a step dependence of that size fails
+/// here. The collision rates agree with the exact scheme's to 0.2 % (their standard errors are
+/// ~0.03 %: ~20 collisions per particle, Poisson-like spread, 5e5 particles; the fixed step is
+/// ~10 % low at step 0.2).
 #[test]
 fn halving_the_refresh_interval_does_not_change_d_star() {
     let (exact_run, d_e, se_e) = exact();
-    let (coarse_run, d_c, se_c) = run(Scheme::Refreshed { time_step: 0.2 }, N_STEPPED, 2);
-    let (fine_run, d_f, se_f) = run(Scheme::Refreshed { time_step: 0.1 }, N_STEPPED, 3);
+    let (coarse_run, d_c, se_c) = run(Scheme::Refreshed { time_step: 0.2 }, N, 2);
+    let (fine_run, d_f, se_f) = run(Scheme::Refreshed { time_step: 0.1 }, N, 3);
     let sigma = (se_c * se_c + se_f * se_f).sqrt();
     println!(
         "refreshed: halving the interval changes D* by {:+.5} = {:+.2} s.e.",
@@ -105,7 +109,7 @@ fn halving_the_refresh_interval_does_not_change_d_star() {
     }
     for r in [&coarse_run, &fine_run] {
         assert!(
-            (collision_rate(r) / collision_rate(exact_run) - 1.0).abs() < 0.005,
+            (collision_rate(r) / collision_rate(exact_run) - 1.0).abs() < 0.002,
             "{} vs {}",
             collision_rate(r),
             collision_rate(exact_run)
@@ -116,24 +120,28 @@ fn halving_the_refresh_interval_does_not_change_d_star() {
 /// The paper's fixed step has an O(dt) error: with `Delta(h) = D*(h) - D*(exact)` at the steps
 /// h = 0.4, 0.2, 0.1 initial mean free times,
 ///
-/// 1. the error is resolved: `Delta(h) > K` of its standard errors at every step (~6 at 0.1,
-///    ~35 at 0.4), and it is positive (the sources in `crates/dsmc/src/engine.rs`: too few
-///    collisions and a velocity held over whole steps both lengthen the free paths);
+/// 1. the error is resolved: `Delta(h) > K` of its standard errors at every step (~15 at 0.1,
+///    ~60 at 0.4), and it is positive (the dominant source in `crates/dsmc/src/engine.rs`: too
+///    few collisions lengthen the free paths);
 /// 2. it is linear in h: `Delta(2h) - 2 Delta(h) = D(2h) - 2 D(h) + D(exact)` vanishes for
 ///    (h, 2h) = (0.1, 0.2) and (0.2, 0.4), within K of its standard error
-///    `sqrt(s(2h)^2 + 4 s(h)^2 + s_e^2)` (~0.013) plus the O(h^2) remainder: for
-///    `Delta(h) = b h (1 + kappa h)`, `Delta(2h) - 2 Delta(h) = 2 kappa h Delta(h)`, with
-///    `|kappa| <= 0.5` per initial mean free time (a run of this scene at h = 0.8 gave
-///    Delta(0.8) / Delta(0.4) = 2.37, i.e. kappa = 0.5), at most 0.02 at h = 0.2. The (0.1, 0.2)
-///    relation is the first-order Richardson extrapolation `2 D(0.1) - D(0.2)` meeting the exact
-///    value. A second-order error of the same size at h = 0.4 (`Delta = c h^2`) would give
-///    `Delta(0.4) - 2 Delta(0.2) = 0.08 c = Delta(0.4) / 2 ~ 0.095`, outside the band (~0.075);
-///    no step error fails 1.
+///    `sqrt(s(2h)^2 + 4 s(h)^2 + s_e^2)` (~0.005) plus the O(h^2) remainder: for
+///    `Delta(h) = b h (1 + kappa h)`, `Delta(2h) - 2 Delta(h) = 2 kappa h Delta(h)`, allowed for
+///    `|kappa| <=` [`KAPPA`] `= 0.6` per initial mean free time (runs of this scene at
+///    4e5 particles gave Delta(0.8) / Delta(0.4) = 2.25 +- 0.04 and Delta(0.4) / Delta(0.2) =
+///    2.11 +- 0.07, i.e. kappa = 0.36 and 0.29, +- 0.07 each): 0.005 at h = 0.1, 0.02 at
+///    h = 0.2. The (0.1, 0.2) relation is the first-order Richardson extrapolation
+///    `2 D(0.1) - D(0.2)` meeting the exact value.
+///
+/// What fails: no step error (1); an error that does not shrink with the step (a constant
+/// `Delta` of the measured size 0.043 gives `-0.043` in 2 at h = 0.1, outside its band ~0.026);
+/// a second-order error of the measured size at h = 0.4 (`Delta = c h^2`:
+/// `Delta(0.4) - 2 Delta(0.2) = Delta(0.4) / 2 ~ 0.09` against the band ~0.04).
 ///
 /// The collisions are fewer by the at-most-one-per-step rule, also linearly: the deficit of
-/// the rate at h = 0.2 is twice that at 0.1 within 20 % (its standard errors are ~0.06 % of
-/// ~2.5 % and ~5 %; the O(h^2) remainder of `<1 - exp(-C g h)>` is ~`C g h / 3` of it, a few
-/// percent).
+/// the rate at h = 0.2 (~9.5 %) is twice that at 0.1 (~4.8 %) within 10 % (4 standard errors of
+/// the ratio, ~4 %, from the ~0.03 % errors of the rates, plus the O(h^2) remainder of
+/// `<1 - exp(-C g h)>`, a relative `~C g h / 3 <= 4 %` at h = 0.2).
 #[test]
 fn the_fixed_step_error_is_first_order_in_the_step() {
     let (exact_run, d_e, se_e) = exact();
@@ -141,7 +149,7 @@ fn the_fixed_step_error_is_first_order_in_the_step() {
     let runs: Vec<(Run, f64, f64)> = steps
         .iter()
         .enumerate()
-        .map(|(i, &h)| run(Scheme::FixedStep { time_step: h }, N_STEPPED, 10 + i as u64))
+        .map(|(i, &h)| run(Scheme::FixedStep { time_step: h }, N, 10 + i as u64))
         .collect();
     for (&h, (_, d, se)) in steps.iter().zip(&runs) {
         let sigma = (se * se + se_e * se_e).sqrt();
@@ -155,7 +163,6 @@ fn the_fixed_step_error_is_first_order_in_the_step() {
             "h = {h}: {d} vs exact {d_e} (s.e. {sigma})"
         );
     }
-    const KAPPA: f64 = 0.5;
     for i in 0..2 {
         let (h, (_, d1, s1), (_, d2, s2)) = (steps[i], &runs[i], &runs[i + 1]);
         let second = d2 - 2.0 * d1 + d_e;
@@ -166,7 +173,10 @@ fn the_fixed_step_error_is_first_order_in_the_step() {
              allowance {remainder:.5}); Delta(2h) / Delta(h) = {:.3}",
             (d2 - d_e) / (d1 - d_e)
         );
-        assert!(sigma < 0.02, "the runs must resolve the linearity: {sigma}");
+        assert!(
+            sigma < 0.008,
+            "the runs must resolve the linearity: {sigma}"
+        );
         assert!(
             second.abs() <= K * sigma + remainder,
             "h = {h}: D*(2h) - 2 D*(h) + D*(exact) = {second} (band {})",
