@@ -50,7 +50,12 @@ sine = { length_mfp = 20, layers = 10, amplitude = 0.5 }
 fn same_seed_gives_identical_files_on_one_and_two_threads() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path();
-    for (name, text) in [("msd", MSD), ("sine", SINE)] {
+    // The paper's time-stepped scheme too; its file names the scheme and the step.
+    let fixed_step = MSD.replace(
+        "fit_from_tau = 2",
+        "fit_from_tau = 2\nscheme = \"fixed_step\"\ntime_step = 0.1",
+    );
+    for (name, text) in [("msd", MSD), ("sine", SINE), ("fixed_step", &fixed_step)] {
         let cfg = format!("{name}.toml");
         std::fs::write(dir.join(&cfg), text).expect("write config");
         let (a, b) = (format!("{name}_1"), format!("{name}_2"));
@@ -70,6 +75,9 @@ fn same_seed_gives_identical_files_on_one_and_two_threads() {
             assert!(bx == by, "{} and {} differ", x.display(), y.display());
         }
     }
+    let r = H5mdReader::open(&h5_files(&dir.join("fixed_step_1"))[0]).expect("open");
+    assert_eq!(r.parameter_str("scheme").expect("scheme"), "fixed_step");
+    assert_eq!(r.parameter_f64("time_step").expect("time_step"), 0.1);
 }
 
 #[test]
