@@ -78,11 +78,12 @@
 //! All of them vanish linearly as `h -> 0`. The step is fixed in time while the mean free time
 //! grows as `sqrt(T(0)/T(t))`, so `nu h` falls as `sqrt(T(t)/T(0)) = 1 / (1 + zeta(0) t / 2)`
 //! (the paper's argument for a fixed step): the bias of a `D*` fitted over a window is the window
-//! average of a bias `~ nu(t) h`, still linear in `h`. Measured against the exact scheme by
-//! `haff bench dsmc --scheme-error` and tested (`crates/dsmc/tests/time_step.rs`): at
-//! alpha = 0.5 in 3D, `D*(dt) - D*(exact) = +0.45 dt` (dt in initial mean free times) over
-//! `tau` in `[3, 10]`, with the collision rate low by `0.23 dt`. The cost is one bath partner
-//! per particle and step, however rarely the particle collides.
+//! average of a bias `~ nu(t) h`, still linear in `h`. Measured (dt in initial mean free
+//! times, spheres): on the paper's MSD scene at alpha = 0.5, fitted over `tau` in `[5, 15]`,
+//! `D*(dt) - D*(exact) = +0.25 dt` (`haff bench dsmc --scheme-error`, dt = 0.2 to 0.025); at
+//! alpha = 0.9 over `tau` in `[3, 10]`, `+0.45 dt` with the collision rate low by `0.47 dt`
+//! (tested: `crates/dsmc/tests/time_step.rs`). The cost is one bath partner per particle and
+//! step, however rarely the particle collides.
 //!
 //! # Exact scaling: runs to `T ~ 1e-500`
 //! Velocities are kept in real units (`sigma sqrt(T(0)/m)`): speeds scale as `sqrt(T(t))`, so a
