@@ -50,7 +50,12 @@ sine = { length_mfp = 20, layers = 10, amplitude = 0.5 }
 fn same_seed_gives_identical_files_on_one_and_two_threads() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path();
-    for (name, text) in [("msd", MSD), ("sine", SINE)] {
+    // The paper's time-stepped scheme too; its file names the scheme and the step.
+    let fixed_step = MSD.replace(
+        "fit_from_tau = 2",
+        "fit_from_tau = 2\nscheme = \"fixed_step\"\ntime_step = 0.1",
+    );
+    for (name, text) in [("msd", MSD), ("sine", SINE), ("fixed_step", &fixed_step)] {
         let cfg = format!("{name}.toml");
         std::fs::write(dir.join(&cfg), text).expect("write config");
         let (a, b) = (format!("{name}_1"), format!("{name}_2"));
@@ -70,6 +75,9 @@ fn same_seed_gives_identical_files_on_one_and_two_threads() {
             assert!(bx == by, "{} and {} differ", x.display(), y.display());
         }
     }
+    let r = H5mdReader::open(&h5_files(&dir.join("fixed_step_1"))[0]).expect("open");
+    assert_eq!(r.parameter_str("scheme").expect("scheme"), "fixed_step");
+    assert_eq!(r.parameter_f64("time_step").expect("time_step"), 0.1);
 }
 
 #[test]
@@ -471,10 +479,13 @@ fn hcs_bath_files_and_summary_hold_the_documented_numbers() {
 
 /// The bad configs of the gas engine are refused before any file is written, naming the key.
 #[test]
-fn hcs_bath_refuses_the_stepped_scheme_and_one_particle_gases() {
+fn hcs_bath_refuses_the_refreshed_and_fixed_step_schemes_and_one_particle_gases() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path();
     for (edit, key) in [
+        ("scheme = \"refreshed\"\n", "dsmc.scheme = \"refreshed\""),
+        ("scheme = \"fixed_step\"\n", "dsmc.scheme = \"fixed_step\""),
+        // The former name of "refreshed", refused under its own name.
         ("scheme = \"stepped\"\n", "dsmc.scheme = \"stepped\""),
         ("replicas = 5000\n", "dsmc.replicas = 5000"),
     ] {
