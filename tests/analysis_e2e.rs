@@ -1,14 +1,57 @@
-//! End to end: `haff run` (small MD and DSMC scenes) -> `haff-analyze --format json` ->
+//! End to end: `haff run` (MD and DSMC scenes) -> `haff-analyze --format json` ->
 //! `python3 scripts/compare_theory.py`, and the error cases of `haff-analyze`.
 //!
-//! - MD, hard disks, alpha = 0.8 and 1 (6 trajectories of N = 1000 at phi = 0.001, 25
-//!   collisions per particle): the elastic D* (reduced by the Enskog D0_E (E 46)) must have its
-//!   3-standard-error interval overlap the band [1.0, 1.1] (first Sonine is 1; the converged
-//!   Chapman-Enskog value of dilute disks lies a few per cent above), with a standard error below
-//!   0.02 so that the check has teeth; alpha = 0.8 and the Haff fit sane (within 10 % of (E 31)
-//!   and 5 % of (E 14)); no homogeneity flag in this dilute small box.
-//! - DSMC, hard spheres, MSD (alpha = 0.8, 1) and sine (alpha = 0.8): D* within 6 % of the first
-//!   Sonine (E 31).
+//! # The D* bands (issue 13)
+//! Every D* is compared with the converged kinetic theory of the equation its engine solves
+//! (the numerical Galerkin solution of the linearised Boltzmann–Lorentz equation,
+//! docs/kinetic_theory.md §2, §7; `haff theory --converged`), computed here, sharing no code with
+//! the engines or the analysis. Band: `K = 4` standard errors of the run's own D* (the spread of
+//! its independent trajectories / replicas, as `haff-analyze` reports it) plus the systematic of
+//! that theory, stated per case:
+//!
+//! - **MD**, hard disks, `phi = 0.001`, N = 4000 (a box of 6.4 mean free paths), 24
+//!   trajectories of 50 collisions per particle per alpha (Student t, 23 degrees of freedom:
+//!   `P(|t| > 4) = 5.6e-4` per comparison), reduced by the Enskog `D0_E` (E 46):
+//!   - alpha = 1 against the converged Chapman–Enskog value of elastic disks (Maxwellian bath,
+//!     1.0271), alpha = 0.8 against the converged theory of the Sonine HCS bath (the bath the
+//!     MD gas is, to the cumulant truncation; `converged_sonine_hcs_bath`). Theory systematic:
+//!     the Galerkin spread (1e-5) and, at alpha = 0.8, the spread of the HCS shape over the
+//!     cumulant approximations (van Noije–Ernst a2 only against a2 and a3 nonlinear: 5e-4).
+//!   - The MD is a gas at finite density in a finite box, the theory dilute and unbounded. The
+//!     Enskog reduction is exact for self-diffusion (no collisional transfer; Chapman & Cowling,
+//!     *The Mathematical Theory of Non-uniform Gases*, 3rd ed., §16.5), with `g_e` good to 2e-6
+//!     at this phi (`crates/md/tests/collision_frequency.rs`). Beyond Enskog, the correlated
+//!     collisions (ring terms, the long-time tail of the velocity autocorrelation, Ernst, Hauge &
+//!     van Leeuwen, Phys. Rev. Lett. 25, 1254 (1970); Dorfman & Cohen, Phys. Rev. A 6, 776
+//!     (1972)) change D by a relative `O(n sigma^2 ln(L/lambda))`: n sigma^2 = 4 phi/pi =
+//!     1.3e-3 times ln(6.4) = 1.9 gives 2.4e-3; `MD_FINITE_DENSITY = 0.003` of D* is taken.
+//!     The finite box is not covered by a citation: it was measured with this scene (alpha = 1,
+//!     6 trajectories, against 1.0271): N = 1000 (3.2 mean free paths) -2.6 % +- 0.5 %
+//!     (too small a box: excluded), N = 4000 +0.0 % +- 0.6 %, N = 16000 (12.8) -0.3 % +- 0.4 %;
+//!     the elastic comparison below is the check that it stays within the band at N = 4000.
+//!   - Power: the MD standard error is ~0.35 % (cost: ~1e-6 CPU s per particle and collision
+//!     per particle at this dilution), so the band is ~1.8 %: the MD comparison detects a bias
+//!     in D* of ~2.5 % (not 1 %: that would take ~8x the trajectories, minutes of CPU).
+//! - **DSMC MSD**, hard spheres, alpha = 0.8 and 1, 7.5e5 particles in 20 replicas to tau = 15
+//!   (Student t, 19 degrees of freedom: `P(|t| > 4) = 8e-4`): against the converged theory of
+//!   the prescribed bath (the clipped first-Sonine bath, the tracer in its stationary state,
+//!   `converged_dsmc_prescribed_bath`), systematic the Galerkin spread plus the change of the
+//!   tracer's truncation from 8 to 12 terms (as `crates/dsmc/tests/converged_theory.rs`).
+//!   Standard error ~0.12-0.16 %, band ~0.5-0.65 %: a 1 % bias in D* fails it (with 5e5
+//!   particles alpha = 1 had 0.20 % and a band of 0.79 %, too close to 1 %).
+//! - **DSMC sine**, alpha = 0.8 (2e5 particles, 10 replicas, L = 50 mean free paths): against
+//!   the same theory; the sine fit's reported (jackknife) error under-reports the scatter (0.73
+//!   of it at worst) and its window rule biases `s_D` by at most +0.25 %, both measured on
+//!   synthetic data (docs/reproducing.md, `crates/analysis/tests/sine_window_bias.rs`), so the
+//!   error is divided by 0.73 and 0.25 % added; and the mode decays by diffusion only to
+//!   leading order in `k lambda` (Burnett-order corrections `O((k lambda)^2)`, 1.6 % at
+//!   `k lambda = 2 pi / 50`), added as is. The sine error is ~2-3 % (measured 2.3 %), so the
+//!   band is ~15 %: this checks the sine path end to end, not D* to 1 %
+//!   (`crates/dsmc/tests/physics.rs` compares MSD and sine at 1.3 %).
+//!
+//! # Other checks
+//! - alpha = 0.8 and the Haff fit sane (within 10 % of (E 31) and 5 % of (E 14)); no
+//!   homogeneity flag in this dilute box.
 //! - The comparison script writes every figure it has data for, and the numbers it reports
 //!   having plotted are those of the analysis JSON.
 //! - One MD trajectory: no NaN in table, JSON or CSV; "n/a" error bars, `null` errors with a
@@ -24,6 +67,11 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use haff_theory::lorentz::{CoolingRate, TracerState};
+use haff_theory::{
+    cooling_rate_sonine, hcs_cumulants, CumulantApproximation, Dim, IsotropicDistribution,
+    LorentzProblem,
+};
 use serde_json::Value;
 
 fn haff_bin() -> PathBuf {
@@ -92,10 +140,10 @@ kind = "md"
 seed = 2024
 [md]
 dim = 2
-n_particles = 1000
+n_particles = 4000
 packing_fraction = 0.001
 alpha = [0.8, 1.0]
-trajectories = 6
+trajectories = 24
 equilibration_collisions_per_particle = 10
 run = { collisions_per_particle = 50 }
 sampling = { every_collisions_per_particle = 0.2 }
@@ -115,8 +163,8 @@ seed = 31
 dim = 3
 method = "msd"
 alpha = [0.8, 1.0]
-n_particles = 20000
-replicas = 10
+n_particles = 750000
+replicas = 20
 run = { tau = 15 }
 sampling = { every_tau = 0.1 }
 fit_from_tau = 5
@@ -136,7 +184,7 @@ run = { tau = 30 }
 sampling = { every_tau = 0.5 }
 fit_from_tau = 5
 # 50 mean free paths: with 30 the mode decays into the noise by tau ~ 20 and the fitted D*
-# had a 7 % standard error (the 6 % test below then had no power; a new seed failed it).
+# had a 7 % standard error (a test at a few of those has no power).
 sine = { length_mfp = 50, layers = 50, amplitude = 0.5 }
 "#;
 
@@ -165,16 +213,6 @@ fn group<'a>(report: &'a Value, method: &str, alpha: f64) -> &'a Value {
         .iter()
         .find(|g| g["method"] == method && g["alpha"].as_f64() == Some(alpha))
         .unwrap_or_else(|| panic!("no group {method} alpha {alpha}"))
-}
-
-fn theory(g: &Value, form: &str) -> f64 {
-    g["theory"]
-        .as_array()
-        .expect("theory")
-        .iter()
-        .find(|t| t["form"] == form)
-        .map(|t| t["value"].as_f64().expect("value"))
-        .unwrap_or_else(|| panic!("no theory form {form}"))
 }
 
 /// Resolves a dotted field of the analysis JSON; `a[].b` maps over an array.
@@ -308,10 +346,100 @@ fn check_plotted(plotted: &Value) -> usize {
     checked
 }
 
+/// Band in standard errors (module docs).
+const K: f64 = 4.0;
+/// Relative bound on the beyond-Enskog corrections to the MD D* at phi = 0.001 (module docs).
+const MD_FINITE_DENSITY: f64 = 0.003;
+/// Galerkin terms of the converged theory.
+const TERMS: usize = 10;
+
+/// `(D*(K = TERMS), max |D*(K) - D*(TERMS)| over the last four K)` of a converged problem.
+fn converged_d_star(problem: &LorentzProblem) -> (f64, f64) {
+    let seq = problem.d_star_sequence(TERMS).expect("converged solve");
+    let last = seq[TERMS - 1];
+    let spread = seq[TERMS - 4..]
+        .iter()
+        .map(|v| (v - last).abs())
+        .fold(0.0, f64::max);
+    (last, spread)
+}
+
+/// The converged D* of disks in the HCS (the MD gas) and its systematic: the bath is the Sonine
+/// HCS distribution of the nonlinear a2, a3 cumulant theory with its own cooling rate; the
+/// systematic is the change from the van Noije–Ernst shape (a2 only) plus the Galerkin spread.
+fn md_theory(alpha: f64) -> (f64, f64) {
+    let dim = Dim::Two;
+    let solve = |approx| {
+        let shape = hcs_cumulants(approx, alpha, dim).expect("cumulants");
+        let bath = IsotropicDistribution::sonine(dim, &[shape.a2, shape.a3]).expect("bath");
+        let mut problem = LorentzProblem::converged(dim, alpha, bath);
+        problem.cooling_rate = CoolingRate::FromBath;
+        converged_d_star(&problem)
+    };
+    let (value, spread) = solve(CumulantApproximation::Nonlinear);
+    let (vne, spread_vne) = solve(CumulantApproximation::VanNoijeErnst);
+    (value, (value - vne).abs() + spread.max(spread_vne))
+}
+
+/// The converged D* of the prescribed-bath DSMC (spheres): the clipped first-Sonine bath, the
+/// tracer in its stationary state with 12 Sonine terms; systematic the Galerkin spread plus the
+/// change from 8 tracer terms (as `crates/dsmc/tests/common/mod.rs`).
+fn dsmc_theory(alpha: f64) -> (f64, f64) {
+    let dim = Dim::Three;
+    let solve = |terms| {
+        let bath = IsotropicDistribution::clipped_first_sonine(dim, haff_theory::a2(alpha, dim))
+            .expect("bath");
+        let mut problem = LorentzProblem::converged(dim, alpha, bath);
+        problem.tracer = TracerState::Stationary { terms };
+        converged_d_star(&problem)
+    };
+    let (value, spread) = solve(12);
+    let (value_8, _) = solve(8);
+    (value, spread + (value - value_8).abs())
+}
+
+/// The theory values of the test, computed while the scenes run: MD alpha = 1, 0.8; DSMC
+/// alpha = 0.8, 1.
+struct Theory {
+    md: [(f64, f64); 2],
+    dsmc: [(f64, f64); 2],
+}
+
+fn theory_values() -> Theory {
+    Theory {
+        md: [md_theory(1.0), md_theory(0.8)],
+        dsmc: [dsmc_theory(0.8), dsmc_theory(1.0)],
+    }
+}
+
+/// Asserts `|d - theory| <= K se / efficiency + systematic` and prints the numbers.
+fn check_d_star(what: &str, g: &Value, theory: (f64, f64), systematic: f64, efficiency: f64) {
+    let (d, se) = (f(g, "d_star.value"), f(g, "d_star.std_error"));
+    let band = K * se / efficiency + theory.1 + systematic;
+    eprintln!(
+        "{what}: D* = {d:.5} +- {se:.5} ({:.2} %); converged theory {:.5}: {:+.2} % = {:+.2} s.e.; \
+         band {:.2} % (K = {K}, theory {:.1e}, systematic {systematic:.1e})",
+        100.0 * se / d,
+        theory.0,
+        100.0 * (d / theory.0 - 1.0),
+        (d - theory.0) / se,
+        100.0 * band / theory.0,
+        theory.1
+    );
+    assert!(se > 0.0, "{what}: no standard error");
+    assert!(
+        (d - theory.0).abs() <= band,
+        "{what}: D* = {d} +- {se} vs converged theory {} (band {band})",
+        theory.0
+    );
+}
+
 #[test]
 fn runs_analysis_and_figures() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path();
+    // The theory (a few seconds of quadrature) while the scenes run.
+    let theory = std::thread::spawn(theory_values);
     let md = haff_run(dir, "md", MD);
     let msd = haff_run(dir, "dsmc_msd", DSMC_MSD);
     let sine = haff_run(dir, "dsmc_sine", DSMC_SINE);
@@ -366,13 +494,20 @@ fn runs_analysis_and_figures() {
         Value::Array(vec![]),
         "no NaN or infinity"
     );
+    let theory = theory.join().expect("the theory thread");
     let el = group(&r, "md_reduced_slope", 1.0);
-    let (d, se) = (f(el, "d_star.value"), f(el, "d_star.std_error"));
-    eprintln!("MD elastic: D* = {d:.4} +- {se:.4}");
-    assert!(se > 0.0 && se < 0.02, "MD elastic standard error {se}");
+    let md_systematic = |t: (f64, f64)| MD_FINITE_DENSITY * t.0;
+    check_d_star(
+        "MD alpha 1",
+        el,
+        theory.md[0],
+        md_systematic(theory.md[0]),
+        1.0,
+    );
+    let se = f(el, "d_star.std_error");
     assert!(
-        d - 3.0 * se <= 1.1 && d + 3.0 * se >= 1.0,
-        "MD elastic D* = {d} +- {se} misses [1.0, 1.1]"
+        se < 0.005 * theory.md[0].0,
+        "MD elastic standard error {se}: too large for a tight band"
     );
     for key in [
         "d_star.window.tau_start",
@@ -382,7 +517,7 @@ fn runs_analysis_and_figures() {
     ] {
         assert!(f(el, key).is_finite(), "{key}");
     }
-    assert_eq!(el["members"], 6);
+    assert_eq!(el["members"], 24);
     // Every closed form of `DStarForm::ALL` (first, second, modified Sonine, Gaussian bath,
     // elastic form).
     assert_eq!(
@@ -394,20 +529,43 @@ fn runs_analysis_and_figures() {
         .as_array()
         .is_some_and(|a| a.len() > 10));
     let g8 = group(&r, "md_reduced_slope", 0.8);
-    let (d8, se8) = (f(g8, "d_star.value"), f(g8, "d_star.std_error"));
-    let th8 = theory(g8, "first_sonine");
-    eprintln!("MD alpha 0.8: D* = {d8:.4} +- {se8:.4} (E 31: {th8:.4})");
+    check_d_star(
+        "MD alpha 0.8",
+        g8,
+        theory.md[1],
+        md_systematic(theory.md[1]),
+        1.0,
+    );
+    let se8 = f(g8, "d_star.std_error");
     assert!(
-        (d8 / th8 - 1.0).abs() < 0.1,
-        "MD alpha 0.8: {d8} against {th8}"
+        se8 < 0.005 * theory.md[1].0,
+        "MD alpha 0.8 standard error {se8}: too large for a tight band"
     );
+    // Haff's law: zeta* against (E 14) (Enskog first Sonine), K standard errors between the
+    // trajectories plus the systematic of (E 14): its change when the HCS shape includes a3
+    // (nonlinear cumulants; the cooling rate of a Sonine gas, docs/kinetic_theory.md §5.3) and
+    // the beyond-Enskog bound MD_FINITE_DENSITY.
     let z = f(g8, "haff.zeta_star");
+    let zse = f(g8, "haff.zeta_star_std_error");
     let zt = f(g8, "haff.zeta_star_theory");
+    let shape = hcs_cumulants(CumulantApproximation::Nonlinear, 0.8, Dim::Two).expect("shape");
+    let first = hcs_cumulants(CumulantApproximation::VanNoijeErnst, 0.8, Dim::Two).expect("a2");
+    let zeta_shape = (cooling_rate_sonine(0.8, Dim::Two, shape.a2, shape.a3)
+        / cooling_rate_sonine(0.8, Dim::Two, first.a2, 0.0)
+        - 1.0)
+        .abs();
+    let zband = K * zse + (zeta_shape + MD_FINITE_DENSITY) * zt;
     eprintln!(
-        "MD alpha 0.8: zeta* = {z:.5} +- {:.5} (E 14: {zt:.5})",
-        f(g8, "haff.zeta_star_std_error")
+        "MD alpha 0.8: zeta* = {z:.5} +- {zse:.5} (E 14: {zt:.5}; shape systematic {:.2} %): \
+         {:+.2} s.e., band {:.2} %",
+        100.0 * zeta_shape,
+        (z - zt) / zse,
+        100.0 * zband / zt
     );
-    assert!((z / zt - 1.0).abs() < 0.05, "zeta* {z} against {zt}");
+    assert!(
+        (z - zt).abs() <= zband,
+        "zeta* {z} +- {zse} against {zt} (band {zband})"
+    );
     assert!(g8["haff"]["max_deviation_from_theory"].is_number());
     for g in [el, g8] {
         assert_eq!(
@@ -419,7 +577,7 @@ fn runs_analysis_and_figures() {
         assert_eq!(g["hcs"]["left_hcs"], false, "{}", g["hcs"]);
         assert_eq!(g["hcs"]["haff_departure"], false, "{}", g["hcs"]);
         assert_eq!(g["hcs"]["warnings"], Value::Array(vec![]));
-        assert_eq!(g["haff"]["fitted_members"], 6);
+        assert_eq!(g["haff"]["fitted_members"], 24);
         assert_eq!(g["homogeneity"]["vortices"], false);
         assert_eq!(g["d_star"]["cut_to_homogeneous"], false);
         assert_eq!(g["cost"]["unit"], "cpu_seconds");
@@ -431,7 +589,7 @@ fn runs_analysis_and_figures() {
     let one = haff_run(
         dir,
         "md_one",
-        &MD.replace("trajectories = 6", "trajectories = 1"),
+        &MD.replace("trajectories = 24", "trajectories = 1"),
     );
     let table = ok(
         Command::new(analyze_bin()).arg(&one),
@@ -470,24 +628,35 @@ fn runs_analysis_and_figures() {
     let r = analyze_json(&[&msd, &sine], &dsmc_json);
     assert_eq!(r["kind"], "dsmc");
     assert_eq!(r["non_finite_fields"], Value::Array(vec![]));
-    for (method, alpha) in [("dsmc_msd", 0.8), ("dsmc_msd", 1.0), ("dsmc_sine", 0.8)] {
-        let g = group(&r, method, alpha);
-        let (d, se) = (f(g, "d_star.value"), f(g, "d_star.std_error"));
-        let th = theory(g, "first_sonine");
-        eprintln!("{method} alpha {alpha}: D* = {d:.4} +- {se:.4} (E 31: {th:.4})");
+    // MSD: the converged theory of the prescribed bath at K standard errors (module docs).
+    for (alpha, t) in [(0.8, theory.dsmc[0]), (1.0, theory.dsmc[1])] {
+        let g = group(&r, "dsmc_msd", alpha);
+        check_d_star(&format!("DSMC MSD alpha {alpha}"), g, t, 0.0, 1.0);
+        let se = f(g, "d_star.std_error");
         assert!(
-            (d / th - 1.0).abs() < 0.06,
-            "{method} alpha {alpha}: D* = {d} against {th}"
-        );
-        assert!(se > 0.0);
-        // The 6 % band must be a test: it must span at least 2 standard errors, of which the
-        // first Sonine approximation's own deviation (~1 % at alpha = 0.8) takes little.
-        assert!(
-            2.0 * se < 0.06 * th,
-            "{method} alpha {alpha}: standard error {se} too large for the 6 % test"
+            se < 0.002 * t.0,
+            "DSMC MSD alpha {alpha}: standard error {se} too large to resolve 1 %"
         );
         assert_eq!(g["cost"]["unit"], "cpu_seconds");
     }
+    // Sine: the same theory; the fit's error under-reports the scatter (efficiency 0.73), its
+    // window rule biases by <= 0.25 %, and the mode's decay has Burnett-order corrections
+    // (k lambda)^2 (module docs).
+    let g = group(&r, "dsmc_sine", 0.8);
+    let k_lambda = 2.0 * std::f64::consts::PI / 50.0;
+    let t = theory.dsmc[0];
+    check_d_star(
+        "DSMC sine alpha 0.8",
+        g,
+        t,
+        (0.0025 + k_lambda * k_lambda) * t.0,
+        0.73,
+    );
+    assert!(
+        f(g, "d_star.std_error") < 0.03 * t.0,
+        "the sine error must stay below 3 %"
+    );
+    assert_eq!(g["cost"]["unit"], "cpu_seconds");
     let s = &group(&r, "dsmc_sine", 0.8)["sine"];
     for key in [
         "chi2_per_dof",

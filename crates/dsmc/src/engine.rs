@@ -504,7 +504,7 @@ fn record<const D: usize>(
     let dt = ts - p.t;
     let mut pos = p.x;
     for (x, v) in pos.iter_mut().zip(&p.v) {
-        *x += v * dt;
+        *x += v * dt * crate::DISPLACEMENT_SCALE;
     }
     // Scaled speed (module docs, "Exact scaling"): its square stays near d.
     let u = p.speed * sh.sample_inv_scales[s];
@@ -546,7 +546,7 @@ fn record<const D: usize>(
 fn stream_to<const D: usize>(p: &mut Particle<D>, t: f64) {
     let dt = t - p.t;
     for j in 0..D {
-        p.x[j] += p.v[j] * dt;
+        p.x[j] += p.v[j] * dt * crate::DISPLACEMENT_SCALE;
     }
     p.t = t;
 }

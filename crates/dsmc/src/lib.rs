@@ -55,6 +55,19 @@ pub mod rng;
 pub mod sim;
 pub mod tracer;
 
+/// Factor on every free-flight displacement of the tagged particles (and of the gas of
+/// [`hcs_gas`]): 1 (exact) unless the `planted-bias-1pct` cargo feature is on. That feature
+/// exists only for the demonstration of issue 13 that every physics test of `D*` fails on a
+/// planted 1 % bias (`scripts/planted_bias`): it multiplies each displacement by `sqrt(1.01)`.
+/// Positions do not enter the collisions of either DSMC, so the dynamics is unchanged and the
+/// particles diffuse with `1.01 D`: the MSD (E 38) grows 1 % faster and the sine mode (E 41)
+/// decays 1 % faster. Never enable it for a run.
+#[cfg(feature = "planted-bias-1pct")]
+pub(crate) const DISPLACEMENT_SCALE: f64 = 1.004_987_562_112_089; // sqrt(1.01)
+/// Factor on every free-flight displacement: exactly 1 (see the `planted-bias-1pct` feature).
+#[cfg(not(feature = "planted-bias-1pct"))]
+pub(crate) const DISPLACEMENT_SCALE: f64 = 1.0;
+
 pub use bath::{Bath, BathKind};
 pub use error::DsmcError;
 pub use fit::Estimate;

@@ -1,8 +1,13 @@
 //! Physics of the DSMC solver against the kinetic theory (Brey et al. 2000, Sec. III).
 //!
-//! Every tolerance is derived from the statistics: the standard error of `D*` comes from the
-//! ten independent replicas (particle blocks) of a run; a run is sized so that this error is
-//! well below the effect tested. The numbers measured are printed (`--nocapture`).
+//! Every tolerance is derived from the statistics plus a stated systematic: the standard error
+//! of `D*` comes from the independent replicas (particle blocks) of a run (20 for the
+//! comparisons with theory, 10 for the comparisons of two runs), those of the tagged
+//! temperature and collision count from the spread of the `N` i.i.d. tagged particles at the
+//! last sample; bands are `K_SIGMA = 4` of them (false-failure rates stated per test) plus the
+//! truncation of the theory compared with. The runs compared with theory are sized so that the
+//! band on `D*` is ~0.7 %: a 1 % bias in `D*` fails them (`scripts/planted_bias`). The
+//! numbers measured are printed (`--nocapture`).
 
 mod common;
 
@@ -12,45 +17,83 @@ use haff_theory::{d_star_first_sonine, Dim, CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVER
 
 /// Elastic spheres in a Maxwellian bath: the DSMC solves the Boltzmann–Lorentz equation exactly,
 /// so D*/D0 is the exact Boltzmann value (converged Chapman–Enskog, 1.019), not the first Sonine
-/// value 1. 2.5e5 particles to tau = 25 (1.25e7 collisions) give a standard error of ~0.2%.
+/// value 1: the alpha = 1 end of the paper's trend (`d_star_matches_converged_theory_and_the_papers_trend`).
+/// 5e5 particles in 20 replicas to tau = 25 (2.5e7 collisions) give a standard error of ~0.16%,
+/// a band of ~0.7%: a 1% bias in D* fails it.
 #[test]
 fn elastic_maxwellian_bath_gives_the_exact_boltzmann_coefficient() {
-    let mut setup = Setup::msd(1.0, 250_000, 25.0);
+    let mut setup = Setup::msd(1.0, 500_000, 25.0);
     setup.bath = BathKind::Maxwellian;
-    let run = setup.run();
+    let run = run_with_replicas(&setup);
     let e = &run.outcome.d_star;
     let exact = CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVERGED_SPHERES;
     println!(
         "alpha = 1, Maxwellian bath: D* = {:.5} +- {:.5} ({:.2}%), exact {exact}: deviation {:+.2}%",
         e.value,
-        e.std_error.expect("10 replicas"),
-        100.0 * e.std_error.expect("10 replicas") / e.value,
+        e.std_error.expect("20 replicas"),
+        100.0 * e.std_error.expect("20 replicas") / e.value,
         100.0 * (e.value / exact - 1.0)
     );
     assert!(
-        e.std_error.expect("10 replicas") / e.value < 0.0035,
+        e.std_error.expect("20 replicas") / e.value < 0.002,
         "error must be well below 1%"
     );
-    // Band: 4 standard errors between 10 replicas (P(|t_9| > 4) = 3e-3) plus the rounding of
+    // Band: 4 standard errors between 20 replicas (P(|t_19| > 4) = 8e-4) plus the rounding of
     // the tabulated constant (last digit).
-    let band = K_SIGMA * e.std_error.expect("10 replicas") + 5e-4;
+    let band = K_SIGMA * e.std_error.expect("20 replicas") + 5e-4;
     assert!(
         (e.value - exact).abs() <= band,
         "D* {} vs exact {exact} (band {band})",
         e.value
     );
-    // And clearly not the first Sonine value 1 (> 4 standard errors away).
-    assert!(e.value - 1.0 > 4.0 * e.std_error.expect("10 replicas"));
-    // Elastic Maxwellian: the tagged particles stay at T(0) and collide at nu0 (E 35), i.e.
-    // 2 tau times each (1.25e7 collisions: Poisson error ~0.03%).
-    assert!((run.final_temperature_ratio - 1.0).abs() < 0.005);
-    assert!((run.final_tagged_collisions / (2.0 * run.final_tau) - 1.0).abs() < 0.002);
+    // And clearly not the first Sonine value 1 (> 4 standard errors away): the paper's finding
+    // that the DSMC lies above (E 31) at alpha = 1.
+    assert!(e.value - 1.0 > 4.0 * e.std_error.expect("20 replicas"));
+    // Elastic Maxwellian: the tagged particles stay Maxwellian at T(0) and collide at nu0
+    // (E 35), i.e. 2 tau times each; both exact, so the bands are K_SIGMA standard errors of the
+    // last sample alone (means over the N = 2.5e5 i.i.d. tagged particles: normal, a false
+    // failure with probability 6e-5 each).
+    check_tagged_particles(&run, 1.0, 0.0, 1.0, 0.0);
+}
+
+/// The tagged particles' temperature and collision count at the last sample (tau ~ 25) against
+/// the stationary tagged state `(t_s, rate_s)` of the converged theory
+/// ([`common::stationary_tracer`]), within K_SIGMA standard errors of the last sample (means over
+/// `N` i.i.d. particles, [`haff_dsmc::Sample`]) plus the systematics:
+///
+/// - `T/T_H` against `t_s`: the theory's truncation `trunc_t` (`t_s` with 12 against 8 tracer
+///   Sonine terms); the tagged particles start bath-shaped and relax over a few units of tau
+///   (`extremes.rs`), gone by tau = 25 (e^-10).
+/// - collisions per particle over `2 tau R` (`R` the bath-shaped rate,
+///   `Simulation::expected_tagged_collisions_per_particle`) against `rate_s = R_s/R`: the count
+///   integrates the rate from tau = 0, where the tagged particles are bath-shaped (rate `R`), so
+///   it lies between `R` and `R_s`: systematic `|rate_s - 1|` plus the truncation `trunc_rate`.
+fn check_tagged_particles(run: &common::Run, t_s: f64, trunc_t: f64, rate_s: f64, trunc_rate: f64) {
+    let ratio = run.final_temperature_ratio;
+    let se_t = run.final_temperature_ratio_std_error;
+    let band_t = K_SIGMA * se_t + trunc_t;
+    let rate = run.final_tagged_collisions / run.expected_bath_collisions;
+    let se_rate = run.final_tagged_collisions_std_error / run.expected_bath_collisions;
+    let band_rate = K_SIGMA * se_rate + (rate_s - 1.0).abs() + trunc_rate;
+    println!(
+        "  T/T_H = {ratio:.5} +- {se_t:.5} vs stationary theory {t_s:.5} (band {band_t:.5}); \
+         collisions/(2 tau R) = {rate:.5} +- {se_rate:.5} vs {rate_s:.5} (band {band_rate:.5})"
+    );
+    assert!(se_t > 0.0 && se_rate > 0.0, "standard errors missing");
+    assert!(
+        (ratio - t_s).abs() <= band_t,
+        "T/T_H = {ratio} +- {se_t} vs {t_s} (band {band_t})"
+    );
+    assert!(
+        (rate - rate_s).abs() <= band_rate,
+        "collisions/(2 tau R) = {rate} +- {se_rate} vs {rate_s} (band {band_rate})"
+    );
 }
 
 /// Replicas of the trend runs: 20 independent particle blocks, so the standard error has a
 /// Student t distribution with 19 degrees of freedom.
 const REPLICAS: usize = 20;
-/// Band in standard errors: P(|t_19| > 4) = 8e-4 per comparison, 3e-3 for the four alphas.
+/// Band in standard errors: P(|t_19| > 4) = 8e-4 per comparison, 2.4e-3 for the three alphas.
 const K_SIGMA: f64 = 4.0;
 /// Galerkin terms of the converged theory (as in `tests/converged_theory.rs`).
 const TERMS: usize = 10;
@@ -67,20 +110,23 @@ fn run_with_replicas(setup: &Setup) -> common::Run {
 /// the first Sonine value (E 31): above it near alpha = 1, below it at strong dissipation.
 ///
 /// Band of the first assertion: K_SIGMA = 4 standard errors between 20 replicas (false-failure
-/// rate 3e-3 over the four alphas) plus the theory's truncation (spread of the last four
+/// rate 2.4e-3 over the three alphas) plus the theory's truncation (spread of the last four
 /// Galerkin terms plus the change of the tracer's truncation from 8 to 12 terms). Each alpha:
-/// 2.5e5 particles to tau = 25, fitted from tau = 10 (the tagged tail fills in over the first
-/// ~10 in tau at strong dissipation, docs/kinetic_theory.md §7); standard error ~0.2-0.3 %, so
-/// the band is ~1 %.
+/// 5e5 particles to tau = 25, fitted from tau = 10 (the tagged tail fills in over the first
+/// ~10 in tau at strong dissipation, docs/kinetic_theory.md §7); standard error ~0.15-0.18 %,
+/// so the band is ~0.7 %: a 1 % bias in D* fails it (with 2.5e5 particles the band was ~1 %
+/// and a planted 1 % bias passed at some alphas).
 ///
-/// The trend is asserted separately: the deviation from (E 31) at the two ends exceeds 4 of its
-/// standard errors (E 31 is exact arithmetic, so the run's error is the only one), with the
-/// paper's sign.
+/// The trend is asserted separately: the deviation from (E 31) at alpha = 0.5 is below -4 of
+/// its standard errors (E 31 is exact arithmetic, so the run's error is the only one), the
+/// paper's sign; the other end, alpha = 1 above (E 31), is asserted by
+/// `elastic_maxwellian_bath_gives_the_exact_boltzmann_coefficient` (at alpha = 1 the
+/// first-Sonine bath is the Maxwellian).
 #[test]
 fn d_star_matches_converged_theory_and_the_papers_trend() {
     let mut sigmas_e31 = Vec::new();
-    for alpha in [0.5, 0.7, 0.9, 1.0] {
-        let mut setup = Setup::msd(alpha, 250_000, 25.0);
+    for alpha in [0.5, 0.7, 0.9] {
+        let mut setup = Setup::msd(alpha, 500_000, 25.0);
         setup.fit_from_tau = 10.0;
         let run = run_with_replicas(&setup);
         let e = &run.outcome.d_star;
@@ -105,27 +151,30 @@ fn d_star_matches_converged_theory_and_the_papers_trend() {
             run.final_temperature_ratio,
             run.final_tagged_collisions / (2.0 * run.final_tau)
         );
-        assert!(se / value < 0.003, "the run must resolve 1 %: s.e. {se}");
+        assert!(se / value < 0.002, "the run must resolve 1 %: s.e. {se}");
         assert!(
             (value - theory).abs() <= band,
             "alpha {alpha}: DSMC {value} +- {se} vs converged theory {theory} (band {band})"
         );
-        // The tagged particles relax to the bath: temperature and collision rate of the HCS
-        // (first Sonine: within a fraction of a percent).
-        assert!((run.final_temperature_ratio - 1.0).abs() < 0.01);
-        assert!((run.final_tagged_collisions / (2.0 * run.final_tau) - 1.0).abs() < 0.01);
+        // The tagged particles relax to their stationary state in the bath: its temperature
+        // and collision rate from the converged theory (`check_tagged_particles`).
+        let (t_s, rate_s) = common::stationary_tracer(Dim::Three, alpha, 12);
+        let (t_s8, rate_s8) = common::stationary_tracer(Dim::Three, alpha, 8);
+        check_tagged_particles(
+            &run,
+            t_s,
+            (t_s - t_s8).abs(),
+            rate_s,
+            (rate_s - rate_s8).abs(),
+        );
         sigmas_e31.push(sigma_e31);
     }
-    // The paper's finding: the sign of D*(DSMC) - D*(E 31) changes between the ends.
+    // The paper's finding: strong dissipation lies below (E 31) (alpha = 1 lies above it: the
+    // elastic test).
     assert!(
         sigmas_e31[0] < -K_SIGMA,
         "alpha = 0.5 must be significantly below (E 31): {:+.1} s.e.",
         sigmas_e31[0]
-    );
-    assert!(
-        sigmas_e31[3] > K_SIGMA,
-        "alpha = 1 must be significantly above (E 31): {:+.1} s.e.",
-        sigmas_e31[3]
     );
 }
 
@@ -194,7 +243,7 @@ fn halving_the_time_step_does_not_change_d_star() {
         "alpha 0.9: exact {:.5} +- {:.5}; step 0.05: {:.5} +- {:.5}; step 0.025: {:.5} +- {:.5}; \
          halving changes D* by {:+.5} = {:+.2} s.e. of the difference",
         e.value,
-        e.std_error.expect("10 replicas"),
+        e.std_error.expect("20 replicas"),
         c.value,
         c.std_error.expect("10 replicas"),
         f.value,
@@ -205,27 +254,42 @@ fn halving_the_time_step_does_not_change_d_star() {
     assert!((f.value - c.value).abs() < 3.0 * sigma_cf);
     for s in [c, f] {
         let sigma = (s.std_error.expect("10 replicas").powi(2)
-            + e.std_error.expect("10 replicas").powi(2))
+            + e.std_error.expect("20 replicas").powi(2))
         .sqrt();
         assert!((s.value - e.value).abs() < 3.0 * sigma);
     }
-    // The collision counts agree too (same rate, exact for any step).
-    let rate = |r: &common::Run| r.final_tagged_collisions / (2.0 * r.final_tau);
-    assert!((rate(&coarse) - rate(&exact)).abs() < 0.005);
-    assert!((rate(&fine) - rate(&exact)).abs() < 0.005);
+    // The collision counts agree too (same rate, exact for any step): independent runs (own
+    // seeds), so within K_SIGMA combined standard errors of the last sample (normal: 6e-5 each).
+    let rate = |r: &common::Run| {
+        (
+            r.final_tagged_collisions / (2.0 * r.final_tau),
+            r.final_tagged_collisions_std_error / (2.0 * r.final_tau),
+        )
+    };
+    for stepped in [&coarse, &fine] {
+        let ((a, sa), (b, sb)) = (rate(stepped), rate(&exact));
+        let band = K_SIGMA * (sa * sa + sb * sb).sqrt();
+        assert!(
+            (a - b).abs() <= band,
+            "collisions/(2 tau): stepped {a} +- {sa} vs exact {b} +- {sb} (band {band})"
+        );
+    }
 }
 
 /// Disks work too: alpha = 1 Maxwellian bath, against the converged Boltzmann–Lorentz value
 /// for disks (a few percent above the first Sonine D0 = 1, as for spheres). Band: 4 standard
-/// errors between 10 replicas (P(|t_9| > 4) = 3e-3) plus the theory's truncation.
+/// errors between 20 replicas (P(|t_19| > 4) = 8e-4) plus the theory's truncation. 4e5 disks to
+/// tau = 20: standard error ~0.16 %, band ~0.7 % (a 1 % bias fails it; with 1e5 disks the band
+/// was 1.2 %).
 #[test]
 fn disks_elastic_matches_converged_theory_above_first_sonine() {
-    let mut setup = Setup::msd(1.0, 100_000, 20.0);
+    let mut setup = Setup::msd(1.0, 400_000, 20.0);
     setup.dim = Dim::Two;
     setup.bath = BathKind::Maxwellian;
-    let run = setup.run();
+    let run = run_with_replicas(&setup);
     let e = &run.outcome.d_star;
-    let se = e.std_error.expect("10 replicas");
+    let se = e.std_error.expect("20 replicas");
+    assert!(se / e.value < 0.002, "the run must resolve 1 %: s.e. {se}");
     let (theory, step) = common::prescribed_theory(Dim::Two, 1.0, 12, TERMS);
     let (theory_8, _) = common::prescribed_theory(Dim::Two, 1.0, 8, TERMS);
     let band = K_SIGMA * se + step + (theory - theory_8).abs();
@@ -244,5 +308,6 @@ fn disks_elastic_matches_converged_theory_above_first_sonine() {
         e.value > 1.0 + K_SIGMA * se,
         "must be above first Sonine D0 = 1"
     );
-    assert!((run.final_tagged_collisions / (2.0 * run.final_tau) - 1.0).abs() < 0.005);
+    // Elastic Maxwellian: T/T_H = 1 and 2 tau collisions per particle, exactly.
+    check_tagged_particles(&run, 1.0, 0.0, 1.0, 0.0);
 }

@@ -102,8 +102,18 @@ pub fn mean_square_displacement<V: Vector>(now: &[V], start: &[V], count: usize)
         .zip(&start[..count])
         .map(|(&a, &b)| (a - b).length_squared())
         .sum();
-    sum / count as f64
+    sum * PLANTED_MSD_FACTOR / count as f64
 }
+
+/// Factor on the recorded MSD: exactly 1 unless the `planted-bias-1pct` cargo feature is on.
+/// That feature exists only for the demonstration of issue 13 that every physics test of `D*`
+/// fails on a planted 1 % bias (`scripts/planted_bias`): the displacements scaled by
+/// `sqrt(1.01)`, so the MSD and `D*` (E 38) by 1.01. Never enable it for a run.
+#[cfg(feature = "planted-bias-1pct")]
+const PLANTED_MSD_FACTOR: f64 = 1.01;
+/// Factor on the recorded MSD: exactly 1 (see the `planted-bias-1pct` feature).
+#[cfg(not(feature = "planted-bias-1pct"))]
+const PLANTED_MSD_FACTOR: f64 = 1.0;
 
 /// The paper's homogeneity indicators (Sec. IV) on a coarse grid, with the values an ideal
 /// homogeneous gas with the same cell occupancy would show.

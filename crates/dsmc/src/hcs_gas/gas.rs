@@ -224,7 +224,7 @@ impl<const D: usize> Gas<D> {
         for p in &mut self.particles {
             let dt = self.s - p.s;
             for ((x, u), m) in p.x.iter_mut().zip(&p.u).zip(mean.iter_mut()) {
-                *x += u * dt;
+                *x += u * dt * crate::DISPLACEMENT_SCALE;
                 *m += u;
             }
             p.s = self.s;
@@ -349,7 +349,7 @@ impl<const D: usize> Gas<D> {
             let p = &mut self.particles[idx];
             let dt = s - p.s;
             for ((x, u), wc) in p.x.iter_mut().zip(p.u.iter_mut()).zip(&w) {
-                *x += *u * dt;
+                *x += *u * dt * crate::DISPLACEMENT_SCALE;
                 *u += sign * h * wc;
             }
             p.s = s;
@@ -395,7 +395,7 @@ impl<const D: usize> Gas<D> {
             let dt = s - p.s;
             let mut pos = p.x;
             for c in 0..D {
-                pos[c] += p.u[c] * dt;
+                pos[c] += p.u[c] * dt * crate::DISPLACEMENT_SCALE;
                 com[c] += p.u[c];
             }
             let u2 = sp * sp;

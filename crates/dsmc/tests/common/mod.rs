@@ -9,8 +9,15 @@ pub struct Run {
     pub outcome: Outcome,
     /// Tagged over bath temperature at the last sample.
     pub final_temperature_ratio: f64,
+    /// Its standard error (spread of the `N` tagged `v^2`, [`haff_dsmc::Sample`]).
+    pub final_temperature_ratio_std_error: f64,
     /// Collisions suffered per tagged particle at the last sample.
     pub final_tagged_collisions: f64,
+    /// Its standard error (spread of the `N` particles' counts, [`haff_dsmc::Sample`]).
+    pub final_tagged_collisions_std_error: f64,
+    /// Expected collisions per tagged particle at the last sample if the tagged particles were
+    /// distributed like the bath, `2 tau R` ([`Simulation::expected_tagged_collisions_per_particle`]).
+    pub expected_bath_collisions: f64,
     /// Reduced time of the last sample.
     pub final_tau: f64,
     /// Time of the last sample.
@@ -78,7 +85,8 @@ impl Setup {
 /// Runs the DSMC of `params` to its end, keeping the last sample's measures.
 pub fn run_params(params: Params) -> Run {
     let sim = Simulation::new(params).expect("valid parameters");
-    let mut last = (0.0, 0.0, 0.0, 0.0);
+    let rate_factor = sim.expected_tagged_collisions_per_particle(1.0);
+    let mut last = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     let outcome = sim
         .run(|s| {
             last = (
@@ -86,6 +94,8 @@ pub fn run_params(params: Params) -> Run {
                 s.tagged_collisions_per_particle,
                 s.tau,
                 s.time,
+                s.temperature_ratio_std_error.unwrap_or(f64::NAN),
+                s.tagged_collisions_std_error.unwrap_or(f64::NAN),
             );
             Ok::<(), DsmcError>(())
         })
@@ -93,7 +103,10 @@ pub fn run_params(params: Params) -> Run {
     Run {
         outcome,
         final_temperature_ratio: last.0,
+        final_temperature_ratio_std_error: last.4,
         final_tagged_collisions: last.1,
+        final_tagged_collisions_std_error: last.5,
+        expected_bath_collisions: rate_factor * last.2,
         final_tau: last.2,
         final_time: last.3,
     }
@@ -126,4 +139,23 @@ pub fn spread_last_terms(seq: &[f64]) -> f64 {
         .iter()
         .map(|v| (v - last).abs())
         .fold(0.0, f64::max)
+}
+
+/// The stationary tagged particles of the converged prescribed-bath theory (the problem of
+/// [`prescribed_theory`], `tracer_terms` Sonine terms): their temperature ratio `T_s/T_H` and
+/// their collision rate per unit `tau` over that of bath-shaped tagged particles,
+/// `R_s / R` ([`haff_dsmc::tracer::collision_rate`] of the stationary shape over
+/// [`haff_dsmc::Bath::collision_rate_factor`]).
+pub fn stationary_tracer(dim: Dim, alpha: f64, tracer_terms: usize) -> (f64, f64) {
+    let bath_a2 = haff_theory::a2(alpha, dim);
+    let bath =
+        haff_theory::IsotropicDistribution::clipped_first_sonine(dim, bath_a2).expect("bath");
+    let mut problem = haff_theory::LorentzProblem::converged(dim, alpha, bath);
+    problem.tracer = haff_theory::lorentz::TracerState::Stationary {
+        terms: tracer_terms,
+    };
+    let m = problem.tracer_moments().expect("stationary tracer");
+    let rate = haff_dsmc::tracer::collision_rate(m.temperature_ratio, m.a2, m.a3, bath_a2);
+    let bath_rate = haff_dsmc::Bath::new(BathKind::FirstSonine, alpha, dim).collision_rate_factor();
+    (m.temperature_ratio, rate / bath_rate)
 }
