@@ -9,11 +9,17 @@
 //! - the collision count: `2 R` per unit of `tau` (E 36), `R` the mean relative speed of a
 //!   tagged and a bath particle over the Maxwellian one, for the measured temperature and shape.
 //!
+//! - both also against the converged theory of the prescribed bath (the stationary tracer of the
+//!   linearised Boltzmann–Lorentz equation, `common::stationary_tracer`).
+//!
 //! Tolerances: 4 standard errors (from the scatter of samples 4 apart in `tau`, which are
 //! nearly independent, see `extremes.rs`), plus the size of the last term kept in the Sonine
 //! series of the tagged shape (`tracer::truncation_allowance`): a truncated series is off by
-//! about its next term, which is smaller than the last kept one. Measured values are printed
-//! (`--nocapture`).
+//! about its next term, which is smaller than the last kept one; against the converged theory,
+//! its truncation (12 against 8 tracer terms). The documented bounds
+//! `TEMPERATURE_RATIO_BIAS_BOUND` and `COLLISION_RATE_BIAS_BOUND` (flat, 0.04 and 0.015) are
+//! asserted as what they are: checks of those documented constants, not the physics bands.
+//! Measured values are printed (`--nocapture`).
 
 mod common;
 
@@ -113,6 +119,30 @@ fn check(dim: Dim, alpha: f64, seed: u64) {
         (rate - expected_rate).abs()
             <= 2.0 * allow_rate + z * (e_rate * e_rate + e_expected * e_expected).sqrt(),
         "collision rate"
+    );
+    // The same temperature and rate from the converged theory of the prescribed bath (the
+    // stationary tracer of the linearised Boltzmann–Lorentz equation, docs/kinetic_theory.md
+    // §7; `common::stationary_tracer`), which shares nothing with the DSMC: band z standard
+    // errors plus its truncation (12 against 8 tracer Sonine terms; at alpha = 0 disks 1.0354,
+    // 1.0339, 1.0334 with 8, 12, 16 terms, crates/cli/src/theory_cmd.rs, so the 8-to-12 change
+    // bounds the rest) and, for the rate, the a3-truncation of the closed-form rate
+    // `tracer::collision_rate` (`allow_rate`, as above).
+    let (t_s, rate_s) = common::stationary_tracer(dim, alpha, 12);
+    let (t_s8, rate_s8) = common::stationary_tracer(dim, alpha, 8);
+    let band_t = z * e_gamma + (t_s - t_s8).abs();
+    let theory_rate = rate_s * bath_rate;
+    let band_rate = z * e_rate + (rate_s - rate_s8).abs() * bath_rate + 2.0 * allow_rate;
+    println!(
+        "  converged theory: T_s/T_bath = {t_s:.5} (8 terms {t_s8:.5}; band {band_t:.5}); \
+         collisions per tau {theory_rate:.5} (band {band_rate:.5})"
+    );
+    assert!(
+        (gamma - t_s).abs() <= band_t,
+        "T/T_bath = {gamma} +- {e_gamma} vs converged theory {t_s} (band {band_t})"
+    );
+    assert!(
+        (rate - theory_rate).abs() <= band_rate,
+        "collisions per tau {rate} +- {e_rate} vs converged theory {theory_rate} (band {band_rate})"
     );
     // The documented bounds of the shifts from the bath's first-Sonine values hold, and the
     // shifts are real (many standard errors): the tagged particles are hotter and collide more.
