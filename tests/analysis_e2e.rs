@@ -29,9 +29,12 @@
 //!     6 trajectories, against 1.0271): N = 1000 (3.2 mean free paths) -2.6 % +- 0.5 %
 //!     (too small a box: excluded), N = 4000 +0.0 % +- 0.6 %, N = 16000 (12.8) -0.3 % +- 0.4 %;
 //!     the elastic comparison below is the check that it stays within the band at N = 4000.
-//!   - Power: the MD standard error is ~0.35 % (cost: ~1e-6 CPU s per particle and collision
-//!     per particle at this dilution), so the band is ~1.8 %: the MD comparison detects a bias
-//!     in D* of ~2.5 % (not 1 %: that would take ~8x the trajectories, minutes of CPU).
+//!   - Power: the MD standard error is ~0.3 % (measured 0.29-0.30 %; cost ~4e-6 CPU s per
+//!     particle and collision per particle at this dilution, ~40 CPU s for both alphas), so the
+//!     band is ~1.5 %: the MD comparison detects a bias in D* of ~2 %, not 1 % (planted: +0.7 %
+//!     and +0.8 % against bands of 1.5 %). Resolving 1 % at K = 4 with the 0.3 % systematic
+//!     needs a standard error of ~0.12 %, ~6x the trajectories (~4 CPU minutes): not a CI test.
+//!     This test still fails on a planted 1 % bias through its DSMC MSD comparison.
 //! - **DSMC MSD**, hard spheres, alpha = 0.8 and 1, 7.5e5 particles in 20 replicas to tau = 15
 //!   (Student t, 19 degrees of freedom: `P(|t| > 4) = 8e-4`): against the converged theory of
 //!   the prescribed bath (the clipped first-Sonine bath, the tracer in its stationary state,
