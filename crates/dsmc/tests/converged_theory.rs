@@ -17,8 +17,10 @@
 //! from 8 to 12 terms; for the measured bath also the effect of the error of its
 //! `a2`, `a3` on the theory (derived below). Runs to tau = 30, fitted from tau = 10: at strong
 //! dissipation the tagged particles' high-speed tail fills in over the first ~10 in tau
-//! (docs/kinetic_theory.md §7; README). The standard errors are ~0.15-0.25 %, so the band
-//! is ~1 % at most: a 1 % bias in either the DSMC or the theory fails these tests.
+//! (docs/kinetic_theory.md §7; README). 8e5 particles per case: the standard errors are
+//! ~0.12-0.19 %, so the band is ~0.5-0.8 %: a 1 % bias in either the DSMC or the theory fails
+//! every comparison (`scripts/planted_bias`; with 3e5 particles the errors were 0.2-0.3 %, the
+//! bands up to 1.2 %, and a planted 1 % bias passed three of the five comparisons).
 
 mod common;
 
@@ -51,7 +53,7 @@ fn prescribed_bath_dsmc_matches_the_converged_theory_of_its_equation() {
         let (theory, step) = common::prescribed_theory(dim, alpha, 12, TERMS);
         let (theory_8, _) = common::prescribed_theory(dim, alpha, 8, TERMS);
         let truncation = step + (theory - theory_8).abs();
-        let e = prescribed_run(dim, alpha, 300_000);
+        let e = prescribed_run(dim, alpha, 800_000);
         let se = e.std_error.expect("20 replicas");
         let band = K_SIGMA * se + truncation;
         println!(
@@ -78,7 +80,7 @@ fn hcs_bath_dsmc_matches_the_converged_theory_of_its_measured_bath() {
             dim,
             alpha,
             method: Method::Msd,
-            n_particles: 300_000,
+            n_particles: 800_000,
             replicas: REPLICAS,
             sample_taus: (0..=120).map(|i| i as f64 * 0.25).collect(),
             fit_from_tau: 10.0,
