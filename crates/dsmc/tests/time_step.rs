@@ -73,14 +73,19 @@ fn collision_rate(run: &Run) -> f64 {
     run.final_tagged_collisions / (2.0 * run.final_tau)
 }
 
+/// Standard error of [`collision_rate`] (the spread of the tagged particles' counts).
+fn collision_rate_std_error(run: &Run) -> f64 {
+    run.final_tagged_collisions_std_error / (2.0 * run.final_tau)
+}
+
 /// The refreshed scheme has no step error: halving its refresh interval (0.2 -> 0.1 initial
 /// mean free times) changes D* by less than K standard errors of the difference (4 x ~0.003 =
 /// ~0.012, 1 %), and both agree with the exact scheme within K combined standard errors. At
 /// the same steps the fixed-step scheme (next test) is off by ~0.086 and ~0.043 (~30 and ~15
 /// standard errors) and its halving changes D* by ~0.043: a step dependence of that size fails
-/// here. The collision rates agree with the exact scheme's to 0.2 % (their standard errors are
-/// ~0.03 %: ~20 collisions per particle, Poisson-like spread, 5e5 particles; the fixed step is
-/// ~10 % low at step 0.2).
+/// here. The collision rates agree with the exact scheme's within K combined standard errors
+/// (each ~0.03 %: ~20 collisions per particle, Poisson-like spread, 5e5 particles; the fixed
+/// step is ~10 % low at step 0.2).
 #[test]
 fn halving_the_refresh_interval_does_not_change_d_star() {
     let (exact_run, d_e, se_e) = exact();
@@ -108,9 +113,12 @@ fn halving_the_refresh_interval_does_not_change_d_star() {
         );
     }
     for r in [&coarse_run, &fine_run] {
+        let sigma = (collision_rate_std_error(r).powi(2)
+            + collision_rate_std_error(exact_run).powi(2))
+        .sqrt();
         assert!(
-            (collision_rate(r) / collision_rate(exact_run) - 1.0).abs() < 0.002,
-            "{} vs {}",
+            (collision_rate(r) - collision_rate(exact_run)).abs() < K * sigma,
+            "collision rate {} vs {} (combined s.e. {sigma})",
             collision_rate(r),
             collision_rate(exact_run)
         );
