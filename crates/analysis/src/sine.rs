@@ -16,12 +16,13 @@
 //!    `ln A` on `tau` over its samples, `D*_b = -slope / ((d/4) k^2)`, with its jackknife error
 //!    over replicas and `nu = R - 1`.
 //! 4. **Fit** (model weights): weighted least squares of `y_i = ln A_i + sigma_i^2 / 2` on
-//!    `tau_i` with `sigma_i = ebar_i / Ahat_i`, where `ebar_i` is the running RMS of `e_i` over
-//!    `i +- SMOOTH_HALF` samples and `Ahat_i = exp(intercept + slope tau_i)` the previous pass's
+//!    `tau_i` with `sigma_i = ebar / Ahat_i`, where `ebar` is the RMS of `e_i` over all samples
+//!    (the pooled error: the noise of independent particles is constant in time, see
+//!    `pooled_errors`) and `Ahat_i = exp(intercept + slope tau_i)` the previous pass's
 //!    fitted amplitude (first pass: the observed `A_i`; 4 passes). `s_D = -slope`,
 //!    `D* = s_D / ((d/4) k^2)`.
 //! 5. **End of the fit** (expected signal-to-noise): the last sample, contiguous from the start,
-//!    whose *model* amplitude `Ahat_i` is above `snr * ebar_i` (and whose mean and
+//!    whose *model* amplitude `Ahat_i` is above `snr * ebar` (and whose mean and
 //!    leave-one-out amplitudes are positive, so that `ln A` is defined); steps 4-5 are repeated
 //!    until the end no longer moves (at most 8 times).
 //!
@@ -44,8 +45,8 @@
 //!   errors;
 //! - a cut at the first *observed* `A_i < snr e_i` stops after an upward run of the noise.
 //!
-//! Weighting by the smoothed error over the model amplitude, adding `sigma_i^2/2`, and cutting
-//! where the model amplitude reaches `snr` smoothed errors makes the weights, the correction and
+//! Weighting by the pooled error over the model amplitude, adding `sigma_i^2/2`, and cutting
+//! where the model amplitude reaches `snr` pooled errors makes the weights, the correction and
 //! the window functions of the fit (smooth in the data) rather than of each sample's noise.
 //! Measured on synthetic replicas (`tests/sine_window_bias.rs`, 2000 realisations per case,
 //! `R = 10`, start pinned at 0): the old rule (observed weights and cut) had a bias of -2.0 to
@@ -171,15 +172,13 @@ fn fit_d_star(
     Some((-f.slope / sine_decay_rate(1.0, input.k, input.dim), f))
 }
 
-/// Half-width, in samples, of the running RMS that smooths the replica standard errors.
-pub const SMOOTH_HALF: usize = 5;
 /// Passes of the model-weighted fit (the weights converge geometrically; 4 is ample).
 const PASSES: usize = 4;
 
 /// Per-sample errors of `ln A` from the model and the second-order correction of `ln A`.
 #[derive(Clone, Debug)]
 struct Weights {
-    /// `sigma_i = ebar_i / Ahat_i`.
+    /// `sigma_i = ebar / Ahat_i`.
     sigma: Vec<f64>,
     /// `sigma_i^2 / 2`, added to `ln A_i` (E[ln(A + noise)] = ln A - sigma^2/2 + O(sigma^4)).
     shift: Vec<f64>,
@@ -187,28 +186,35 @@ struct Weights {
     model: Vec<f64>,
 }
 
-/// Running RMS of the replica standard errors `e` over `i +- SMOOTH_HALF` (non-positive or
-/// non-finite entries, e.g. an exact initial profile, left out; 0 if none is left).
-fn smooth_errors(e: &[f64]) -> Vec<f64> {
-    let n = e.len();
-    (0..n)
-        .map(|i| {
-            let lo = i.saturating_sub(SMOOTH_HALF);
-            let hi = (i + SMOOTH_HALF).min(n - 1);
-            let (sum, cnt) = e[lo..=hi]
-                .iter()
-                .filter(|x| x.is_finite() && **x > 0.0)
-                .fold((0.0, 0usize), |(s, c), x| (s + x * x, c + 1));
-            if cnt == 0 {
-                0.0
-            } else {
-                (sum / cnt as f64).sqrt()
-            }
-        })
-        .collect()
+/// The pooled error of the mean amplitude: the RMS of the replica standard errors `e` over all
+/// samples (non-positive or non-finite entries, e.g. an exact initial profile, left out; 0 if
+/// none is left), the same for every sample.
+///
+/// Why one number: the amplitude of `N` independent tagged particles,
+/// `A = (2/N) sum sin(q x_i)`, has the variance `(2 - a^2)/N` about its mean `a` (for the
+/// density `1 + a sin(q x)`: `<sin^2> = 1/2`, `<sin> = a/2`), constant in time to within 6 %
+/// for `a <= 0.5`. Per-sample estimates from `R` replicas scatter by `1/sqrt(2(R-1))` (24 % for
+/// `R = 10`) and, since the noise of the mode is persistent (its correlation time is the decay
+/// time `1/s_D` itself), neighbouring samples share that scatter: a running RMS over a fixed
+/// number of samples (the previous rule, +-5 samples) averages it away on a coarse grid and
+/// not on a fine one, so the weights, the correction and the end of the window depended on the
+/// sampling grid and on each realisation's noise (measured on the Fig. 3 scene at 40 000
+/// particles, 48 seeds per grid: the jackknife error was 0.74 of the scatter at
+/// `every_tau = 0.1`, 0.91 at 0.5; see `tests/sine_grid.rs`).
+fn pooled_errors(e: &[f64]) -> Vec<f64> {
+    let (sum, cnt) = e
+        .iter()
+        .filter(|x| x.is_finite() && **x > 0.0)
+        .fold((0.0, 0usize), |(s, c), x| (s + x * x, c + 1));
+    let pooled = if cnt == 0 {
+        0.0
+    } else {
+        (sum / cnt as f64).sqrt()
+    };
+    vec![pooled; e.len()]
 }
 
-/// The model weights over `window`: `PASSES` weighted fits, each weighting by the smoothed
+/// The model weights over `window`: `PASSES` weighted fits, each weighting by the pooled
 /// error `ebar` over the previous pass's model amplitude (the first pass uses the observed
 /// mean amplitude). `None` if a fit fails or an error is not positive in the window.
 fn model_weights(
@@ -276,7 +282,7 @@ pub fn estimate_subset(
             mean_and_std_error(&v).1
         })
         .collect();
-    let w = model_weights(input, &a, &smooth_errors(&e), window)?;
+    let w = model_weights(input, &a, &pooled_errors(&e), window)?;
     let (d, _) = fit_d_star(input, &a, &w, window)?;
     let mut loo = Vec::with_capacity(r);
     for skip in 0..r {
@@ -383,9 +389,9 @@ pub fn analyse(
     let weights = model_errors(&centres, &errors);
     let plateau = find_plateau(&values, &errors, &weights, (replicas - 1) as f64, rule)?;
     // End of the fit by the expected amplitude: iterate the model-weighted fit and the cut at
-    // the last sample (contiguous from the start) whose model amplitude is above `snr` smoothed
+    // the last sample (contiguous from the start) whose model amplitude is above `snr` pooled
     // errors and whose mean and leave-one-out amplitudes are positive.
-    let ebar = smooth_errors(&e);
+    let ebar = pooled_errors(&e);
     let start = bounds[plateau.first_block].0;
     let positive = |i: usize| a[i] > 0.0 && loo.iter().all(|l| l[i] > 0.0) && ebar[i] > 0.0;
     let mut window = (start, last);
