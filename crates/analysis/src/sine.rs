@@ -52,11 +52,19 @@
 //! `R = 10`, start pinned at 0): the old rule (observed weights and cut) had a bias of -2.0 to
 //! -2.2 % of `s_D` at a tau = 0 signal-to-noise of 30 (-30 to -41 standard errors of the mean),
 //! -0.17 to -0.53 % at 100, -0.005 to -0.014 % at 1000, and a jackknife error 0.75-0.80 of the
-//! true scatter; this rule's bias is below 2 standard errors of the mean (|bias| <= 0.12 % of
-//! `s_D`) in every case and its error matches the scatter to
-//! within 4 %. The plateau start (step 3), a pre-test on the same data, is not seen by the
-//! jackknife: with it, the bias is up to +0.25 % of `s_D` at signal-to-noise 30 and the
-//! error 0.73-0.94 of the scatter.
+//! true scatter; this rule (with the pooled error, `pooled_errors`) has a bias below 1.5
+//! standard errors of the mean (|bias| <= 0.09 % of `s_D`) in every case and its error is
+//! 1.00-1.05 of the scatter (the running RMS over +-5 samples it replaced: below 2 standard
+//! errors, 0.12 %, 0.96-1.04). The plateau start (step 3), a pre-test on the same data, is not
+//! seen by the jackknife: with it, the bias is up to +0.22 % of `s_D` at signal-to-noise 30 and
+//! the error 0.70-0.93 of the scatter.
+//!
+//! # The sampling grid
+//! Nothing of the rule counts samples (the pooled error is one number; the blocks are equal in
+//! tau), so a finer grid of the same trajectories gives the same D*: one DSMC realisation
+//! sampled every 0.1 tau and its every fifth sample agree to 0.01-0.2 standard errors
+//! (`tests/sine_grid.rs`). Two *runs* of one seed at two grids are two realisations (the
+//! engine's random streams are consumed pass by pass), whose D* differ by their errors.
 
 use haff_theory::{sine_decay_rate, Dim};
 

@@ -165,7 +165,7 @@ fn end_rule_is_unbiased_and_its_error_matches_the_scatter() {
 /// The whole default procedure, the plateau start chosen from the data too. The start is a
 /// pre-test (block 0 is dropped when it looks discrepant), whose choice the jackknife does not
 /// see: it adds a small bias at low signal-to-noise and scatter the reported error misses
-/// (measured: bias up to +0.25 % of s_D at snr0 = 30, error ratio 0.73-0.94; see
+/// (measured: bias up to +0.22 % of s_D at snr0 = 30, error ratio 0.70-0.93; see
 /// docs/reproducing.md). Asserted: bias below 3 se_mean + 0.5 % of s_D, half the 1 % bias in
 /// D* the physics tests must detect (issue 13); the error ratio is printed, not asserted.
 #[test]
