@@ -65,6 +65,13 @@
 //! sampled every 0.1 tau and its every fifth sample agree to 0.01-0.2 standard errors
 //! (`tests/sine_grid.rs`). Two *runs* of one seed at two grids are two realisations (the
 //! engine's random streams are consumed pass by pass), whose D* differ by their errors.
+//!
+//! Known limitation (measured, not changed): on the Fig. 3 scene at 40 000 particles, 48 seeds
+//! per grid, the reported error is 0.78 (every 0.1 tau) and 0.94 (every 0.5 tau) of the
+//! scatter between seeds, and the plateau start (step 3) is the cause: it sometimes starts
+//! late (tau 17.5-37.5 in 4 of 96 runs) on the persistent noise of the local rates. With the
+//! start held at or before tau = 5 (`haff-analyze --min-blocks 18`) the ratio is 0.99 and 0.93
+//! and the scatter 0.041 instead of 0.054 at every 0.1 tau; the means move by < 1 s.e.
 
 use haff_theory::{sine_decay_rate, Dim};
 
