@@ -16,12 +16,13 @@
 //!    `ln A` on `tau` over its samples, `D*_b = -slope / ((d/4) k^2)`, with its jackknife error
 //!    over replicas and `nu = R - 1`.
 //! 4. **Fit** (model weights): weighted least squares of `y_i = ln A_i + sigma_i^2 / 2` on
-//!    `tau_i` with `sigma_i = ebar_i / Ahat_i`, where `ebar_i` is the running RMS of `e_i` over
-//!    `i +- SMOOTH_HALF` samples and `Ahat_i = exp(intercept + slope tau_i)` the previous pass's
+//!    `tau_i` with `sigma_i = ebar / Ahat_i`, where `ebar` is the RMS of `e_i` over all samples
+//!    (the pooled error: the noise of independent particles is constant in time, see
+//!    `pooled_errors`) and `Ahat_i = exp(intercept + slope tau_i)` the previous pass's
 //!    fitted amplitude (first pass: the observed `A_i`; 4 passes). `s_D = -slope`,
 //!    `D* = s_D / ((d/4) k^2)`.
 //! 5. **End of the fit** (expected signal-to-noise): the last sample, contiguous from the start,
-//!    whose *model* amplitude `Ahat_i` is above `snr * ebar_i` (and whose mean and
+//!    whose *model* amplitude `Ahat_i` is above `snr * ebar` (and whose mean and
 //!    leave-one-out amplitudes are positive, so that `ln A` is defined); steps 4-5 are repeated
 //!    until the end no longer moves (at most 8 times).
 //!
@@ -44,18 +45,33 @@
 //!   errors;
 //! - a cut at the first *observed* `A_i < snr e_i` stops after an upward run of the noise.
 //!
-//! Weighting by the smoothed error over the model amplitude, adding `sigma_i^2/2`, and cutting
-//! where the model amplitude reaches `snr` smoothed errors makes the weights, the correction and
+//! Weighting by the pooled error over the model amplitude, adding `sigma_i^2/2`, and cutting
+//! where the model amplitude reaches `snr` pooled errors makes the weights, the correction and
 //! the window functions of the fit (smooth in the data) rather than of each sample's noise.
 //! Measured on synthetic replicas (`tests/sine_window_bias.rs`, 2000 realisations per case,
 //! `R = 10`, start pinned at 0): the old rule (observed weights and cut) had a bias of -2.0 to
 //! -2.2 % of `s_D` at a tau = 0 signal-to-noise of 30 (-30 to -41 standard errors of the mean),
 //! -0.17 to -0.53 % at 100, -0.005 to -0.014 % at 1000, and a jackknife error 0.75-0.80 of the
-//! true scatter; this rule's bias is below 2 standard errors of the mean (|bias| <= 0.12 % of
-//! `s_D`) in every case and its error matches the scatter to
-//! within 4 %. The plateau start (step 3), a pre-test on the same data, is not seen by the
-//! jackknife: with it, the bias is up to +0.25 % of `s_D` at signal-to-noise 30 and the
-//! error 0.73-0.94 of the scatter.
+//! true scatter; this rule (with the pooled error, `pooled_errors`) has a bias below 1.5
+//! standard errors of the mean (|bias| <= 0.09 % of `s_D`) in every case and its error is
+//! 1.00-1.05 of the scatter (the running RMS over +-5 samples it replaced: below 2 standard
+//! errors, 0.12 %, 0.96-1.04). The plateau start (step 3), a pre-test on the same data, is not
+//! seen by the jackknife: with it, the bias is up to +0.22 % of `s_D` at signal-to-noise 30 and
+//! the error 0.70-0.93 of the scatter.
+//!
+//! # The sampling grid
+//! Nothing of the rule counts samples (the pooled error is one number; the blocks are equal in
+//! tau), so a finer grid of the same trajectories gives the same D*: one DSMC realisation
+//! sampled every 0.1 tau and its every fifth sample agree to 0.01-0.2 standard errors
+//! (`tests/sine_grid.rs`). Two *runs* of one seed at two grids are two realisations (the
+//! engine's random streams are consumed pass by pass), whose D* differ by their errors.
+//!
+//! Known limitation (measured, not changed): on the Fig. 3 scene at 40 000 particles, 48 seeds
+//! per grid, the reported error is 0.78 (every 0.1 tau) and 0.94 (every 0.5 tau) of the
+//! scatter between seeds, and the plateau start (step 3) is the cause: it sometimes starts
+//! late (tau 17.5-37.5 in 4 of 96 runs) on the persistent noise of the local rates. With the
+//! start held at or before tau = 5 (`haff-analyze --min-blocks 18`) the ratio is 0.99 and 0.93
+//! and the scatter 0.041 instead of 0.054 at every 0.1 tau; the means move by < 1 s.e.
 
 use haff_theory::{sine_decay_rate, Dim};
 
@@ -171,15 +187,13 @@ fn fit_d_star(
     Some((-f.slope / sine_decay_rate(1.0, input.k, input.dim), f))
 }
 
-/// Half-width, in samples, of the running RMS that smooths the replica standard errors.
-pub const SMOOTH_HALF: usize = 5;
 /// Passes of the model-weighted fit (the weights converge geometrically; 4 is ample).
 const PASSES: usize = 4;
 
 /// Per-sample errors of `ln A` from the model and the second-order correction of `ln A`.
 #[derive(Clone, Debug)]
 struct Weights {
-    /// `sigma_i = ebar_i / Ahat_i`.
+    /// `sigma_i = ebar / Ahat_i`.
     sigma: Vec<f64>,
     /// `sigma_i^2 / 2`, added to `ln A_i` (E[ln(A + noise)] = ln A - sigma^2/2 + O(sigma^4)).
     shift: Vec<f64>,
@@ -187,28 +201,35 @@ struct Weights {
     model: Vec<f64>,
 }
 
-/// Running RMS of the replica standard errors `e` over `i +- SMOOTH_HALF` (non-positive or
-/// non-finite entries, e.g. an exact initial profile, left out; 0 if none is left).
-fn smooth_errors(e: &[f64]) -> Vec<f64> {
-    let n = e.len();
-    (0..n)
-        .map(|i| {
-            let lo = i.saturating_sub(SMOOTH_HALF);
-            let hi = (i + SMOOTH_HALF).min(n - 1);
-            let (sum, cnt) = e[lo..=hi]
-                .iter()
-                .filter(|x| x.is_finite() && **x > 0.0)
-                .fold((0.0, 0usize), |(s, c), x| (s + x * x, c + 1));
-            if cnt == 0 {
-                0.0
-            } else {
-                (sum / cnt as f64).sqrt()
-            }
-        })
-        .collect()
+/// The pooled error of the mean amplitude: the RMS of the replica standard errors `e` over all
+/// samples (non-positive or non-finite entries, e.g. an exact initial profile, left out; 0 if
+/// none is left), the same for every sample.
+///
+/// Why one number: the amplitude of `N` independent tagged particles,
+/// `A = (2/N) sum sin(q x_i)`, has the variance `(2 - a^2)/N` about its mean `a` (for the
+/// density `1 + a sin(q x)`: `<sin^2> = 1/2`, `<sin> = a/2`), constant in time to within 6 %
+/// for `a <= 0.5`. Per-sample estimates from `R` replicas scatter by `1/sqrt(2(R-1))` (24 % for
+/// `R = 10`) and, since the noise of the mode is persistent (its correlation time is the decay
+/// time `1/s_D` itself), neighbouring samples share that scatter: a running RMS over a fixed
+/// number of samples (the previous rule, +-5 samples) averages it away on a coarse grid and
+/// not on a fine one, so the weights, the correction and the end of the window depended on the
+/// sampling grid and on each realisation's noise (measured on the Fig. 3 scene at 40 000
+/// particles, 48 seeds per grid: the jackknife error was 0.74 of the scatter at
+/// `every_tau = 0.1`, 0.91 at 0.5; see `tests/sine_grid.rs`).
+fn pooled_errors(e: &[f64]) -> Vec<f64> {
+    let (sum, cnt) = e
+        .iter()
+        .filter(|x| x.is_finite() && **x > 0.0)
+        .fold((0.0, 0usize), |(s, c), x| (s + x * x, c + 1));
+    let pooled = if cnt == 0 {
+        0.0
+    } else {
+        (sum / cnt as f64).sqrt()
+    };
+    vec![pooled; e.len()]
 }
 
-/// The model weights over `window`: `PASSES` weighted fits, each weighting by the smoothed
+/// The model weights over `window`: `PASSES` weighted fits, each weighting by the pooled
 /// error `ebar` over the previous pass's model amplitude (the first pass uses the observed
 /// mean amplitude). `None` if a fit fails or an error is not positive in the window.
 fn model_weights(
@@ -276,7 +297,7 @@ pub fn estimate_subset(
             mean_and_std_error(&v).1
         })
         .collect();
-    let w = model_weights(input, &a, &smooth_errors(&e), window)?;
+    let w = model_weights(input, &a, &pooled_errors(&e), window)?;
     let (d, _) = fit_d_star(input, &a, &w, window)?;
     let mut loo = Vec::with_capacity(r);
     for skip in 0..r {
@@ -383,9 +404,9 @@ pub fn analyse(
     let weights = model_errors(&centres, &errors);
     let plateau = find_plateau(&values, &errors, &weights, (replicas - 1) as f64, rule)?;
     // End of the fit by the expected amplitude: iterate the model-weighted fit and the cut at
-    // the last sample (contiguous from the start) whose model amplitude is above `snr` smoothed
+    // the last sample (contiguous from the start) whose model amplitude is above `snr` pooled
     // errors and whose mean and leave-one-out amplitudes are positive.
-    let ebar = smooth_errors(&e);
+    let ebar = pooled_errors(&e);
     let start = bounds[plateau.first_block].0;
     let positive = |i: usize| a[i] > 0.0 && loo.iter().all(|l| l[i] > 0.0) && ebar[i] > 0.0;
     let mut window = (start, last);
