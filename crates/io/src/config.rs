@@ -851,6 +851,9 @@ pub const DEFAULT_VACF_ORIGINS_EVERY_TAU: f64 = 1.0;
 /// Largest `window_tau / origins_every_tau` (the stored origin velocities are
 /// `(window_tau / origins_every_tau + 1) x N x d` floats).
 pub const MAX_VACF_ACTIVE_ORIGINS: f64 = 10_000.0;
+/// Fewest sampling intervals in `[output.vacf] window_tau` (grids uniform in tau): lag 0 and two
+/// more, the lags the Green–Kubo quadrature of `haff-analyze` needs (its `MIN_LAGS = 3`).
+pub const MIN_VACF_LAG_INTERVALS: f64 = 2.0;
 
 /// `[output.vacf]`: the velocity autocorrelation function `C(s) = <w(tau0 + s) . w(tau0)>` of
 /// `w = v / sqrt(T(t)/m)` (docs/physics.md (E 36)-(E 38): `dl/dtau = w`, so
@@ -2036,17 +2039,57 @@ impl Validator {
         }
     }
 
-    /// A log sampling grid: the VACF's lags are the samples, which must be uniform.
-    fn check_vacf_grid(&mut self, grid: SamplingGrid, table: &str, uniform: &str) {
-        if let SamplingGrid::Log { points, .. } = grid {
-            self.reject(
-                "output.vacf",
-                format!("(a table, with {table}.sampling.log_points = {points})"),
-                &format!(
-                    "a uniform sampling grid ({table}.sampling.{uniform} or every_time): the \
-                     VACF's lags are the run's samples"
+    /// A log sampling grid: the VACF's lags are the samples, which must be uniform. On a grid
+    /// uniform in tau (DSMC `every_tau`; MD `every_collisions_per_particle`, about half of it
+    /// in tau, (E 36)) the window must hold [`MIN_VACF_LAG_INTERVALS`] sampling intervals: with
+    /// fewer, every origin reaches fewer than the 3 lags the Green–Kubo quadrature needs
+    /// (`haff_analysis::vacf::MIN_LAGS`) and the run would record a VACF nobody can integrate.
+    fn check_vacf_grid(&mut self, v: &VacfOutput, grid: SamplingGrid, table: &str, uniform: &str) {
+        let spacing = match grid {
+            SamplingGrid::Log { points, .. } => {
+                self.reject(
+                    "output.vacf",
+                    format!("(a table, with {table}.sampling.log_points = {points})"),
+                    &format!(
+                        "a uniform sampling grid ({table}.sampling.{uniform} or every_time): \
+                         the VACF's lags are the run's samples"
+                    ),
+                );
+                return;
+            }
+            SamplingGrid::EveryTau(x) => Some((
+                x,
+                format!("{table}.sampling.every_tau = {}", format_number(x)),
+            )),
+            SamplingGrid::EveryCollisionsPerParticle(c) => Some((
+                0.5 * c,
+                format!(
+                    "{table}.sampling.every_collisions_per_particle = {}, about {} in tau",
+                    format_number(c),
+                    format_number(0.5 * c)
                 ),
-            );
+            )),
+            SamplingGrid::EveryTime(_) => None,
+        };
+        if let Some((h, what)) = spacing {
+            let need = MIN_VACF_LAG_INTERVALS * h;
+            if h.is_finite()
+                && h > 0.0
+                && v.window_tau.is_finite()
+                && v.window_tau < need * (1.0 - 1e-9)
+            {
+                self.reject(
+                    "output.vacf.window_tau",
+                    format_number(v.window_tau),
+                    &format!(
+                        "window_tau >= {} sampling intervals in tau ({what}: >= {}): the \
+                         Green-Kubo integral needs lag 0 and at least two more; raise window_tau \
+                         or sample more often",
+                        format_number(MIN_VACF_LAG_INTERVALS),
+                        format_number(need)
+                    ),
+                );
+            }
         }
     }
 
@@ -2056,7 +2099,7 @@ impl Validator {
     fn check_md_vacf(&mut self, md: &MdScene, output: &OutputConfig) {
         let Some(v) = &output.vacf else { return };
         self.check_vacf_keys(v);
-        self.check_vacf_grid(md.sampling_grid(), "md", "every_collisions_per_particle");
+        self.check_vacf_grid(v, md.sampling_grid(), "md", "every_collisions_per_particle");
         if let Some(cpp) = md.run.collisions_per_particle {
             self.check_vacf_window(
                 v,
@@ -2081,7 +2124,7 @@ impl Validator {
                  gas engine)",
             );
         }
-        self.check_vacf_grid(dsmc.sampling_grid(), "dsmc", "every_tau");
+        self.check_vacf_grid(v, dsmc.sampling_grid(), "dsmc", "every_tau");
         if let Some(run) = dsmc.run.tau {
             self.check_vacf_window(v, v.dsmc_from_tau(dsmc), run, " (dsmc.fit_from_tau)", "");
         }
