@@ -68,6 +68,11 @@ fn exact() -> &'static (Run, f64, f64) {
 /// (the fixed-step test's docs).
 const KAPPA: f64 = 0.6;
 
+/// Allowed O(h^2) remainder of the collision-rate deficit's ratio `deficit(0.2) / (2
+/// deficit(0.1))` (the fixed-step test's docs): the next term of `<1 - exp(-C g h)>`, a
+/// relative `~C g h / 3 <= 4 %` at h = 0.2.
+const DEFICIT_REMAINDER: f64 = 0.04;
+
 /// Collisions per tagged particle and per `2 tau` at the end of a run.
 fn collision_rate(run: &Run) -> f64 {
     run.final_tagged_collisions / (2.0 * run.final_tau)
@@ -147,9 +152,11 @@ fn halving_the_refresh_interval_does_not_change_d_star() {
 /// `Delta(0.4) - 2 Delta(0.2) = Delta(0.4) / 2 ~ 0.09` against the band ~0.04).
 ///
 /// The collisions are fewer by the at-most-one-per-step rule, also linearly: the deficit of
-/// the rate at h = 0.2 (~9.5 %) is twice that at 0.1 (~4.8 %) within 10 % (4 standard errors of
-/// the ratio, ~4 %, from the ~0.03 % errors of the rates, plus the O(h^2) remainder of
-/// `<1 - exp(-C g h)>`, a relative `~C g h / 3 <= 4 %` at h = 0.2).
+/// the rate at h = 0.2 (~9.5 %) is twice that at 0.1 (~4.8 %) within K standard errors of the
+/// ratio (~1 % each, from the ~0.03 % errors of the rates) plus the O(h^2) remainder of
+/// `<1 - exp(-C g h)>`, a relative `~C g h / 3 <= 4 %` at h = 0.2 ([`DEFICIT_REMAINDER`]):
+/// ~8 % in all (measured: ratio / 2 - 1 = -0.013). The flat 20 % this replaced was twice the
+/// band these docs stated.
 #[test]
 fn the_fixed_step_error_is_first_order_in_the_step() {
     let (exact_run, d_e, se_e) = exact();
@@ -192,10 +199,29 @@ fn the_fixed_step_error_is_first_order_in_the_step() {
         );
     }
     let deficit = |r: &Run| 1.0 - collision_rate(r) / collision_rate(exact_run);
+    // Standard error of a deficit: the run's and the exact run's rate errors in quadrature
+    // (the exact run's error enters both deficits with the same sign, which lowers the ratio's
+    // spread: ignoring that is conservative).
+    let deficit_se = |r: &Run| {
+        let re = collision_rate(exact_run);
+        let q = collision_rate(r) / re;
+        ((collision_rate_std_error(r) / re).powi(2)
+            + (q * collision_rate_std_error(exact_run) / re).powi(2))
+        .sqrt()
+    };
     let (low, high) = (deficit(&runs[0].0), deficit(&runs[1].0));
-    println!("collision-rate deficit: h = 0.1: {low:.5}, h = 0.2: {high:.5}");
+    let ratio = high / low / 2.0;
+    let ratio_se = ratio
+        * ((deficit_se(&runs[0].0) / low).powi(2) + (deficit_se(&runs[1].0) / high).powi(2)).sqrt();
+    let ratio_band = K * ratio_se + DEFICIT_REMAINDER;
+    println!(
+        "collision-rate deficit: h = 0.1: {low:.5}, h = 0.2: {high:.5}; ratio / 2 - 1 = {:+.4} \
+         (s.e. {ratio_se:.4}, band {ratio_band:.4})",
+        ratio - 1.0
+    );
     assert!(
-        low > 0.0 && (high / low / 2.0 - 1.0).abs() < 0.2,
-        "{low} {high}"
+        low > K * deficit_se(&runs[0].0) && (ratio - 1.0).abs() <= ratio_band,
+        "deficits {low}, {high}: ratio / 2 - 1 = {} (band {ratio_band})",
+        ratio - 1.0
     );
 }
