@@ -2039,7 +2039,9 @@ impl Validator {
         }
     }
 
-    /// A log sampling grid: the VACF's lags are the samples, which must be uniform. On a grid
+    /// A log or `every_time` grid: the VACF's lags are the samples, which must be uniform in
+    /// tau (`every_time` is not while the gas cools: the haff-analyze checks of the mean lags
+    /// refused such a DSMC file at alpha = 0.5, tau 5 to 20, after the run). On a grid
     /// uniform in tau (DSMC `every_tau`; MD `every_collisions_per_particle`, about half of it
     /// in tau, (E 36)) the window must hold [`MIN_VACF_LAG_INTERVALS`] sampling intervals: with
     /// fewer, every origin reaches fewer than the 3 lags the Green–Kubo quadrature needs
@@ -2051,8 +2053,27 @@ impl Validator {
                     "output.vacf",
                     format!("(a table, with {table}.sampling.log_points = {points})"),
                     &format!(
-                        "a uniform sampling grid ({table}.sampling.{uniform} or every_time): \
-                         the VACF's lags are the run's samples"
+                        "a sampling grid uniform in tau ({table}.sampling.{uniform}): the VACF's \
+                         lags are the run's samples"
+                    ),
+                );
+                return;
+            }
+            SamplingGrid::EveryTime(dt) => {
+                // Uniform in time is not uniform in tau while the gas cools (dtau/dt falls as
+                // sqrt(T(t))): one lag index is a different tau lag for each origin, so the
+                // per-lag average mixes lags (biased where C is curved) and, over a long run,
+                // the mean lags stop increasing and haff-analyze refuses the whole file.
+                self.reject(
+                    "output.vacf",
+                    format!(
+                        "(a table, with {table}.sampling.every_time = {})",
+                        format_number(dt)
+                    ),
+                    &format!(
+                        "a sampling grid uniform in tau ({table}.sampling.{uniform}): with \
+                         every_time one lag index is a different lag in tau for each origin \
+                         while the gas cools"
                     ),
                 );
                 return;
@@ -2069,7 +2090,6 @@ impl Validator {
                     format_number(0.5 * c)
                 ),
             )),
-            SamplingGrid::EveryTime(_) => None,
         };
         if let Some((h, what)) = spacing {
             let need = MIN_VACF_LAG_INTERVALS * h;
