@@ -4,14 +4,20 @@
 //! decay) of the same runs.
 //!
 //! Band: `|difference| <= 4 difference_std_error + |discretisation| + |truncation|` — four
-//! standard errors of the paired per-unit difference (replicas in DSMC, trajectories in MD;
-//! two-sided false-failure rate about 6e-5 for a normal mean, below 1e-2 for the 6 MD
-//! trajectories' Student t) plus the analysis' own estimates of the quadrature error and of the
+//! standard errors of the paired per-unit difference (replicas in DSMC, trajectories in MD)
+//! plus the analysis' own estimates of the quadrature error and of the
 //! lags beyond the window; those are asserted small (below 1 % of D*), so the band is the
 //! statistics. The band must be tight enough to see a few per cent: `4 difference_std_error`
 //! below 5 % of D* (MSD, MD), 10 % for the sine scene, whose own estimator spreads about 2 %
 //! between replicas at this size (measured: sine D* = 1.206 +- 0.025 from `haff-analyze`, the
 //! recorded VACF's Green–Kubo 1.228 +- 0.005).
+//!
+//! False-failure rate: the differences' standard errors come from few units, so `4 se` is a
+//! Student-t band, not a normal one: two-sided `P(|t_9| > 4) = 3.1e-3` for each DSMC scene
+//! (10 replicas; the sine scene's combined error is of the same order), `P(|t_5| > 4) =
+//! 1.03e-2` for the 6 MD trajectories: about 1.6e-2 per run of this test in all (not the
+//! normal 6e-5 an earlier version of these docs stated). Lowering it at the same power needs
+//! more units (e.g. 12 MD trajectories: `P(|t_11| > 4) = 2e-3`).
 //!
 //! `haff-analyze` must be built (module `analyze_bin`).
 //!
