@@ -4,8 +4,9 @@
 //! - lag 0: `C(0) = <|w|^2> = d` exactly in distribution for an elastic Maxwellian bath
 //!   (`alpha = 1`: the tagged particles start from the bath and the bath's Maxwellian at
 //!   `T_H` is their stationary distribution, so `T = T_H` at every time). Band: 4 standard
-//!   errors of the mean over the replicas (independent particle sets; two-sided false-failure
-//!   rate 6e-5 for a normal mean).
+//!   errors of the mean over the 16 replicas (independent particle sets; a Student-t band with
+//!   15 degrees of freedom: two-sided false-failure rate `P(|t_15| > 4) = 1.2e-3`, not the
+//!   normal 6e-5; the same for the paired difference below).
 //! - Green–Kubo: `D*_GK = (4/d^2) int_0^inf C(s) ds` (docs/physics.md (E 38); trapezoid on the
 //!   sampling grid plus one Richardson step, written here, independent of `haff-analyze`) agrees
 //!   with the MSD slope `D*` of the same run, replica by replica: the mean paired difference
