@@ -7,7 +7,8 @@
 //!   (E 38), `l = g_e (K_d/2) n sigma^(d-1) r` (E 36) with the file's `contact_value` and number
 //!   density, a least-squares line over `tau >= 5`, written here): the mean paired difference
 //!   within 4 standard errors of the spread of the per-trajectory differences (two-sided
-//!   false-failure rate below 1e-2 for 6 trajectories, Student t with 5 degrees of freedom).
+//!   false-failure rate `P(|t_5| > 4) = 1.03e-2` for 6 trajectories, Student t with 5 degrees
+//!   of freedom).
 //!   Lag 0 is `d` to round-off: in MD `T` is measured from the same frame, so `<|w|^2> = d`
 //!   exactly (the normalisation check, not an independent one).
 //! - DSMC, elastic Maxwellian bath: the `/vacf` layout (`units x lags`, the parameters),
