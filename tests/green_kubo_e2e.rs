@@ -15,8 +15,10 @@
 //! False-failure rate: the differences' standard errors come from few units, so `4 se` is a
 //! Student-t band, not a normal one: two-sided `P(|t_9| > 4) = 3.1e-3` for each DSMC scene
 //! (10 replicas; the sine scene's combined error is of the same order), `P(|t_5| > 4) =
-//! 1.03e-2` for the 6 MD trajectories: about 1.6e-2 per run of this test in all (not the
-//! normal 6e-5 an earlier version of these docs stated). Lowering it at the same power needs
+//! 1.03e-2` for the 6 MD trajectories: about 1.6e-2 in all (not the normal 6e-5 an earlier
+//! version of these docs stated). The runs are seeded, so a build passes or fails
+//! deterministically: the rate is the chance that a correct change of seeds or random streams
+//! fails it. Lowering it at the same power needs
 //! more units (e.g. 12 MD trajectories: `P(|t_11| > 4) = 2e-3`).
 //!
 //! `haff-analyze` must be built (module `analyze_bin`).
