@@ -864,6 +864,20 @@ fn md_green_kubo(
     slope: Option<&SlopeResult>,
     notes: &mut Vec<String>,
 ) -> Result<Option<GreenKubo>> {
+    let malformed: Vec<String> = trajs
+        .iter()
+        .filter_map(|t| t.vacf_error.as_ref())
+        .cloned()
+        .collect();
+    if !malformed.is_empty() {
+        notes.push(format!(
+            "Green-Kubo D* not computed: {} of {} trajectories have a malformed /vacf: {}",
+            malformed.len(),
+            trajs.len(),
+            malformed.join("; ")
+        ));
+        return Ok(None);
+    }
     let with: Vec<(&std::path::Path, &VacfFile)> = trajs
         .iter()
         .filter_map(|t| t.vacf.as_ref().map(|v| (t.path.as_path(), v)))
@@ -886,8 +900,13 @@ fn md_green_kubo(
         ));
         return Ok(None);
     }
-    let Some(mut gk) = vacf::group(&with, dim, "md_reduced_slope", notes)? else {
-        return Ok(None);
+    let mut gk = match vacf::group(&with, dim, "md_reduced_slope", notes) {
+        Ok(Some(gk)) => gk,
+        Ok(None) => return Ok(None),
+        Err(e) => {
+            notes.push(format!("Green-Kubo D* not computed: {e}"));
+            return Ok(None);
+        }
     };
     if let Some(r) = slope {
         let one_each = with.iter().all(|(_, v)| v.units.len() == 1);
@@ -1221,9 +1240,18 @@ fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupReport> {
     if let Some(why) = report.cost.as_ref().and_then(|c| c.law_not_fitted.as_ref()) {
         notes.push(format!("cost law not fitted: {why}"));
     }
+    if let Some(e) = &run.vacf_error {
+        notes.push(format!("Green-Kubo D* not computed: {e}"));
+    }
     if let Some(v) = &run.vacf {
         // One unit per replica; paired with the MSD's per-replica plateau values.
-        let mut gk = vacf::group(&[(run.path.as_path(), v)], dim, report.method, &mut notes)?;
+        let mut gk = match vacf::group(&[(run.path.as_path(), v)], dim, report.method, &mut notes) {
+            Ok(gk) => gk,
+            Err(e) => {
+                notes.push(format!("Green-Kubo D* not computed: {e}"));
+                None
+            }
+        };
         if let (Some(gk), Some(d)) = (gk.as_mut(), &report.d_star) {
             let per_unit = match &report.slope {
                 Some(r) if v.units.len() == run.replicas => Some(r.member_values.as_slice()),

@@ -20,7 +20,8 @@
 //!   `d_star_std_error`; observables `tau` and `msd/replicas` (reduced length^2, (E 36)) or
 //!   `sine/amplitude/replicas` (units of n0), `tagged_collisions_per_particle`.
 //! - Both, optional: the velocity autocorrelation `/vacf/*` with its `vacf_*` parameters
-//!   (`[output.vacf]`; read and checked by [`crate::vacf::read`]).
+//!   (`[output.vacf]`; read and checked by [`crate::vacf::read`]; a malformed `/vacf` costs
+//!   the file only its Green–Kubo D*, and the group's notes say why).
 //! - Both: `/parameters@outcome` ("completed", or a typed stop "inelastic_collapse",
 //!   "no_progress", "resource_bound", "float_range", or "at_rest", with `outcome_message`; the
 //!   file then holds the samples up to the stop). Files written before the attribute existed have none: their outcome is
@@ -211,6 +212,9 @@ pub struct MdTrajectory {
     /// The velocity autocorrelation of `[output.vacf]` (`/vacf`), if recorded
     /// ([`crate::vacf`]).
     pub vacf: Option<crate::vacf::VacfFile>,
+    /// Why the file's `/vacf` could not be read, if it is malformed: the rest of the file is
+    /// analysed and the group's notes say why it has no Green–Kubo D*.
+    pub vacf_error: Option<String>,
     /// How the run ended.
     pub outcome: Outcome,
     /// CPU seconds of the trajectory's job (from summary.json), or why they are not known.
@@ -290,6 +294,8 @@ pub struct DsmcRun {
     /// The velocity autocorrelation of `[output.vacf]` (`/vacf`), one unit per replica, if
     /// recorded ([`crate::vacf`]).
     pub vacf: Option<crate::vacf::VacfFile>,
+    /// Why the file's `/vacf` could not be read, if it is malformed (as for MD).
+    pub vacf_error: Option<String>,
     /// How the run ended.
     pub outcome: Outcome,
     /// CPU seconds of this alpha's run (summary.json), or why they are not known.
@@ -581,6 +587,7 @@ fn read_md(reader: &H5mdReader) -> Result<MdTrajectory> {
             flow_energy_ratio_ideal: take(3),
         }
     });
+    let (vacf, vacf_error) = read_vacf(reader);
     Ok(MdTrajectory {
         alpha: reader.parameter_f64("alpha")?,
         dim,
@@ -600,7 +607,8 @@ fn read_md(reader: &H5mdReader) -> Result<MdTrajectory> {
         msd: msd.value[..n].to_vec(),
         tau,
         homogeneity,
-        vacf: crate::vacf::read(reader)?,
+        vacf,
+        vacf_error,
         outcome: outcome_of(reader)?,
         cpu_seconds: Err("not looked up".into()),
         notes: Vec::new(),
@@ -770,6 +778,7 @@ fn read_dsmc(reader: &H5mdReader) -> Result<DsmcRun> {
             None
         }
     };
+    let (vacf, vacf_error) = read_vacf(reader);
     Ok(DsmcRun {
         alpha: reader.parameter_f64("alpha")?,
         dim: dim_of(reader)?,
@@ -786,7 +795,8 @@ fn read_dsmc(reader: &H5mdReader) -> Result<DsmcRun> {
         gas_shape,
         writer_d_star,
         fit_from_tau: opt(reader.parameter_f64("fit_from_tau"))?,
-        vacf: crate::vacf::read(reader)?,
+        vacf,
+        vacf_error,
         outcome: outcome_of(reader)?,
         cpu_seconds: Err("not looked up".into()),
         notes,
@@ -1066,4 +1076,13 @@ fn check_dsmc(runs: &[DsmcRun]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `/vacf` of a file, or why it is malformed: a defect of the velocity autocorrelation costs
+/// the file its Green–Kubo D* (said in the group's notes), not its other estimates.
+fn read_vacf(reader: &H5mdReader) -> (Option<crate::vacf::VacfFile>, Option<String>) {
+    match crate::vacf::read(reader) {
+        Ok(v) => (v, None),
+        Err(e) => (None, Some(e.to_string())),
+    }
 }

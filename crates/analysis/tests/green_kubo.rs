@@ -192,7 +192,9 @@ fn ou_velocity_in_a_file_and_the_coverage_of_the_error_bar() {
     assert!(mean_z.abs() < 4.0 / (n as f64).sqrt(), "mean z {mean_z}");
 }
 
-/// A DSMC file with a /vacf of 8 small OU units, modified by `f`, loaded: the error text.
+/// A DSMC file with a /vacf of 8 small OU units, modified by `f`, analysed: the file's other
+/// estimates are kept (its MSD D*), it has no Green–Kubo D*, and the group's note says why:
+/// the note's text.
 fn malformed(f: impl FnOnce(&mut SynthVacf)) -> String {
     let dir = tempfile::tempdir().unwrap();
     let mut v = SynthVacf {
@@ -206,10 +208,21 @@ fn malformed(f: impl FnOnce(&mut SynthVacf)) -> String {
     };
     f(&mut v);
     let path = common::write_dsmc_msd_vacf(dir.path(), 0.8, None, &[], 9, Some(&v));
-    match haff_analysis::load(&[path]) {
-        Ok(_) => panic!("a malformed /vacf was accepted"),
-        Err(e) => e.to_string(),
-    }
+    let rep = analyse_paths(&[path], &Settings::default()).expect("the rest of the file analyses");
+    let g = &rep.groups[0];
+    assert!(
+        g.green_kubo.is_none(),
+        "a malformed /vacf gave a Green-Kubo D*"
+    );
+    assert!(
+        g.d_star.is_some(),
+        "the MSD D* was lost with the malformed /vacf"
+    );
+    g.notes
+        .iter()
+        .find(|n| n.starts_with("Green-Kubo D* not computed"))
+        .cloned()
+        .unwrap_or_else(|| panic!("no note on the malformed /vacf: {:?}", g.notes))
 }
 
 #[test]
@@ -498,12 +511,17 @@ fn a_run_that_opened_no_origin_is_analysed_without_green_kubo() {
 fn md_files_of_other_windows_are_not_one_ensemble() {
     let dir = tempfile::tempdir().unwrap();
     let files = md_files(dir.path(), 3, |i| if i == 2 { 6.0 } else { 5.0 });
-    let e = analyse_paths(&files, &Settings::default())
-        .unwrap_err()
-        .to_string();
+    let rep = analyse_paths(&files, &Settings::default()).expect("the MSD analysis is kept");
+    let g = &rep.groups[0];
+    assert!(g.green_kubo.is_none() && g.d_star.is_some());
     assert!(
-        e.contains("alpha_0.8000_traj_002.h5") && e.contains("not one ensemble"),
-        "{e}"
+        g.notes
+            .iter()
+            .any(|e| e.starts_with("Green-Kubo D* not computed")
+                && e.contains("alpha_0.8000_traj_002.h5")
+                && e.contains("not one ensemble")),
+        "{:?}",
+        g.notes
     );
 }
 

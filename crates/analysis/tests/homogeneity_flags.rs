@@ -199,6 +199,7 @@ fn md_trajectory(index: i64, d_star: f64, cluster_tau: Option<f64>, seed: u64) -
         outcome: Outcome::Completed,
         cpu_seconds: Ok(10.0),
         vacf: None,
+        vacf_error: None,
         notes: Vec::new(),
     }
 }
