@@ -81,5 +81,6 @@ pub use kernel::{impact, impact_factor, inverse_power_of_two, mean_free_path, Un
 pub use sim::{
     check_run_tau, estimated_peak_bytes, ln_bath_temperature, Method, Observables, Outcome, Params,
     Sample, Scheme, Simulation, SineGeometry, BLOCK_SIZE, COLLISION_RATE_BIAS_BOUND,
-    MAX_FIXED_TIME_STEP, MAX_STEPS, MIN_LN_TEMPERATURE, PASS_SAMPLES, TEMPERATURE_RATIO_BIAS_BOUND,
+    MAX_FIXED_TIME_STEP, MAX_PARTICLE_STEPS, MAX_STEPS, MIN_LN_TEMPERATURE, PASS_SAMPLES,
+    TEMPERATURE_RATIO_BIAS_BOUND,
 };

@@ -94,6 +94,12 @@ pub const MIN_LN_TEMPERATURE: f64 = -1300.0;
 /// mark the step boundaries.
 pub const MAX_STEPS: f64 = 9_007_199_254_740_992.0;
 
+/// Most particle steps (`n_particles x steps` to the last sampling time) of the refreshed and
+/// fixed-step schemes: 1e15, the bound of the MD's binary collisions per trajectory. Each
+/// particle does work every step whatever its collisions, so a tiny step is refused before it
+/// runs for years (at ~1e8 particle steps per second and core, 1e15 is ~4 months of 2 cores).
+pub const MAX_PARTICLE_STEPS: f64 = 1e15;
+
 /// Largest `time_step` of the fixed-step scheme, initial mean free times
 /// `lambda / sqrt(2 T(0)/m)`: one. At that step the exact process has `nu0 h = 1.13`
 /// collisions per particle and step at `T(0)` (spheres, (E 35)), against at most one here, so
@@ -483,13 +489,15 @@ pub(crate) fn check_sampling(
 }
 
 /// The step `time_step` (initial mean free times) of the refreshed or fixed-step scheme in time
-/// units, checked: finite, `> 0`, at most `max` if given, and at most [`MAX_STEPS`] steps to the
-/// last sampling time `t_end` (time units). The error names `time_step`, its value and range.
+/// units, checked: finite, `> 0`, at most `max` if given, at most [`MAX_STEPS`] steps to the
+/// last sampling time `t_end` (time units) and at most [`MAX_PARTICLE_STEPS`] particle steps.
+/// The error names `time_step`, its value and range.
 fn checked_step(
     time_step: f64,
     max: Option<f64>,
     t_end: f64,
     units: &Units,
+    n_particles: usize,
 ) -> Result<f64, DsmcError> {
     let in_range = time_step.is_finite() && time_step > 0.0 && max.is_none_or(|m| time_step <= m);
     if !in_range {
@@ -512,6 +520,19 @@ fn checked_step(
                  initial mean free times (this one needs {:.3e} steps)",
                 t_end / MAX_STEPS / units.mean_free_time,
                 t_end / step
+            ),
+        ));
+    }
+    let particle_steps = n_particles as f64 * (t_end / step);
+    if particle_steps > MAX_PARTICLE_STEPS {
+        return Err(invalid(
+            "time_step",
+            time_step,
+            &format!(
+                "at most 1e15 particle steps (n_particles x steps to the last sampling time t = \
+                 {t_end:.6e}): with n_particles = {n_particles} a step >= {:.6e} initial mean free \
+                 times (this one needs {particle_steps:.3e})",
+                n_particles as f64 * t_end / MAX_PARTICLE_STEPS / units.mean_free_time,
             ),
         ));
     }
@@ -572,10 +593,16 @@ impl Simulation {
         let scheme = match p.scheme {
             Scheme::Exact => SchemeKind::Exact,
             Scheme::Refreshed { time_step } => SchemeKind::Refreshed {
-                step: checked_step(time_step, None, t_end, &units)?,
+                step: checked_step(time_step, None, t_end, &units, p.n_particles)?,
             },
             Scheme::FixedStep { time_step } => SchemeKind::FixedStep {
-                step: checked_step(time_step, Some(MAX_FIXED_TIME_STEP), t_end, &units)?,
+                step: checked_step(
+                    time_step,
+                    Some(MAX_FIXED_TIME_STEP),
+                    t_end,
+                    &units,
+                    p.n_particles,
+                )?,
             },
         };
         let layers = match p.method {

@@ -314,6 +314,35 @@ fn runs_with_too_many_steps_are_refused() {
     }
 }
 
+/// A step so small that `n_particles x steps` passes [`haff_dsmc::MAX_PARTICLE_STEPS`] (1e15)
+/// is refused by name before anything runs, for both stepping schemes, while the same step with
+/// 100 times fewer particles (below the bound, and below 2^53 steps) is accepted: the bound is
+/// the work, not the step. Steps: t = 100 / (1e-9 mean free times of 1/sqrt 2) = 1.4e11.
+#[test]
+fn runs_of_too_many_particle_steps_are_refused() {
+    for scheme in [
+        Scheme::Refreshed { time_step: 1e-9 },
+        Scheme::FixedStep { time_step: 1e-9 },
+    ] {
+        let mut p = Setup::msd(0.5, 100_000, 1.0).params();
+        p.scheme = scheme;
+        p.sample_times = vec![0.0, 50.0, 100.0];
+        p.fit_from_tau = 0.0;
+        let err = Simulation::new(p).err().expect("refused").to_string();
+        assert!(
+            err.contains("time_step")
+                && err.contains(&1e-9_f64.to_string())
+                && err.contains("1e15 particle steps"),
+            "{err}"
+        );
+        let mut p = Setup::msd(0.5, 1_000, 1.0).params();
+        p.scheme = scheme;
+        p.sample_times = vec![0.0, 50.0, 100.0];
+        p.fit_from_tau = 0.0;
+        assert!(Simulation::new(p).is_ok(), "{scheme:?} with 1000 particles");
+    }
+}
+
 /// The fixed step must be in `(0, MAX_FIXED_TIME_STEP]` initial mean free times (the refreshed
 /// interval only `> 0`): each refusal names `time_step`, the value and the range; the largest
 /// fixed step runs.
