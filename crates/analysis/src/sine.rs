@@ -119,8 +119,12 @@ pub struct SineReport {
     pub decay_rate_std_error: f64,
     /// `D* = s_D / ((d/4) k^2)`.
     pub d_star: f64,
-    /// Jackknife standard error over replicas (the reported error).
+    /// Jackknife standard error over replicas of the complete procedure (start, weights,
+    /// end and fit re-chosen on each leave-one-out set): the reported error.
     pub d_star_std_error: f64,
+    /// The jackknife with this report's window and weights held fixed (the error reported
+    /// before; it misses the scatter of the data-chosen start), for comparison.
+    pub d_star_fixed_window_std_error: f64,
     /// Formal error of the weighted fit.
     pub d_star_fit_error: f64,
     /// Intercept of the fit, `ln A` at tau = 0.
@@ -145,7 +149,7 @@ pub struct SineReport {
     pub blocks: Vec<SineBlock>,
     /// Mean amplitude per sample (all samples) and its error, for plots.
     pub series: SineSeries,
-    /// Each replica's leave-one-out D* (jackknife values).
+    /// Each replica's leave-one-out D* (jackknife values of the complete procedure).
     pub leave_one_out_d_star: Vec<f64>,
 }
 
@@ -313,30 +317,57 @@ pub fn estimate_subset(
     Some((d, jackknife_std_error(&loo)))
 }
 
-/// Runs the sine analysis with `blocks` analysis blocks.
-pub fn analyse(
+/// The complete estimator (steps 1-5) on the replicas in `subset`: everything it chooses
+/// (preliminary end, plateau start, weights, end) is chosen from these replicas alone, so that
+/// the jackknife in [`analyse`] can re-run it on each leave-one-out set.
+struct Core {
+    d_star: f64,
+    fit: crate::stats::LineFit,
+    window: (usize, usize),
+    last: usize,
+    plateau: Plateau,
+    bounds: Vec<(usize, usize)>,
+    values: Vec<f64>,
+    errors: Vec<f64>,
+    a: Vec<f64>,
+    e: Vec<f64>,
+    /// The fixed-window jackknife values: the leave-one-out means of `subset` refitted with
+    /// this window and these weights (the error the procedure reported before).
+    loo_fixed: Vec<f64>,
+}
+
+/// Steps 1-5 of the module docs on `subset`; the error names the step that failed.
+fn procedure(
     input: &SineInput,
+    subset: &[usize],
     blocks: usize,
     rule: &PlateauRule,
     snr: f64,
     alpha: f64,
-) -> crate::error::Result<SineReport> {
-    let replicas = input.amplitude.first().map_or(0, |r| r.len());
+) -> crate::error::Result<Core> {
+    let replicas = subset.len();
     let insufficient = |reason: String| crate::error::AnalysisError::Insufficient { alpha, reason };
     if replicas < 2 {
         return Err(insufficient(format!(
             "{replicas} replica(s); the sine analysis needs at least 2 for its errors"
         )));
     }
-    let all: Vec<usize> = (0..replicas).collect();
     let (a, e): (Vec<f64>, Vec<f64>) = input
         .amplitude
         .iter()
-        .map(|row| mean_and_std_error(row))
+        .map(|row| {
+            let v: Vec<f64> = subset.iter().map(|&k| row[k]).collect();
+            mean_and_std_error(&v)
+        })
         .unzip();
     let loo: Vec<Vec<f64>> = (0..replicas)
         .map(|skip| {
-            let sub: Vec<usize> = all.iter().copied().filter(|&k| k != skip).collect();
+            let sub: Vec<usize> = subset
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != skip)
+                .map(|(_, &k)| k)
+                .collect();
             mean_over(input.amplitude, &sub)
         })
         .collect();
@@ -434,7 +465,7 @@ pub fn analyse(
         .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
     let (d_star, fit) = fit_d_star(input, &a, &w, window)
         .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
-    let loo_d: Vec<f64> = loo
+    let loo_fixed: Vec<f64> = loo
         .iter()
         .map(|la| fit_d_star(input, la, &w, window).map(|x| x.0))
         .collect::<Option<_>>()
@@ -444,8 +475,65 @@ pub fn analyse(
             "the fit window holds 2 samples: no chi-squared per degree of freedom".into(),
         ));
     }
+    Ok(Core {
+        d_star,
+        fit,
+        window,
+        last,
+        plateau,
+        bounds,
+        values,
+        errors,
+        a,
+        e,
+        loo_fixed,
+    })
+}
+
+/// Runs the sine analysis with `blocks` analysis blocks: the complete estimator on all
+/// replicas and, for its standard error, on each leave-one-out set (module docs).
+pub fn analyse(
+    input: &SineInput,
+    blocks: usize,
+    rule: &PlateauRule,
+    snr: f64,
+    alpha: f64,
+) -> crate::error::Result<SineReport> {
+    let replicas = input.amplitude.first().map_or(0, |r| r.len());
+    let insufficient = |reason: String| crate::error::AnalysisError::Insufficient { alpha, reason };
+    if replicas < 3 {
+        return Err(insufficient(format!(
+            "{replicas} replica(s); the sine analysis needs at least 3: its error is the \
+             jackknife of the whole procedure, which needs 2 replicas in each leave-one-out set"
+        )));
+    }
+    let all: Vec<usize> = (0..replicas).collect();
+    let Core {
+        d_star,
+        fit,
+        window,
+        last,
+        plateau,
+        bounds,
+        values,
+        errors,
+        a,
+        e,
+        loo_fixed,
+    } = procedure(input, &all, blocks, rule, snr, alpha)?;
+    let mut loo_d = Vec::with_capacity(replicas);
+    for skip in 0..replicas {
+        let sub: Vec<usize> = all.iter().copied().filter(|&k| k != skip).collect();
+        let c = procedure(input, &sub, blocks, rule, snr, alpha).map_err(|err| {
+            insufficient(format!(
+                "the procedure without replica {skip} (for the jackknife error) failed: {err}"
+            ))
+        })?;
+        loo_d.push(c.d_star);
+    }
     let unit = sine_decay_rate(1.0, input.k, input.dim);
     let d_se = jackknife_std_error(&loo_d);
+    let d_se_fixed = jackknife_std_error(&loo_fixed);
     let span = |(s, e): (usize, usize)| Span {
         first_sample: s,
         last_sample: e,
@@ -461,6 +549,7 @@ pub fn analyse(
         decay_rate_std_error: d_se * unit,
         d_star,
         d_star_std_error: d_se,
+        d_star_fixed_window_std_error: d_se_fixed,
         d_star_fit_error: fit.slope_std_error / unit,
         intercept: fit.intercept,
         chi2: fit.chi2,
