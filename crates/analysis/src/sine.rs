@@ -438,33 +438,48 @@ fn procedure(
     // the last sample (contiguous from the start) whose model amplitude is above `snr` pooled
     // errors and whose mean and leave-one-out amplitudes are positive.
     let ebar = pooled_errors(&e);
-    let start = bounds[plateau.first_block].0;
     let positive = |i: usize| a[i] > 0.0 && loo.iter().all(|l| l[i] > 0.0) && ebar[i] > 0.0;
-    let mut window = (start, last);
-    for _ in 0..8 {
-        let wi = model_weights(input, &a, &ebar, window)
-            .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
-        let end = (start..n)
-            .take_while(|&i| positive(i) && wi.model[i] > snr * ebar[i])
-            .last()
-            .unwrap_or(start);
-        if end < start + 2 {
-            return Err(insufficient(format!(
-                "the model amplitude is above {snr} standard errors for only {} sample(s) of \
-                 the fit window",
-                end - start + 1
-            )));
+    let fit_from = |start: usize| -> crate::error::Result<(f64, crate::stats::LineFit, (usize, usize), Weights)> {
+        let mut window = (start, last);
+        for _ in 0..8 {
+            let wi = model_weights(input, &a, &ebar, window)
+                .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
+            let end = (start..n)
+                .take_while(|&i| positive(i) && wi.model[i] > snr * ebar[i])
+                .last()
+                .unwrap_or(start);
+            if end < start + 2 {
+                return Err(insufficient(format!(
+                    "the model amplitude is above {snr} standard errors for only {} sample(s) of \
+                     the fit window",
+                    end - start + 1
+                )));
+            }
+            let done = end == window.1;
+            window.1 = end;
+            if done {
+                break;
+            }
         }
-        let done = end == window.1;
-        window.1 = end;
-        if done {
-            break;
+        let w = model_weights(input, &a, &ebar, window)
+            .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
+        let (d, fit) = fit_d_star(input, &a, &w, window)
+            .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
+        Ok((d, fit, window, w))
+    };
+    let (_, fit, window, w) = fit_from(bounds[plateau.first_block].0)?;
+    let start_weights = start_weights(&plateau, rule.significance);
+    let (mut num, mut den) = (0.0, 0.0);
+    for (c, &pi) in plateau.scan.iter().zip(&start_weights) {
+        if pi < MIN_START_WEIGHT {
+            continue;
+        }
+        if let Ok((d, ..)) = fit_from(bounds[c.first_block].0) {
+            num += pi * d;
+            den += pi;
         }
     }
-    let w = model_weights(input, &a, &ebar, window)
-        .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
-    let (d_star, fit) = fit_d_star(input, &a, &w, window)
-        .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
+    let d_star = num / den;
     let loo_fixed: Vec<f64> = loo
         .iter()
         .map(|la| fit_d_star(input, la, &w, window).map(|x| x.0))
@@ -488,6 +503,42 @@ fn procedure(
         e,
         loo_fixed,
     })
+}
+
+/// Width, in normal-variate units, of the smooth acceptance of a candidate start.
+const START_WIDTH: f64 = 5.0;
+
+/// Candidate starts with less weight than this are not fitted.
+const MIN_START_WEIGHT: f64 = 1e-4;
+
+/// Standard normal distribution function from the two-sided p-value.
+fn phi(x: f64) -> f64 {
+    let p2 = crate::stats::normal_two_sided_p(x);
+    if x >= 0.0 {
+        1.0 - 0.5 * p2
+    } else {
+        0.5 * p2
+    }
+}
+
+/// Smooth weights of the candidate starts of `plateau`: candidate `b` is accepted with
+/// probability `g_b = Phi((z_sig - z_b) / START_WIDTH)`, `z_b` the normal variate of the worse
+/// of its two p-values, `z_sig` that of `significance`; `pi_b = g_b prod_{c<b} (1 - g_c)`.
+fn start_weights(plateau: &Plateau, significance: f64) -> Vec<f64> {
+    let z_sig = crate::stats::normal_quantile(1.0 - 0.5 * significance);
+    let mut rest = 1.0;
+    plateau
+        .scan
+        .iter()
+        .map(|c| {
+            let p = c.p_value.min(c.start_p_value);
+            let z = crate::stats::normal_quantile(1.0 - 0.5 * p);
+            let g = phi((z_sig - z) / START_WIDTH);
+            let pi = rest * g;
+            rest *= 1.0 - g;
+            pi
+        })
+        .collect()
 }
 
 /// Runs the sine analysis with `blocks` analysis blocks: the complete estimator on all
@@ -531,8 +582,8 @@ pub fn analyse(
         })?;
         loo_d.push(c.d_star);
     }
-    let unit = sine_decay_rate(1.0, input.k, input.dim);
     let d_se = jackknife_std_error(&loo_d);
+    let unit = sine_decay_rate(1.0, input.k, input.dim);
     let d_se_fixed = jackknife_std_error(&loo_fixed);
     let span = |(s, e): (usize, usize)| Span {
         first_sample: s,
@@ -545,7 +596,7 @@ pub fn analyse(
     let range = plateau.first_block..plateau.end_block;
     Ok(SineReport {
         k: input.k,
-        decay_rate: -fit.slope,
+        decay_rate: d_star * unit,
         decay_rate_std_error: d_se * unit,
         d_star,
         d_star_std_error: d_se,
