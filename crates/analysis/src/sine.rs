@@ -254,7 +254,8 @@ fn model_weights(
     for _ in 0..PASSES {
         for i in s..=e {
             w.sigma[i] = ebar[i] / model[i];
-            w.shift[i] = 0.5 * w.sigma[i] * w.sigma[i];
+            let s2 = w.sigma[i] * w.sigma[i];
+            w.shift[i] = 0.5 * s2 + 0.75 * s2 * s2;
         }
         if w.sigma[s..=e].iter().any(|x| !(x.is_finite() && *x > 0.0)) {
             return None;
@@ -439,7 +440,12 @@ fn procedure(
     // errors and whose mean and leave-one-out amplitudes are positive.
     let ebar = pooled_errors(&e);
     let positive = |i: usize| a[i] > 0.0 && loo.iter().all(|l| l[i] > 0.0) && ebar[i] > 0.0;
-    let fit_from = |start: usize| -> crate::error::Result<(f64, crate::stats::LineFit, (usize, usize), Weights)> {
+    let fit_from = |start: usize| -> crate::error::Result<(
+        f64,
+        crate::stats::LineFit,
+        (usize, usize),
+        Weights,
+    )> {
         let mut window = (start, last);
         for _ in 0..8 {
             let wi = model_weights(input, &a, &ebar, window)

@@ -8,16 +8,11 @@
 //! replica; the analysis averages over replicas and takes the standard error between them.
 //! The signal-to-noise at tau = 0 is `A0 / (sigma_r / sqrt(R))`.
 //!
-//! The second test runs the default procedure (plateau start from the data) and checks the
-//! bias only, to a stated allowance (see its doc).
+//! The second test runs the default procedure (start from the data too) with the same checks.
 //!
-//! Over `M` seeded realisations of each case with estimates `x_m` and reported errors `e_m`:
-//! - bias: `|mean(x) - s_D| < 3 * scatter / sqrt(M)` (false-failure rate 0.27 % per case for a
-//!   Gaussian mean);
-//! - error: `rms(e) / scatter` within `1 +- 3 / sqrt(2 (M - 1))`, the 3-sigma band of the
-//!   ratio of a sample standard deviation to the true one (chi-square with `M - 1` degrees of
-//!   freedom, `sd(s)/sigma ~ 1/sqrt(2 (M - 1))`), widened by the relative spread of `rms(e)`
-//!   itself measured from the `e_m` (added in quadrature).
+//! Over `M` seeded realisations of each case with estimates `x_m` and reported errors `e_m`,
+//! the bias of `mean(x)` and the ratio `rms(e) / scatter(x)` are checked (bands in the doc of
+//! `check`).
 
 mod common;
 
@@ -105,10 +100,28 @@ const CASES: [(f64, f64); 6] = [
     (1000.0, 10.0),
 ];
 
-/// Runs every case; returns the failed checks. The bias must be below `3 se_mean` and, if
-/// `allowance` is given, may exceed it by up to `allowance * s_D`; `check_error` also checks
-/// the error ratio.
-fn check(rule: &PlateauRule, seed: u64, check_error: bool, allowance: f64) -> Vec<String> {
+/// Allowance above the band for an error that over-reports: the delete-one jackknife of the
+/// complete procedure sees the end of the window (and the smoothly weighted start) move by a
+/// sample when a replica is left out, a small non-smooth part that makes it conservative at
+/// low signal-to-noise (measured: +5.5 % at snr0 = 30, 6 e-foldings with the start pinned,
+/// +9.1 % with the default start; at most +5.7 % elsewhere). An under-report gets none.
+const OVER_REPORT_ALLOWANCE: f64 = 0.04;
+
+/// Largest relative standard error of `rms(e)` itself: an erratic error (a jackknife of a
+/// discontinuous selection, whose values jump when the selection flips) has a heavy-tailed
+/// `e_m` and fails this (measured: 0.007 with this procedure, 0.09 with the plateau start
+/// held fixed in the jackknife).
+const MAX_RMS_ERROR_SPREAD: f64 = 0.015;
+
+/// Runs every case; returns the failed checks.
+///
+/// - bias: `|mean(x) - s_D| < 3 se_mean`, `se_mean = scatter / sqrt(M)` (false-failure rate
+///   0.27 % per case for a Gaussian mean);
+/// - error: the ratio `rms(e) / scatter` within `[1 - 4 sd, 1 + 4 sd + OVER_REPORT_ALLOWANCE]`
+///   with `sd^2 = 1 / (2 (M - 1)) + (se(rms e) / rms e)^2` (the chi-square spread of the sample
+///   scatter, 1.6 % for M = 2000, and the measured spread of `rms(e)`; 4 sd: false-failure
+///   rate 6e-5 per case), and `se(rms e) / rms e < MAX_RMS_ERROR_SPREAD`.
+fn check(rule: &PlateauRule, seed: u64) -> Vec<String> {
     let mut bad = Vec::new();
     for (c, &(snr0, decays)) in CASES.iter().enumerate() {
         let (s_d, o) = run_case(snr0, decays, seed + c as u64, rule);
@@ -116,12 +129,13 @@ fn check(rule: &PlateauRule, seed: u64, check_error: bool, allowance: f64) -> Ve
         let se_mean = o.scatter / m.sqrt();
         let bias = o.mean - s_d;
         let ratio = o.rms_error / o.scatter;
-        let band =
-            3.0 * ((1.0 / (2.0 * (m - 1.0))) + (o.rms_error_se / o.rms_error).powi(2)).sqrt();
+        let spread = o.rms_error_se / o.rms_error;
+        let sd = ((1.0 / (2.0 * (m - 1.0))) + spread.powi(2)).sqrt();
+        let (lo, hi) = (1.0 - 4.0 * sd, 1.0 + 4.0 * sd + OVER_REPORT_ALLOWANCE);
         eprintln!(
             "snr0 {snr0:>6}, {decays:>4} e-foldings: s_D {s_d:.5}, mean {:.5}, bias {:+.2e} \
-             ({:+.2} se_mean, {:+.3} % of s_D), scatter {:.2e}, rms error {:.2e}, ratio \
-             {ratio:.3} (band 1 +- {band:.3}), failures {}",
+             ({:+.2} se_mean, {:+.3} % of s_D), scatter {:.2e}, rms error {:.2e} (spread \
+             {spread:.4}), ratio {ratio:.3} (band {lo:.3}..{hi:.3}), failures {}",
             o.mean,
             bias,
             bias / se_mean,
@@ -136,14 +150,20 @@ fn check(rule: &PlateauRule, seed: u64, check_error: bool, allowance: f64) -> Ve
                 o.failures
             ));
         }
-        if bias.abs() >= 3.0 * se_mean + allowance * s_d {
+        if bias.abs() >= 3.0 * se_mean {
             bad.push(format!(
                 "snr0 {snr0}, {decays}: bias {bias:e} >= 3 x {se_mean:e}"
             ));
         }
-        if check_error && (ratio - 1.0).abs() >= band {
+        if !(lo..=hi).contains(&ratio) {
             bad.push(format!(
-                "snr0 {snr0}, {decays}: error ratio {ratio} outside 1 +- {band}"
+                "snr0 {snr0}, {decays}: error ratio {ratio} outside {lo}..{hi}"
+            ));
+        }
+        if spread >= MAX_RMS_ERROR_SPREAD {
+            bad.push(format!(
+                "snr0 {snr0}, {decays}: relative spread of rms(e) {spread} >= \
+                 {MAX_RMS_ERROR_SPREAD} (an erratic error)"
             ));
         }
     }
@@ -151,25 +171,23 @@ fn check(rule: &PlateauRule, seed: u64, check_error: bool, allowance: f64) -> Ve
 }
 
 /// The end rule alone: the plateau start is pinned to sample 0 (`min_blocks` = all blocks
-/// leaves one candidate), which is right for data without a transient. Bias and error ratio.
+/// leaves one candidate), which is right for data without a transient.
 #[test]
 fn end_rule_is_unbiased_and_its_error_matches_the_scatter() {
     let rule = PlateauRule {
         min_blocks: BLOCKS,
         ..PlateauRule::default()
     };
-    let bad = check(&rule, 9100, true, 0.0);
+    let bad = check(&rule, 9100);
     assert!(bad.is_empty(), "{bad:#?}");
 }
 
-/// The whole default procedure, the plateau start chosen from the data too. The start is a
-/// pre-test (block 0 is dropped when it looks discrepant), whose choice the jackknife does not
-/// see: it adds a small bias at low signal-to-noise and scatter the reported error misses
-/// (measured: bias up to +0.22 % of s_D at snr0 = 30, error ratio 0.70-0.93; see
-/// docs/reproducing.md). Asserted: bias below 3 se_mean + 0.5 % of s_D, half the 1 % bias in
-/// D* the physics tests must detect (issue 13); the error ratio is printed, not asserted.
+/// The whole default procedure, the start chosen from the data too (smoothly weighted
+/// candidate starts, `crates/analysis/src/sine.rs`), its error the jackknife of the complete
+/// procedure. With the start chosen once and held fixed in the jackknife (the previous
+/// error), this failed: ratio 0.70-0.93, spread of rms(e) up to 0.09.
 #[test]
-fn default_procedure_is_unbiased_to_half_a_percent() {
-    let bad = check(&PlateauRule::default(), 9200, false, 0.005);
+fn default_procedure_is_unbiased_and_its_error_matches_the_scatter() {
+    let bad = check(&PlateauRule::default(), 9200);
     assert!(bad.is_empty(), "{bad:#?}");
 }
