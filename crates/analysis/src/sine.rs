@@ -14,23 +14,47 @@
 //! 3. **Start of the fit**: the plateau rule of [`crate::plateau`] on the local decay rate, in
 //!    D* units, of the analysis blocks (equal in tau): for each block the least-squares slope of
 //!    `ln A` on `tau` over its samples, `D*_b = -slope / ((d/4) k^2)`, with its jackknife error
-//!    over replicas and `nu = R - 1`.
-//! 4. **Fit** (model weights): weighted least squares of `y_i = ln A_i + sigma_i^2 / 2` on
+//!    over replicas and `nu = R - 1`. The rule's first passing candidate gives the reported
+//!    window; D* itself averages the fits of steps 4-5 from every candidate start `b` with
+//!    smooth weights (see "The start" below).
+//! 4. **Fit** (model weights): weighted least squares of `y_i = ln A_i + c_i` on
 //!    `tau_i` with `sigma_i = ebar / Ahat_i`, where `ebar` is the RMS of `e_i` over all samples
 //!    (the pooled error: the noise of independent particles is constant in time, see
 //!    `pooled_errors`) and `Ahat_i = exp(intercept + slope tau_i)` the previous pass's
-//!    fitted amplitude (first pass: the observed `A_i`; 4 passes). `s_D = -slope`,
-//!    `D* = s_D / ((d/4) k^2)`.
+//!    fitted amplitude (first pass: the observed `A_i`; 4 passes), and
+//!    `c_i = sigma_i^2/2 + 3 sigma_i^4/4` the correction of `E[ln A]` to fourth order.
+//!    `s_D = -slope`, `D* = s_D / ((d/4) k^2)`.
 //! 5. **End of the fit** (expected signal-to-noise): the last sample, contiguous from the start,
 //!    whose *model* amplitude `Ahat_i` is above `snr * ebar` (and whose mean and
 //!    leave-one-out amplitudes are positive, so that `ln A` is defined); steps 4-5 are repeated
 //!    until the end no longer moves (at most 8 times).
 //!
-//! Reported: the formal fit error, `chi2/dof` and the weighted `R^2` of that fit, and, as
-//! **the** standard error, the jackknife over replicas (leave-one-out mean amplitudes refitted
-//! with the same weights, correction and window; Efron & Tibshirani 1993, Eq. 11.5), which
-//! accounts for the strong correlation of successive samples of the same replicas that the
-//! formal error and `chi2/dof` ignore.
+//! Reported: the formal fit error, `chi2/dof` and the weighted `R^2` of the fit from the rule's
+//! start, and, as **the** standard error, the delete-one jackknife over replicas of the
+//! *complete* estimator (Efron & Tibshirani 1993, Eq. 11.5): steps 1-5 and the start weights
+//! re-run on each set of `R - 1` replicas, so that every choice made from the data (the
+//! preliminary end, the start weights, the pooled error, the weights and the end) is re-made
+//! and its scatter is in the error; it also accounts for the strong correlation of successive
+//! samples that the formal error and `chi2/dof` ignore. The previous error, the jackknife with
+//! the window and weights held fixed, is reported as `d_star_fixed_window_std_error`.
+//!
+//! # The start: smooth weights, because the jackknife of a hard selection is erratic
+//!
+//! The plateau rule picks the first candidate block whose two p-values are above the
+//! significance: a discontinuous function of the data. Held fixed in the jackknife, its choice
+//! is invisible to the error (measured on synthetic data, `tests/sine_window_bias.rs`: error
+//! 0.70-0.93 of the scatter); re-made in each leave-one-out set, it flips for many sets (one
+//! replica of 10 moves a block's t-statistic by ~0.35) and the delete-one jackknife, like that
+//! of a median (Efron & Tibshirani 1993, §11.6), over-reports: measured 1.7-2.2 times the
+//! scatter (a delete-d jackknife with d = R/2 gave 0.87-1.25). So D* weights the fits from the
+//! candidate starts smoothly: candidate `b` (in the rule's order) is accepted with probability
+//! `g_b = Phi((z_sig - z_b) / START_WIDTH)`, `z_b` the normal variate of the worse of its two
+//! p-values, `z_sig = 1.96` that of the significance 0.05, and gets the weight
+//! `pi_b = g_b prod_{c<b} (1 - g_c)`; `D* = sum pi_b D*_b / sum pi_b` over the candidates with
+//! `pi_b >= MIN_START_WEIGHT` whose fit succeeds. A transient's blocks have `z_b >> START_WIDTH`
+//! (weight ~0: `tests/sine_fit.rs`); on transient-free data the early starts share the weight.
+//! `START_WIDTH` = 5 normal units: measured on the synthetic data, the error/scatter ratio is
+//! 1.01-1.56 at width 1, 1.02-1.23 at 2, 1.00-1.12 at 3 and 0.98-1.09 at 5.
 //!
 //! # Why model weights, the `sigma^2/2` term and the expected-amplitude cut
 //!
@@ -45,7 +69,8 @@
 //!   errors;
 //! - a cut at the first *observed* `A_i < snr e_i` stops after an upward run of the noise.
 //!
-//! Weighting by the pooled error over the model amplitude, adding `sigma_i^2/2`, and cutting
+//! Weighting by the pooled error over the model amplitude, adding `sigma_i^2/2` (now with the
+//! fourth-order term `3 sigma_i^4/4`, `E[x^4] = 3 sigma^4`), and cutting
 //! where the model amplitude reaches `snr` pooled errors makes the weights, the correction and
 //! the window functions of the fit (smooth in the data) rather than of each sample's noise.
 //! Measured on synthetic replicas (`tests/sine_window_bias.rs`, 2000 realisations per case,
@@ -55,9 +80,14 @@
 //! true scatter; this rule (with the pooled error, `pooled_errors`) has a bias below 1.5
 //! standard errors of the mean (|bias| <= 0.09 % of `s_D`) in every case and its error is
 //! 1.00-1.05 of the scatter (the running RMS over +-5 samples it replaced: below 2 standard
-//! errors, 0.12 %, 0.96-1.04). The plateau start (step 3), a pre-test on the same data, is not
-//! seen by the jackknife: with it, the bias is up to +0.22 % of `s_D` at signal-to-noise 30 and
-//! the error 0.70-0.93 of the scatter.
+//! errors, 0.12 %, 0.96-1.04). The plateau start (step 3), a pre-test on the same data, was not
+//! seen by the jackknife: with it, the bias was up to +0.22 % of `s_D` at signal-to-noise 30
+//! and the error 0.70-0.93 of the scatter. With the smooth start weights, the complete-procedure
+//! jackknife and the fourth-order term (start pinned / default): bias within 1.1 / 1.9 standard
+//! errors of the mean (|bias| <= 0.04 % / 0.09 % of `s_D`), error 1.00-1.06 / 0.98-1.09 of the
+//! scatter (over-reports at signal-to-noise 30, 6 e-foldings: the end still moves by a sample
+//! between leave-one-out sets); without the fourth-order term the default bias was +2.5
+//! standard errors (+0.11 % and +0.17 %) at signal-to-noise 30.
 //!
 //! # The sampling grid
 //! Nothing of the rule counts samples (the pooled error is one number; the blocks are equal in
@@ -66,12 +96,12 @@
 //! (`tests/sine_grid.rs`). Two *runs* of one seed at two grids are two realisations (the
 //! engine's random streams are consumed pass by pass), whose D* differ by their errors.
 //!
-//! Known limitation (measured, not changed): on the Fig. 3 scene at 40 000 particles, 48 seeds
-//! per grid, the reported error is 0.78 (every 0.1 tau) and 0.94 (every 0.5 tau) of the
-//! scatter between seeds, and the plateau start (step 3) is the cause: it sometimes starts
-//! late (tau 17.5-37.5 in 4 of 96 runs) on the persistent noise of the local rates. With the
-//! start held at or before tau = 5 (`haff-analyze --min-blocks 18`) the ratio is 0.99 and 0.93
-//! and the scatter 0.041 instead of 0.054 at every 0.1 tau; the means move by < 1 s.e.
+//! On the Fig. 3 scene at 40 000 particles, 48 seeds per grid (the runs of the previous
+//! measurement, analysed again): the reported error is 1.01 (every 0.1 tau) and 0.93 (every
+//! 0.5 tau) of the scatter between seeds (relative sd of such a ratio from 48 seeds: 10 %),
+//! where the hard start held fixed in the jackknife gave 0.78 and 0.94 (it sometimes started
+//! late, tau 17.5-37.5 in 4 of 96 runs); the scatter is 0.040 (was 0.054) and 0.047, the means
+//! 1.2214 +- 0.0058 and 1.2222 +- 0.0068.
 
 use haff_theory::{sine_decay_rate, Dim};
 
@@ -199,7 +229,8 @@ const PASSES: usize = 4;
 struct Weights {
     /// `sigma_i = ebar / Ahat_i`.
     sigma: Vec<f64>,
-    /// `sigma_i^2 / 2`, added to `ln A_i` (E[ln(A + noise)] = ln A - sigma^2/2 + O(sigma^4)).
+    /// `sigma_i^2/2 + 3 sigma_i^4/4`, added to `ln A_i` (for Gaussian noise,
+    /// `E[ln(A + noise)] = ln A - sigma^2/2 - 3 sigma^4/4 + O(sigma^6)`).
     shift: Vec<f64>,
     /// Model amplitude `Ahat_i = exp(intercept + slope tau_i)` of the last pass, all samples.
     model: Vec<f64>,
@@ -511,10 +542,12 @@ fn procedure(
     })
 }
 
-/// Width, in normal-variate units, of the smooth acceptance of a candidate start.
+/// Width, in normal-variate units, of the smooth acceptance of a candidate start (module
+/// docs: the jackknife is erratic for a narrower one).
 const START_WIDTH: f64 = 5.0;
 
-/// Candidate starts with less weight than this are not fitted.
+/// Candidate starts with less weight than this are not fitted (their share of D* is below
+/// 1e-4 of the difference of two fits).
 const MIN_START_WEIGHT: f64 = 1e-4;
 
 /// Standard normal distribution function from the two-sided p-value.
