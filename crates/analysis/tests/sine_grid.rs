@@ -6,10 +6,11 @@
 //! sampling grid changes the order in which the block's random stream is consumed: the same
 //! seed sampled every 0.1 and every 0.5 tau gives two different realisations (same initial
 //! state, different collisions). Their D* differ by realisation noise: on the Fig. 3 scene at
-//! 40 000 particles (seed 20000878) 1.258 +- 0.034 at 0.5 and 1.080 +- 0.032 at 0.1 (writer's
+//! 40 000 particles (seed 20000878) 1.256 +- 0.034 at 0.5 and 1.085 +- 0.031 at 0.1 (writer's
 //! fixed fit: 1.242 and 1.072, so the data, not a fit), but over seeds 1..48 the means are
-//! 1.2232 +- 0.0069 (0.5) and 1.2191 +- 0.0078 (0.1), the writer's 1.2256 +- 0.0073 and
-//! 1.2241 +- 0.0067: no dependence on the grid. The grid-dependence a fit may have is tested
+//! 1.2222 +- 0.0068 (0.5) and 1.2214 +- 0.0058 (0.1), the writer's 1.2256 +- 0.0073 and
+//! 1.2241 +- 0.0067: no dependence on the grid (the rule with the smooth start weights; with
+//! the earlier hard start 1.2232 +- 0.0069 and 1.2191 +- 0.0078). The grid-dependence a fit may have is tested
 //! here on one realisation: the fine series and its every fifth sample.
 
 use haff_analysis::plateau::PlateauRule;
@@ -85,7 +86,8 @@ fn fit(tau: &[f64], t_nu0: &[f64], amp: &[Vec<f64>], k: f64) -> SineReport {
 /// errors of their difference (the leave-one-out differences, paired per replica; the
 /// difference is a statistic of the same 10 replicas, Efron & Tibshirani 1993, Eq. 11.5), and
 /// the difference must be below half the error of either estimate (the two fits see the same
-/// noise; measured on seeds 1, 2, 3, 8, 15, 25, 20000878: |difference| <= 0.2 s.e.).
+/// noise; measured on seeds 1, 2, 3, 8, 15, 25, 20000878 with the earlier hard start:
+/// |difference| <= 0.2 s.e.; with the smooth start weights on this seed: 0.01 s.e.).
 #[test]
 fn one_realisation_gives_the_same_d_star_on_two_grids() {
     let (tau, t_nu0, amp, k) = run(params(40_000, 0.1, 20_000_878));
@@ -148,7 +150,8 @@ fn converged_theory(alpha: f64) -> (f64, f64) {
 /// the theory's Galerkin spread. k = 4 because the jackknife of 10 replicas is t-distributed
 /// with 9 degrees of freedom: P(|t_9| > 4) = 0.3 % (3 s.e. would be 1.5 %). Not included: the
 /// finite-wavelength correction of the decay rate, `O(k^2)` relative with `k = 0.157` (E 42),
-/// measured below 1 %: 96 runs of the scene at 40 000 particles give 1.2212 +- 0.0052.
+/// measured below 1 %: 96 runs of the scene at 40 000 particles give 1.2218 +- 0.0044 (the
+/// earlier hard start: 1.2212 +- 0.0052).
 #[test]
 fn full_scene_matches_the_converged_theory() {
     let (theory, spread) = converged_theory(0.8);
