@@ -43,13 +43,14 @@
 //!   Standard error ~0.12-0.16 %, band ~0.5-0.65 %: a 1 % bias in D* fails it (with 5e5
 //!   particles alpha = 1 had 0.20 % and a band of 0.79 %, too close to 1 %).
 //! - **DSMC sine**, alpha = 0.8 (2e5 particles, 10 replicas, L = 50 mean free paths): against
-//!   the same theory; the sine fit's reported (jackknife) error under-reports the scatter (0.73
-//!   of it at worst) and its window rule biases `s_D` by at most +0.25 %, both measured on
-//!   synthetic data (docs/reproducing.md, `crates/analysis/tests/sine_window_bias.rs`), so the
-//!   error is divided by 0.73 and 0.25 % added; and the mode decays by diffusion only to
-//!   leading order in `k lambda` (Burnett-order corrections `O((k lambda)^2)`, 1.6 % at
-//!   `k lambda = 2 pi / 50`), added as is. The sine error is ~2-3 % (measured 2.3 %), so the
-//!   band is ~15 %: this checks the sine path end to end, not D* to 1 %
+//!   the same theory; the sine fit's reported error (the jackknife of the complete procedure)
+//!   is asserted to be at least 1 - 4 sd = 0.93 of the true scatter on synthetic data
+//!   (`crates/analysis/tests/sine_window_bias.rs`; measured 0.98-1.09 there, 0.93 and 1.01
+//!   over 48 seeds of the Fig. 3 scene) and its window rule biases `s_D` by at most +0.25 %
+//!   (docs/reproducing.md), so the error is divided by 0.93 and 0.25 % added; and the mode
+//!   decays by diffusion only to leading order in `k lambda` (Burnett-order corrections
+//!   `O((k lambda)^2)`, 1.6 % at `k lambda = 2 pi / 50`), added as is. The sine error is ~2-3 %
+//!   (measured 2.3 %), so the band is ~12 % (~15 % with the earlier divisor 0.73): this checks the sine path end to end, not D* to 1 %
 //!   (`crates/dsmc/tests/physics.rs` compares MSD and sine at 1.3 %).
 //!
 //! # Other checks
@@ -642,7 +643,8 @@ fn runs_analysis_and_figures() {
         );
         assert_eq!(g["cost"]["unit"], "cpu_seconds");
     }
-    // Sine: the same theory; the fit's error under-reports the scatter (efficiency 0.73), its
+    // Sine: the same theory; the fit's error is at least 0.93 of the scatter (the lower edge
+    // asserted by crates/analysis/tests/sine_window_bias.rs), its
     // window rule biases by <= 0.25 %, and the mode's decay has Burnett-order corrections
     // (k lambda)^2 (module docs).
     let g = group(&r, "dsmc_sine", 0.8);
@@ -653,7 +655,7 @@ fn runs_analysis_and_figures() {
         g,
         t,
         (0.0025 + k_lambda * k_lambda) * t.0,
-        0.73,
+        0.93,
     );
     assert!(
         f(g, "d_star.std_error") < 0.03 * t.0,
