@@ -51,7 +51,8 @@
 //! `g_b = Phi((z_sig - z_b) / START_WIDTH)`, `z_b` the normal variate of the worse of its two
 //! p-values, `z_sig = 1.96` that of the significance 0.05, and gets the weight
 //! `pi_b = g_b prod_{c<b} (1 - g_c)`; `D* = sum pi_b D*_b / sum pi_b` over the candidates with
-//! `pi_b >= MIN_START_WEIGHT` whose fit succeeds. A transient's blocks have `z_b >> START_WIDTH`
+//! `pi_b >= MIN_START_WEIGHT max pi` whose fit succeeds (the rule's start alone if every
+//! weight is 0). A transient's blocks have `z_b >> START_WIDTH`
 //! (weight ~0: `tests/sine_fit.rs`); on transient-free data the early starts share the weight.
 //! `START_WIDTH` = 5 normal units: measured on the synthetic data, the error/scatter ratio is
 //! 1.01-1.56 at width 1, 1.02-1.23 at 2, 1.00-1.12 at 3 and 0.98-1.09 at 5.
@@ -504,11 +505,12 @@ fn procedure(
             .ok_or_else(|| insufficient("the weighted fit of ln(amplitude) failed".into()))?;
         Ok((d, fit, window, w))
     };
-    let (_, fit, window, w) = fit_from(bounds[plateau.first_block].0)?;
+    let (d_hard, fit, window, w) = fit_from(bounds[plateau.first_block].0)?;
     let start_weights = start_weights(&plateau, rule.significance);
+    let max_weight = start_weights.iter().copied().fold(0.0, f64::max);
     let (mut num, mut den) = (0.0, 0.0);
     for (c, &pi) in plateau.scan.iter().zip(&start_weights) {
-        if pi < MIN_START_WEIGHT {
+        if !(pi > 0.0 && pi >= MIN_START_WEIGHT * max_weight) {
             continue;
         }
         if let Ok((d, ..)) = fit_from(bounds[c.first_block].0) {
@@ -516,7 +518,9 @@ fn procedure(
             den += pi;
         }
     }
-    let d_star = num / den;
+    // Every weight 0 (each candidate's p-value underflows: no plateau, which the analysis
+    // notes): the rule's best start alone.
+    let d_star = if den > 0.0 { num / den } else { d_hard };
     let loo_fixed: Vec<f64> = loo
         .iter()
         .map(|la| fit_d_star(input, la, &w, window).map(|x| x.0))
@@ -546,8 +550,8 @@ fn procedure(
 /// docs: the jackknife is erratic for a narrower one).
 const START_WIDTH: f64 = 5.0;
 
-/// Candidate starts with less weight than this are not fitted (their share of D* is below
-/// 1e-4 of the difference of two fits).
+/// Candidate starts with less weight than this times the largest weight are not fitted
+/// (their share of D* is below 1e-4 of the difference of two fits).
 const MIN_START_WEIGHT: f64 = 1e-4;
 
 /// Standard normal distribution function from the two-sided p-value.
