@@ -25,34 +25,50 @@ pub struct BenchResult {
     pub collisions_per_s: f64,
 }
 
-/// Runs the MSD method at `alpha` with the first-Sonine bath, `n_particles` particles, to
-/// `tau` collisions per particle (reduced time), sampling every 0.1 in `tau`, in the current
-/// rayon pool; seed 1.
+/// The prescribed-bath workload of every case: the MSD method (E 38) in the first-Sonine bath,
+/// `n_particles` particles in 10 replicas, to `tau` (reduced time (E 36)), sampled every 0.1 in
+/// `tau`, `D*` fitted over `tau >= fit_from_tau`, with `scheme`, seed 1 and random stream
+/// `stream`.
+fn msd_workload(
+    dim: Dim,
+    n_particles: usize,
+    alpha: f64,
+    tau: f64,
+    fit_from_tau: f64,
+    scheme: Scheme,
+    stream: u64,
+) -> Params {
+    let haff = crate::kernel::Units::new(dim).haff(alpha);
+    let samples = (tau / 0.1).round().max(1.0) as usize;
+    let sample_times: Vec<f64> = (0..=samples)
+        .map(|i| haff.time(tau * i as f64 / samples as f64))
+        .collect();
+    Params {
+        dim,
+        alpha,
+        bath: BathKind::FirstSonine,
+        method: Method::Msd,
+        scheme,
+        n_particles,
+        replicas: 10.min(n_particles),
+        sample_times,
+        fit_from_tau,
+        seed: 1,
+        stream,
+        number_density: None,
+    }
+}
+
+/// Runs [`msd_workload`] at `alpha` with the exact scheme to `tau` (reduced time (E 36); the
+/// tagged particles suffer about `2 tau` collisions each), fitted from `tau / 2`, in the current
+/// rayon pool.
 pub fn run_case(
     dim: Dim,
     n_particles: usize,
     alpha: f64,
     tau: f64,
 ) -> Result<BenchResult, DsmcError> {
-    let haff = crate::kernel::Units::new(dim).haff(alpha);
-    let samples = (tau / 0.1).round().max(1.0) as usize;
-    let sample_times: Vec<f64> = (0..=samples)
-        .map(|i| haff.time(tau * i as f64 / samples as f64))
-        .collect();
-    let params = Params {
-        dim,
-        alpha,
-        bath: BathKind::FirstSonine,
-        method: Method::Msd,
-        scheme: Scheme::Exact,
-        n_particles,
-        replicas: 10.min(n_particles),
-        sample_times,
-        fit_from_tau: 0.5 * tau,
-        seed: 1,
-        stream: 0,
-        number_density: None,
-    };
+    let params = msd_workload(dim, n_particles, alpha, tau, 0.5 * tau, Scheme::Exact, 0);
     let start = Instant::now();
     let sim = Simulation::new(params)?;
     let outcome = sim.run(|_| Ok::<(), DsmcError>(()))?;
@@ -145,11 +161,9 @@ pub struct SchemeCaseResult {
     pub cpu_s: Option<f64>,
 }
 
-/// The step-error workload: the MSD method (E 38) in the first-Sonine bath, spheres or disks
-/// `dim`, restitution `alpha`, `n_particles` particles in 10 replicas, to `tau`, sampled every
-/// 0.1 in `tau`, `D*` fitted over `tau >= fit_from_tau`, with `scheme`, in the current rayon
-/// pool; seed 1 and random stream `stream` (give each case its own, so that the cases are
-/// independent and their differences have the combined standard error).
+/// The step-error case: [`msd_workload`] with `scheme`, in the current rayon pool; give each
+/// case its own random `stream`, so that the cases are independent and their differences have
+/// the combined standard error.
 pub fn run_scheme_case(
     dim: Dim,
     n_particles: usize,
@@ -159,25 +173,7 @@ pub fn run_scheme_case(
     scheme: Scheme,
     stream: u64,
 ) -> Result<SchemeCaseResult, DsmcError> {
-    let haff = crate::kernel::Units::new(dim).haff(alpha);
-    let samples = (tau / 0.1).round().max(1.0) as usize;
-    let sample_times: Vec<f64> = (0..=samples)
-        .map(|i| haff.time(tau * i as f64 / samples as f64))
-        .collect();
-    let params = Params {
-        dim,
-        alpha,
-        bath: BathKind::FirstSonine,
-        method: Method::Msd,
-        scheme,
-        n_particles,
-        replicas: 10.min(n_particles),
-        sample_times,
-        fit_from_tau,
-        seed: 1,
-        stream,
-        number_density: None,
-    };
+    let params = msd_workload(dim, n_particles, alpha, tau, fit_from_tau, scheme, stream);
     let cpu0 = haff_numerics::cpu_time::process_cpu_seconds();
     let start = Instant::now();
     let sim = Simulation::new(params)?;
