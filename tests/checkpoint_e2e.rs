@@ -11,10 +11,9 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use common::{h5_files, haff, run_ok};
+use common::{h5_files, haff, kill_at_first_checkpoint, run_ok};
 use haff_io::h5md::{H5mdReader, H5mdWriter, ParticleFields, RunInfo};
 
 /// Two trajectories of several seconds each (cooling with rescales, frames, MSD and the
@@ -65,39 +64,8 @@ fn killed_and_resumed_run_gives_the_same_bytes() {
     assert!(leftovers(&dir.path().join("a")).is_empty());
 
     // Run B, killed with SIGKILL as soon as its first checkpoint is in place.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args(["run", "scene.toml", "--out", "b", "--threads", "2"])
-        .current_dir(dir.path())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn haff");
+    let first = kill_at_first_checkpoint(dir.path(), "b", "2");
     let b_dir = dir.path().join("b");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let first = loop {
-        let found = std::fs::read_dir(&b_dir).ok().and_then(|entries| {
-            entries
-                .filter_map(|e| e.ok())
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .find(|n| n.ends_with(".h5.ckpt"))
-        });
-        if let Some(name) = found {
-            break name;
-        }
-        assert!(
-            child.try_wait().expect("wait").is_none(),
-            "run B ended before its first checkpoint: the scene is too short for this machine"
-        );
-        assert!(Instant::now() < deadline, "no checkpoint within 60 s");
-        std::thread::sleep(Duration::from_millis(10));
-    };
-    // `Child::kill` is SIGKILL on Unix: no chance to clean up.
-    child.kill().expect("SIGKILL");
-    child.wait().expect("reap");
-    assert!(
-        h5_files(&b_dir).is_empty(),
-        "a trajectory finished before the kill: the scene is too short for this machine"
-    );
     // The other trajectory's checkpoint, if it has none yet, is garbage: refused and restarted.
     let other = a
         .iter()

@@ -22,10 +22,7 @@
 
 mod common;
 
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
-
-use common::{h5_files, haff, run_ok};
+use common::{h5_files, haff, kill_at_first_checkpoint, run_ok};
 use haff_io::h5md::H5mdReader;
 
 const MD: &str = r#"
@@ -293,37 +290,8 @@ fn killed_and_resumed_md_run_keeps_the_vacf() {
     run_ok(dir, &["run", "scene.toml", "--out", "a", "--threads", "1"]);
     let a = h5_files(&dir.join("a"));
     assert_eq!(a.len(), 1);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args(["run", "scene.toml", "--out", "b", "--threads", "1"])
-        .current_dir(dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn haff");
+    kill_at_first_checkpoint(dir, "b", "1");
     let b_dir = dir.join("b");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    loop {
-        let found = std::fs::read_dir(&b_dir).ok().is_some_and(|entries| {
-            entries
-                .filter_map(|e| e.ok())
-                .any(|e| e.file_name().to_string_lossy().ends_with(".h5.ckpt"))
-        });
-        if found {
-            break;
-        }
-        assert!(
-            child.try_wait().expect("wait").is_none(),
-            "run B ended before its first checkpoint: the scene is too short for this machine"
-        );
-        assert!(Instant::now() < deadline, "no checkpoint within 60 s");
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    child.kill().expect("SIGKILL");
-    child.wait().expect("reap");
-    assert!(
-        h5_files(&b_dir).is_empty(),
-        "the trajectory finished before the kill: the scene is too short for this machine"
-    );
     let out = haff(dir, &["run", "scene.toml", "--out", "b", "--resume"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "resume failed:\n{stderr}");

@@ -4,7 +4,8 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 /// Runs `haff` with `args` in `dir`.
 pub fn haff(dir: &Path, args: &[&str]) -> Output {
@@ -45,4 +46,44 @@ pub fn run_one_file(dir: &Path, config: &str) -> PathBuf {
     let files = h5_files(&dir.join("out"));
     assert_eq!(files.len(), 1, "{files:?}");
     files[0].clone()
+}
+
+/// Starts `haff run scene.toml --out OUT --threads THREADS` in `dir` and kills it with SIGKILL
+/// (no chance to clean up) as soon as its first checkpoint `*.h5.ckpt` is in `dir/OUT`, asserting
+/// that no trajectory file was finished by then; returns the checkpoint's file name.
+pub fn kill_at_first_checkpoint(dir: &Path, out: &str, threads: &str) -> String {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_haff"))
+        .args(["run", "scene.toml", "--out", out, "--threads", threads])
+        .current_dir(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn haff");
+    let out_dir = dir.join(out);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let first = loop {
+        let found = std::fs::read_dir(&out_dir).ok().and_then(|entries| {
+            entries
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .find(|n| n.ends_with(".h5.ckpt"))
+        });
+        if let Some(name) = found {
+            break name;
+        }
+        assert!(
+            child.try_wait().expect("wait").is_none(),
+            "the run ended before its first checkpoint: the scene is too short for this machine"
+        );
+        assert!(Instant::now() < deadline, "no checkpoint within 60 s");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    // `Child::kill` is SIGKILL on Unix.
+    child.kill().expect("SIGKILL");
+    child.wait().expect("reap");
+    assert!(
+        h5_files(&out_dir).is_empty(),
+        "a trajectory finished before the kill: the scene is too short for this machine"
+    );
+    first
 }
