@@ -938,7 +938,7 @@ fn theory_intruder_reduces_to_self_diffusion_and_refuses_bad_input() {
     let converged = json["rows"][0]["converged"]
         .as_array()
         .expect("converged rows");
-    assert_eq!(converged.len(), 3);
+    assert_eq!(converged.len(), 4);
     for c in converged {
         assert!(
             (c["temperature_ratio"].as_f64().unwrap() - 1.0).abs() < 1e-9,

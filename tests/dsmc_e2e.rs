@@ -580,18 +580,7 @@ alpha0 = 0.8
         (collisions / expected - 1.0).abs() < 0.01,
         "{collisions} vs {expected}"
     );
-    // haff-analyze is another package's binary: next to this test's target directory.
-    let exe = std::env::current_exe().expect("the test executable's path");
-    let analyze = exe
-        .parent()
-        .and_then(|d| d.parent())
-        .expect("target/<profile>")
-        .join(format!("haff-analyze{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        analyze.is_file(),
-        "build haff-analyze first (cargo test --workspace builds it)"
-    );
-    let a = std::process::Command::new(analyze)
+    let a = std::process::Command::new(common::analyze_bin())
         .arg(dir.join("out"))
         .args(["--format", "json"])
         .output()

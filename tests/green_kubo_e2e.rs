@@ -33,32 +33,15 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::analyze_bin;
+
 use serde_json::Value;
 
 /// `haff-analyze`: next to the test executable (target/<profile>/haff-analyze, built by
 /// `cargo test --workspace` or `cargo build -p haff-analysis` with the same profile), or at
 /// `$HAFF_ANALYZE_BIN`. (This test is registered with the `haff` binary's crate, which cannot
 /// name another crate's binary.)
-fn analyze_bin() -> PathBuf {
-    if let Some(p) = std::env::var_os("HAFF_ANALYZE_BIN") {
-        return PathBuf::from(p);
-    }
-    let exe = std::env::current_exe().expect("the test executable's path");
-    let dir = exe
-        .parent()
-        .and_then(|d| d.parent())
-        .expect("target/<profile>")
-        .to_path_buf();
-    let bin = dir.join(format!("haff-analyze{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.is_file(),
-        "haff-analyze is missing at {}: build it first (`cargo build -p haff-analysis` with the \
-         same profile, or run `cargo test --workspace`), or set HAFF_ANALYZE_BIN",
-        bin.display()
-    );
-    bin
-}
-
 fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }

@@ -26,31 +26,11 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-use common::run_ok;
+use common::{analyze_bin, run_ok};
 use serde_json::Value;
-
-fn analyze_bin() -> PathBuf {
-    if let Some(p) = std::env::var_os("HAFF_ANALYZE_BIN") {
-        return PathBuf::from(p);
-    }
-    let exe = std::env::current_exe().expect("the test executable's path");
-    let dir = exe
-        .parent()
-        .and_then(|d| d.parent())
-        .expect("target/<profile>")
-        .to_path_buf();
-    let bin = dir.join(format!("haff-analyze{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.is_file(),
-        "haff-analyze is missing at {}: build it first (`cargo build -p haff-analysis` with the \
-         same profile, or run `cargo test --workspace`), or set HAFF_ANALYZE_BIN",
-        bin.display()
-    );
-    bin
-}
 
 fn scene(n: usize, phi: f64, cpp: f64, out: &str) -> String {
     format!(

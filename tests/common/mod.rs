@@ -87,3 +87,25 @@ pub fn kill_at_first_checkpoint(dir: &Path, out: &str, threads: &str) -> String 
     );
     first
 }
+
+/// The `haff-analyze` binary: `HAFF_ANALYZE_BIN`, or next to this test's target directory
+/// (another package's binary; `cargo test --workspace` builds it).
+pub fn analyze_bin() -> PathBuf {
+    if let Some(p) = std::env::var_os("HAFF_ANALYZE_BIN") {
+        return PathBuf::from(p);
+    }
+    let exe = std::env::current_exe().expect("the test executable's path");
+    let dir = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target/<profile>")
+        .to_path_buf();
+    let bin = dir.join(format!("haff-analyze{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.is_file(),
+        "haff-analyze is missing at {}: build it first (`cargo build -p haff-analysis` with the \
+         same profile, or run `cargo test --workspace`), or set HAFF_ANALYZE_BIN",
+        bin.display()
+    );
+    bin
+}

@@ -115,7 +115,8 @@ struct ConvergedRow {
     /// `maxwellian_gas` (cooling at `(1 - alpha^2)/d`), `first_sonine_gas` (the gas's HCS in the
     /// first Sonine approximation, (E 12), (E 14)) or `prescribed_maxwellian_bath` (a Maxwellian
     /// bath cooling with (E 14): the equation of the prescribed-bath DSMC with
-    /// `bath = "maxwellian"`).
+    /// `bath = "maxwellian"`) or `sonine_hcs_gas` (the gas's HCS with its Sonine cumulants
+    /// `a2, a3`, linear approximation, cooling at its exact rate: the gas engine's and MD's).
     gas: &'static str,
     /// `T0/T` of the intruder's stationary state (`terms` Sonine terms).
     temperature_ratio: f64,
@@ -185,6 +186,7 @@ fn converged_rows(
         (GasModel::Maxwellian, "maxwellian_gas"),
         (GasModel::FirstSonine, "first_sonine_gas"),
         (GasModel::PrescribedMaxwellian, "prescribed_maxwellian_bath"),
+        (GasModel::SonineHcs, "sonine_hcs_gas"),
     ] {
         let c = converged(&p, dim, gas, terms, terms, None)
             .with_context(|| format!("converged intruder at alpha = {alpha}, {name}"))?;

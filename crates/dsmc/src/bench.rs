@@ -127,6 +127,7 @@ pub fn run_hcs_case(
         stream: 0,
         rescale_drop: DEFAULT_RESCALE_DROP,
         speed_histogram: None,
+        intruders: None,
     };
     let start = Instant::now();
     let sim = HcsSimulation::new(params)?;

@@ -88,6 +88,7 @@ impl Setup {
                 c_max: 6.0,
                 from_tau: self.fit_from,
             }),
+            intruders: None,
         }
     }
 

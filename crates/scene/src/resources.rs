@@ -963,9 +963,16 @@ fn check_dsmc(
         } else {
             haff_dsmc::estimated_peak_bytes
         };
+        // Tracer intruders in the gas engine are particles of its gases besides n_particles.
+        let tracer_intruders = match (&dsmc.intruder, dsmc.bath) {
+            (Some(i), haff_io::config::BathDistribution::Hcs) if i.fraction.is_none() => {
+                i.count.unwrap_or(dsmc.n_particles)
+            }
+            _ => 0,
+        };
         let memory = engine_estimate(
             dsmc.dim,
-            dsmc.n_particles,
+            dsmc.n_particles.saturating_add(tracer_intruders),
             dsmc.replicas,
             times.len(),
             layers,

@@ -168,13 +168,26 @@ pub fn intruder_cooling_rate(intruder: &Intruder, gamma: f64, dim: Dim) -> f64 {
 /// is found by bisection in `ln gamma` to the last bit. Elastic gas and intruder: `gamma = 1`
 /// exactly (equipartition); equal particles: `gamma = 1`.
 pub fn temperature_ratio(intruder: &Intruder, dim: Dim) -> Result<f64, IntruderError> {
+    // The two exact cases (§8.1) exactly, not to the bisection's last bit: an engine that starts
+    // its intruders at this ratio then starts equal particles as the gas's, bit for bit.
+    let equal = intruder.mass_ratio == 1.0
+        && intruder.size_ratio == 1.0
+        && intruder.alpha0 == intruder.alpha;
+    if equal || (intruder.alpha == 1.0 && intruder.alpha0 == 1.0) {
+        return Ok(1.0);
+    }
     let zeta = gas_cooling_rate(intruder.alpha, dim);
-    let excess = |gamma: f64| intruder_cooling_rate(intruder, gamma, dim) - zeta;
+    balance_root(|gamma| intruder_cooling_rate(intruder, gamma, dim) - zeta)
+}
+
+/// The root in `gamma` of an excess cooling rate that increases from `<= 0` at `1e-30` to
+/// `>= 0` at `1e30`: bisection on `ln gamma` (200 halvings of a range of 138 in `ln` reach the
+/// float spacing), the end with the smaller excess.
+fn balance_root(excess: impl Fn(f64) -> f64) -> Result<f64, IntruderError> {
     let (mut low, mut high) = (1e-30_f64, 1e30_f64);
-    if excess(low) > 0.0 || excess(high) < 0.0 {
+    if !(excess(low) <= 0.0 && excess(high) >= 0.0) {
         return Err(IntruderError::NoBalance { low, high });
     }
-    // Bisection on ln gamma: 200 halvings of a range of 138 in ln reach the float spacing.
     for _ in 0..200 {
         let mid = (low * high).sqrt();
         if mid <= low || mid >= high {
@@ -191,6 +204,64 @@ pub fn temperature_ratio(intruder: &Intruder, dim: Dim) -> Result<f64, IntruderE
     } else {
         low
     })
+}
+
+/// The cooling rate of species `i` by its collisions with species `j`, per unit number
+/// fraction of `j`, Maxwellian approximation (docs/kinetic_theory.md §8.9): with masses and
+/// temperatures in units of the gas's `m` and `T`, `contact` = `sigma_ij/sigma` and `alpha_ij`,
+/// `zeta_ij/nu0 = 2 nu_ij [1 - (lambda_ij/2)(1 + m_i T_j/(m_j T_i))]`,
+/// `nu_ij = (sqrt 2/d) contact^(d-1) lambda_ij sqrt(T_i/m_i + T_j/m_j)`,
+/// `lambda_ij = (1 + alpha_ij) m_j/(m_i + m_j)`; `nu0` of the gas (E 35) at `T` and the density
+/// of all particles. §8.1's intruder is `i = (M, gamma)` against `j = (1, 1)`. Dimensionless.
+pub fn pair_cooling_rate(
+    (mass_i, temperature_i): (f64, f64),
+    (mass_j, temperature_j): (f64, f64),
+    contact: f64,
+    alpha_ij: f64,
+    dim: Dim,
+) -> f64 {
+    let lambda = (1.0 + alpha_ij) * mass_j / (mass_i + mass_j);
+    let cross = match dim {
+        Dim::Two => contact,
+        Dim::Three => contact * contact,
+    };
+    let nu = SQRT_2 / dim.as_f64()
+        * cross
+        * lambda
+        * (temperature_i / mass_i + temperature_j / mass_j).sqrt();
+    2.0 * nu * (1.0 - 0.5 * lambda * (1.0 + mass_i * temperature_j / (mass_j * temperature_i)))
+}
+
+/// The HCS temperature ratio `gamma = T0/T_gas` of a binary mixture in which a number fraction
+/// `fraction` of the particles are the intruder's species (the rest the gas), Maxwellian
+/// approximation (docs/kinetic_theory.md §8.9): both species cool at one rate,
+/// `x_g zeta_0g + x_0 zeta_00 = x_g zeta_gg + x_0 zeta_g0` ([`pair_cooling_rate`]); like pairs
+/// of intruders collide with `alpha`, intruder–gas pairs with `alpha0`. The root is unique
+/// (the difference increases with `gamma`, §8.9) and found by bisection in `ln gamma`.
+/// `fraction -> 0` gives [`temperature_ratio`]; elastic mixtures give 1. `fraction` in `[0, 1)`.
+pub fn mixture_temperature_ratio(
+    intruder: &Intruder,
+    fraction: f64,
+    dim: Dim,
+) -> Result<f64, IntruderError> {
+    if !(0.0..1.0).contains(&fraction) {
+        return Err(IntruderError::OutOfRange {
+            name: "fraction",
+            value: fraction,
+            allowed: "[0, 1)",
+        });
+    }
+    let (m, omega) = (intruder.mass_ratio, intruder.size_ratio);
+    let (x0, xg) = (fraction, 1.0 - fraction);
+    let half = 0.5 * (1.0 + omega);
+    let excess = |gamma: f64| {
+        let zeta0 = xg * pair_cooling_rate((m, gamma), (1.0, 1.0), half, intruder.alpha0, dim)
+            + x0 * pair_cooling_rate((m, gamma), (m, gamma), omega, intruder.alpha, dim);
+        let zeta = xg * pair_cooling_rate((1.0, 1.0), (1.0, 1.0), 1.0, intruder.alpha, dim)
+            + x0 * pair_cooling_rate((1.0, 1.0), (m, gamma), half, intruder.alpha0, dim);
+        zeta0 - zeta
+    };
+    balance_root(excess)
 }
 
 /// The intruder's diffusion coefficient in the first Sonine approximation with Maxwellian
@@ -297,6 +368,11 @@ pub enum GasModel {
     /// A Maxwellian gas cooling at `zeta*` of (E 14): the prescribed-bath DSMC's
     /// `bath = "maxwellian"` (Haff's law with (E 14) whatever the bath's shape).
     PrescribedMaxwellian,
+    /// The gas's own HCS as `haff theory --converged` takes it for self-diffusion
+    /// (`converged_sonine_hcs_bath`): `phi_M [1 + a2 S2 + a3 S3]` with the cumulants of
+    /// [`crate::sonine::CumulantApproximation::Linear`] (its default), cooling at that
+    /// distribution's exact rate. The theory of the gas engine (`bath = "hcs"`) and of MD.
+    SonineHcs,
 }
 
 /// The converged Boltzmann–Lorentz solution for an intruder ([`converged`]).
@@ -360,6 +436,19 @@ pub fn converged(
             CoolingRate::FirstSonine,
             crate::hcs::zeta_star(intruder.alpha, dim),
         ),
+        GasModel::SonineHcs => {
+            let shape = crate::sonine::hcs_cumulants(
+                crate::sonine::CumulantApproximation::Linear,
+                intruder.alpha,
+                dim,
+            )?;
+            let z = crate::sonine::cooling_rate_sonine(intruder.alpha, dim, shape.a2, shape.a3);
+            (
+                IsotropicDistribution::sonine(dim, &[shape.a2, shape.a3])?,
+                CoolingRate::Value(z),
+                z,
+            )
+        }
     };
     let mut problem = LorentzProblem::intruder(
         dim,
@@ -416,6 +505,9 @@ pub enum ConvergedError {
     /// The Boltzmann–Lorentz solver.
     #[error(transparent)]
     Solver(#[from] crate::lorentz::LorentzError),
+    /// The HCS cumulants of the gas.
+    #[error(transparent)]
+    Cumulants(#[from] crate::sonine::SonineError),
 }
 
 #[cfg(test)]

@@ -334,3 +334,52 @@ fn the_light_elastic_intruder_is_the_lorentz_gas() {
         }
     }
 }
+
+/// The pair cooling rate of a mixture (docs/kinetic_theory.md §8.9) is §8.1's intruder rate for
+/// the intruder against the gas, and the gas's `(1 - alpha^2)/d` for like gas pairs; the
+/// mixture's temperature ratio tends to the tracer's as the fraction vanishes, is 1 for elastic
+/// mixtures and equal species, and does not depend on which species is called the gas:
+/// `gamma(M, omega, x) gamma(1/M, 1/omega, 1 - x) = 1` (the balance of cooling rates is free of
+/// units; both like pairs have `alpha`).
+#[test]
+fn mixture_temperature_ratio_limits_and_symmetry() {
+    use haff_theory::intruder::{gas_cooling_rate, mixture_temperature_ratio, pair_cooling_rate};
+    for dim in [Dim::Two, Dim::Three] {
+        for &(m, omega, alpha, alpha0) in &[
+            (1.0 / 16.0, 1.0, 0.7, 0.7),
+            (4.0, 2.0, 0.9, 0.5),
+            (16.0, 0.5, 0.5, 0.8),
+        ] {
+            let i = Intruder::new(m, omega, alpha, alpha0).unwrap();
+            for gamma in [0.3, 1.0, 2.5] {
+                let pair =
+                    pair_cooling_rate((m, gamma), (1.0, 1.0), 0.5 * (1.0 + omega), alpha0, dim);
+                let tracer = intruder_cooling_rate(&i, gamma, dim);
+                assert!(
+                    (pair - tracer).abs() <= 1e-14 * tracer.abs().max(1.0),
+                    "{pair} {tracer}"
+                );
+            }
+            let like = pair_cooling_rate((1.0, 1.0), (1.0, 1.0), 1.0, alpha, dim);
+            assert!((like - gas_cooling_rate(alpha, dim)).abs() < 1e-15);
+            let tracer = temperature_ratio(&i, dim).unwrap();
+            let dilute = mixture_temperature_ratio(&i, 0.0, dim).unwrap();
+            assert!((dilute / tracer - 1.0).abs() < 1e-13, "{dilute} {tracer}");
+            for x in [0.1, 0.5, 0.9] {
+                let g = mixture_temperature_ratio(&i, x, dim).unwrap();
+                let swapped = Intruder::new(1.0 / m, 1.0 / omega, alpha, alpha0).unwrap();
+                let g_swapped = mixture_temperature_ratio(&swapped, 1.0 - x, dim).unwrap();
+                assert!(
+                    (g * g_swapped - 1.0).abs() < 1e-12,
+                    "{g} {g_swapped} at x = {x}"
+                );
+                let elastic = Intruder::new(m, omega, 1.0, 1.0).unwrap();
+                let e = mixture_temperature_ratio(&elastic, x, dim).unwrap();
+                assert!((e - 1.0).abs() < 1e-13, "elastic mixture: {e}");
+                let same = Intruder::new(1.0, 1.0, alpha, alpha).unwrap();
+                let s = mixture_temperature_ratio(&same, x, dim).unwrap();
+                assert!((s - 1.0).abs() < 1e-13, "equal species: {s}");
+            }
+        }
+    }
+}

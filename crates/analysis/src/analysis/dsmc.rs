@@ -383,6 +383,7 @@ pub(super) fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupRe
         use haff_theory::intruder::GasModel;
         let gas = match run.bath.as_str() {
             "maxwellian" => ("prescribed_maxwellian", GasModel::PrescribedMaxwellian),
+            "hcs" => ("sonine_hcs", GasModel::SonineHcs),
             _ => {
                 notes.push(
                     "intruder theory: the first-Sonine bath unclipped (the run clips it where \
@@ -414,7 +415,9 @@ pub(super) fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupRe
             ));
         }
     }
-    if let (Some(gas), Some(d)) = (report.gas.as_mut(), &report.d_star) {
+    // The self-diffusion theory of the measured bath is the gas's own D*: not an intruder's.
+    let self_diffusion = run.intruder.is_none();
+    if let (Some(gas), Some(d), true) = (report.gas.as_mut(), &report.d_star, self_diffusion) {
         match measured_bath_d_star(alpha, dim, gas) {
             Ok((value, last_step, spread_last_terms)) => {
                 gas.theory_measured_bath = Some(MeasuredBathTheory {
@@ -505,6 +508,7 @@ pub(super) fn intruder_report(
                     mass_ratio: file.mass_ratio,
                     size_ratio: file.size_ratio,
                     alpha0: file.alpha0,
+                    fraction: file.fraction,
                     d0_reference: f64::NAN,
                     d0_star: None,
                     temperature_ratio: None,
@@ -528,7 +532,11 @@ pub(super) fn intruder_report(
         let values = &file.temperature_ratio[a..=b];
         values.iter().sum::<f64>() / values.len() as f64
     });
-    let gamma = match temperature_ratio(&intruder, dim) {
+    let gamma = match file.fraction {
+        Some(x) => haff_theory::intruder::mixture_temperature_ratio(&intruder, x, dim),
+        None => temperature_ratio(&intruder, dim),
+    };
+    let gamma = match gamma {
         Ok(g) => g,
         Err(e) => {
             notes.push(format!(
@@ -537,10 +545,32 @@ pub(super) fn intruder_report(
             f64::NAN
         }
     };
-    let first = d0_star_first_sonine(&intruder, dim).ok().flatten();
+    let first = match file.fraction {
+        Some(_) => None,
+        None => d0_star_first_sonine(&intruder, dim).ok().flatten(),
+    };
     let (gas, model) = gas;
-    let converged = match converged(&intruder, dim, model, INTRUDER_TERMS, INTRUDER_TERMS, None) {
-        Ok(c) => Some(IntruderConvergedReport {
+    let solved = match file.fraction {
+        Some(x) => {
+            notes.push(format!(
+                "a binary mixture (intruder fraction {x}): no D0 theory at finite fraction; T0/T \
+                 (over the gas species' T) against the mixture's Maxwellian value \
+                 (docs/kinetic_theory.md §8.9)"
+            ));
+            None
+        }
+        None => Some(converged(
+            &intruder,
+            dim,
+            model,
+            INTRUDER_TERMS,
+            INTRUDER_TERMS,
+            None,
+        )),
+    };
+    let converged = match solved {
+        None => None,
+        Some(Ok(c)) => Some(IntruderConvergedReport {
             gas,
             terms: INTRUDER_TERMS,
             temperature_ratio: c.temperature_ratio,
@@ -551,7 +581,7 @@ pub(super) fn intruder_report(
                 .filter(|d| d.std_error > 0.0)
                 .map(|d| (d.value - c.d0_star) / d.std_error),
         }),
-        Err(e) => {
+        Some(Err(e)) => {
             notes.push(format!("converged intruder theory not computed: {e}"));
             None
         }
@@ -565,6 +595,7 @@ pub(super) fn intruder_report(
         mass_ratio: file.mass_ratio,
         size_ratio: file.size_ratio,
         alpha0: file.alpha0,
+        fraction: file.fraction,
         d0_reference: reference,
         d0_star,
         temperature_ratio: temperature_ratio_window,

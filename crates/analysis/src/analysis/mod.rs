@@ -381,6 +381,10 @@ pub struct IntruderReport {
     pub size_ratio: f64,
     /// Intruder–gas restitution.
     pub alpha0: f64,
+    /// A binary mixture's number fraction of intruders (the DSMC gas engine); `None`: the
+    /// tracer limit. In a mixture `T0/T` is over the gas species' `T`, the Maxwellian value is
+    /// the mixture's (docs/kinetic_theory.md §8.9) and there is no `D0` theory.
+    pub fraction: Option<f64>,
     /// `D0_ref` in `(T/m)/nu0`: `D0* = d_star (d/2)/d0_reference`.
     pub d0_reference: f64,
     /// `D0* = D0/D0_ref` from `d_star`, with its error and the same verdict.

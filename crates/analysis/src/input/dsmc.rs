@@ -133,13 +133,32 @@ pub(crate) fn read_dsmc(reader: &H5mdReader) -> Result<DsmcRun> {
                     format!("fewer samples than tau's {n}"),
                 ));
             }
+            let fraction = match opt(reader.parameter_str("intruder_coupling"))?.as_deref() {
+                Some("mixture") => Some(reader.parameter_f64("intruder_fraction")?),
+                _ => None,
+            };
+            let temperature_ratio = match fraction {
+                Some(_) => {
+                    let gamma = scalar(reader, "species_temperature_ratio/all")?;
+                    if gamma.value.len() < n {
+                        return Err(data_err(
+                            &path,
+                            "observables/species_temperature_ratio/all",
+                            format!("fewer samples than tau's {n}"),
+                        ));
+                    }
+                    gamma.value[..n].to_vec()
+                }
+                None => (0..n)
+                    .map(|i| temperature.value[i] / bath.value[i])
+                    .collect(),
+            };
             Some(IntruderFile {
                 mass_ratio,
                 size_ratio: reader.parameter_f64("intruder_size_ratio")?,
                 alpha0: reader.parameter_f64("intruder_alpha0")?,
-                temperature_ratio: (0..n)
-                    .map(|i| temperature.value[i] / bath.value[i])
-                    .collect(),
+                temperature_ratio,
+                fraction,
             })
         }
     };

@@ -320,6 +320,7 @@ fn species_series(
                 size_ratio: of("diameter", k)? / of("diameter", 0)?,
                 alpha0,
                 temperature_ratio: ratio,
+                fraction: None,
             },
         )),
     ))

@@ -319,8 +319,12 @@ pub struct IntruderFile {
     /// Intruder–gas restitution.
     pub alpha0: f64,
     /// `T0/T` per sample: `observables/temperature` (the intruders', with their mass) over
-    /// `observables/temperature_bath`.
+    /// `observables/temperature_bath`; in a DSMC mixture `observables/species_temperature_ratio`
+    /// (over the gas species' `T`, the theory's `gamma`).
     pub temperature_ratio: Vec<f64>,
+    /// A binary mixture's number fraction of intruders (DSMC gas engine, `intruder_coupling =
+    /// "mixture"`); `None`: the tracer limit (or MD, whose species report their own counts).
+    pub fraction: Option<f64>,
 }
 
 /// All inputs, of one kind.

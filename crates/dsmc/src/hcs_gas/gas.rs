@@ -6,6 +6,7 @@ use rand::RngCore;
 
 use haff_numerics::speed_histogram::SpeedHistogram;
 
+use super::mixture::MixTables;
 use super::SpeedHistogramParams;
 use crate::kernel::impact;
 use crate::rng::{open01, BlockRng, Variates};
@@ -76,6 +77,8 @@ pub(crate) struct GasRecord {
     pub time: f64,
     /// `|sum u| / (N_g sqrt(T_u/m))`: the centre-of-mass speed in thermal units.
     pub com_speed: f64,
+    /// `sum u^2` over the tagged particles (scaled; with intruders, over them; else `u2`).
+    pub tagged_u2: f64,
 }
 
 #[inline]
@@ -125,25 +128,37 @@ pub(crate) struct Gas<const D: usize> {
     pub records: Vec<GasRecord>,
     /// Layer counts of the current pass (sine), index `k * layers + layer`.
     pub profile: Vec<f64>,
+    /// Intruders (species 1 from index `n_gas` on), or none: one species, every particle
+    /// tagged.
+    mix: Option<MixTables>,
 }
 
 impl<const D: usize> Gas<D> {
     /// A gas of `n` particles: Maxwellian velocities at `T(0)`, centre-of-mass velocity removed
     /// and the temperature set to `T(0)` exactly; positions at the origin (MSD) or with the
     /// density `1 + eps sin(q x)` on `[0, L)` (sine, by rejection).
+    ///
+    /// With intruders (`mix`), `n` counts gas particles and intruders, the intruders last and
+    /// at their own thermal speed ([`MixTables::thermal`]); the random numbers are drawn in the
+    /// same order, so equal species start as one species does, bit for bit.
     pub fn new(
         sh: &Shared,
         n: usize,
         mut rng: BlockRng,
         sine_amplitude: f64,
+        mix: Option<MixTables>,
     ) -> Result<Self, std::collections::TryReserveError> {
         let normal = &sh.variates.normal;
-        let thermal = (sh.temperature0 / sh.mass).sqrt();
+        let gas_thermal = (sh.temperature0 / sh.mass).sqrt();
         let mut particles = Vec::new();
         particles.try_reserve_exact(n)?;
         let mut speed = Vec::new();
         speed.try_reserve_exact(n)?;
-        for _ in 0..n {
+        for i in 0..n {
+            let thermal = match &mix {
+                Some(m) => gas_thermal * m.thermal[m.species(i)],
+                None => gas_thermal,
+            };
             let u: [f64; D] = std::array::from_fn(|_| thermal * normal.sample(&mut rng));
             let mut x = [0.0; D];
             if let RecordKind::Sine { q, length, .. } = sh.record {
@@ -184,6 +199,7 @@ impl<const D: usize> Gas<D> {
             histogram: sh.histogram.map(|h| SpeedHistogram::new(h.bins, h.c_max)),
             records: Vec::new(),
             profile: Vec::new(),
+            mix,
         };
         gas.rescale(sh);
         // The initial rescale is the choice of units, not a rescale of the dynamics.
@@ -208,46 +224,82 @@ impl<const D: usize> Gas<D> {
         self.rescales
     }
 
-    /// Scaled kinetic temperature `m <u^2> / d`.
+    /// Particles that make the gas's temperature (all of them without intruders).
+    #[inline]
+    fn n_acting(&self) -> usize {
+        match &self.mix {
+            Some(m) if !m.acting[1] => m.n_gas,
+            _ => self.particles.len(),
+        }
+    }
+
+    /// Weight of particle `i` in the gas's temperature and centre of mass: its mass over the
+    /// gas particle's if it makes the gas, else 0 (1 for every particle of one species).
+    #[inline]
+    fn weight(&self, i: usize) -> f64 {
+        match &self.mix {
+            Some(m) => {
+                let a = m.species(i);
+                if m.acting[a] {
+                    m.mass[a]
+                } else {
+                    0.0
+                }
+            }
+            None => 1.0,
+        }
+    }
+
+    /// Scaled kinetic temperature `sum m u^2 / (d N)` of the particles that make the gas
+    /// (`sum_u2` holds `sum (m_a/m) u^2` over them).
     #[inline]
     fn scaled_temperature(&self, sh: &Shared) -> f64 {
-        sh.mass * self.sum_u2 / (D as f64 * self.particles.len() as f64)
+        sh.mass * self.sum_u2 / (D as f64 * self.n_acting() as f64)
     }
 
     /// Brings every position to the current scaled time, removes the centre-of-mass velocity
-    /// and multiplies all velocities by `c = sqrt(T(0)/T_u)`: time runs `c` times faster in the
+    /// of the particles that make the gas (from every particle: a Galilean shift) and
+    /// multiplies all velocities by `c = sqrt(T(0)/T_u)`: time runs `c` times faster in the
     /// scaled variables (`lambda -> lambda / c`), nothing else changes (module docs). The sums
-    /// and the speed bound are recomputed from scratch.
+    /// and the speed bound are recomputed from scratch. With unit weights the arithmetic is
+    /// that of one species, bit for bit.
     fn rescale(&mut self, sh: &Shared) {
-        let n = self.particles.len() as f64;
         let mut mean = [0.0; D];
-        for p in &mut self.particles {
+        let mut total_weight = 0.0;
+        for i in 0..self.particles.len() {
+            let w = self.weight(i);
+            let p = &mut self.particles[i];
             let dt = self.s - p.s;
             for ((x, u), m) in p.x.iter_mut().zip(&p.u).zip(mean.iter_mut()) {
                 *x += u * dt * crate::DISPLACEMENT_SCALE;
-                *m += u;
+                *m += w * u;
             }
             p.s = self.s;
+            total_weight += w;
         }
         for m in &mut mean {
-            *m /= n;
+            *m /= total_weight;
         }
         let mut sum_u2 = 0.0;
-        for p in &mut self.particles {
+        for i in 0..self.particles.len() {
+            let w = self.weight(i);
+            let p = &mut self.particles[i];
             for (u, m) in p.u.iter_mut().zip(&mean) {
                 *u -= m;
             }
-            sum_u2 += dot(&p.u, &p.u);
+            sum_u2 += w * dot(&p.u, &p.u);
         }
-        let t_u = sh.mass * sum_u2 / (D as f64 * n);
+        let t_u = sh.mass * sum_u2 / (D as f64 * self.n_acting() as f64);
         let c = (sh.temperature0 / t_u).sqrt();
         let (mut sum_u2, mut sum_speed, mut max_speed) = (0.0, 0.0, 0.0f64);
-        for (p, sp) in self.particles.iter_mut().zip(self.speed.iter_mut()) {
+        for i in 0..self.particles.len() {
+            let w = self.weight(i);
+            let (p, sp) = (&mut self.particles[i], &mut self.speed[i]);
             for k in 0..D {
                 p.u[k] *= c;
             }
             let u2 = dot(&p.u, &p.u);
-            sum_u2 += u2;
+            sum_u2 += w * u2;
             *sp = u2.sqrt();
             sum_speed += *sp;
             max_speed = max_speed.max(*sp);
@@ -264,6 +316,20 @@ impl<const D: usize> Gas<D> {
 
     /// Advances the gas through the sampling times `sh.taus[s0..s1]`, recording each.
     pub fn advance(&mut self, sh: &Shared, s0: usize, s1: usize) {
+        // One species keeps its own instance of the loop (no pair tables on its hot path).
+        match self.mix {
+            Some(m) => self.advance_with::<true>(sh, &m, s0, s1),
+            None => self.advance_with::<false>(sh, &MixTables::NONE, s0, s1),
+        }
+    }
+
+    fn advance_with<const MIX: bool>(
+        &mut self,
+        sh: &Shared,
+        mix: &MixTables,
+        s0: usize,
+        s1: usize,
+    ) {
         let layers = match sh.record {
             RecordKind::Sine { layers, .. } => layers,
             RecordKind::Msd { .. } => 0,
@@ -273,11 +339,17 @@ impl<const D: usize> Gas<D> {
         self.profile.clear();
         self.profile.resize((s1 - s0) * layers, 0.0);
         let n = self.particles.len();
+        let rate_per_speed = if MIX {
+            sh.rate_per_speed * mix.rate_scale
+        } else {
+            sh.rate_per_speed
+        };
         let mut k = s0;
         loop {
             // Candidates form a Poisson stream of rate C sum_i |u_i| in scaled time (module
-            // docs); the state is constant until the next one.
-            let ds = sh.variates.exp.sample(&mut self.rng) / (sh.rate_per_speed * self.sum_speed);
+            // docs; times the pair tables' scale with intruders); the state is constant until
+            // the next one.
+            let ds = sh.variates.exp.sample(&mut self.rng) / (rate_per_speed * self.sum_speed);
             let tau_next = self.tau + self.tau_rate * ds;
             while k < s1 && sh.taus[k] <= tau_next {
                 let target = sh.taus[k];
@@ -327,37 +399,69 @@ impl<const D: usize> Gas<D> {
             }
             let g2 = dot(&g, &g);
             let bound = open01(&mut self.rng) * (self.speed[i] + self.speed[j]);
-            if bound * bound >= g2 {
+            if MIX {
+                // Accepted with (w_ab/w_max) |g|/(|u_i| + |u_j|) (mixture module docs).
+                let Some(scale2) = mix.accept2[mix.species(i)][mix.species(j)] else {
+                    continue;
+                };
+                if bound * bound * scale2 >= g2 {
+                    continue;
+                }
+            } else if bound * bound >= g2 {
                 continue;
             }
-            self.collide(sh, i, j, &g, g2);
+            self.collide::<MIX>(sh, mix, i, j, &g, g2);
         }
     }
 
     /// The collision of `i` and `j` (relative velocity `g`, `|g|^2 = g2`) at the current scaled
     /// time: positions brought up to date, `u_i' = u_i - (1+alpha)/2 (s.g) s`,
     /// `u_j' = u_j + (1+alpha)/2 (s.g) s` with `s` from the hard-particle kernel
-    /// ([`impact`]); sums, speed bound and `d tau/ds` updated; rescale if due.
+    /// ([`impact`]; with intruders the shares of [`MixTables::share`]); sums, speed bound and
+    /// `d tau/ds` updated; rescale if due. A particle not acted on (a gas particle meeting an
+    /// intruder in the tracer limit) keeps its velocity and its collision count.
     #[inline]
-    fn collide(&mut self, sh: &Shared, i: usize, j: usize, g: &[f64; D], g2: f64) {
+    fn collide<const MIX: bool>(
+        &mut self,
+        sh: &Shared,
+        mix: &MixTables,
+        i: usize,
+        j: usize,
+        g: &[f64; D],
+        g2: f64,
+    ) {
         let w = impact(g, g2.sqrt(), &mut self.rng);
         let s = self.s;
-        let h = sh.half_one_plus_alpha;
+        let (h_i, h_j, weight) = if MIX {
+            let (a, b) = (mix.species(i), mix.species(j));
+            let weight = |x: usize| if mix.acting[x] { mix.mass[x] } else { 0.0 };
+            (-mix.share[a][b], mix.share[b][a], [weight(a), weight(b)])
+        } else {
+            let h = sh.half_one_plus_alpha;
+            (-h, h, [1.0, 1.0])
+        };
         let mut delta_u2 = 0.0;
         let mut delta_speed = 0.0;
-        for (idx, sign) in [(i, -1.0), (j, 1.0)] {
+        for (k, (idx, h)) in [(i, h_i), (j, h_j)].into_iter().enumerate() {
+            if MIX && h == 0.0 {
+                continue;
+            }
             let p = &mut self.particles[idx];
             let dt = s - p.s;
             for ((x, u), wc) in p.x.iter_mut().zip(p.u.iter_mut()).zip(&w) {
                 *x += *u * dt * crate::DISPLACEMENT_SCALE;
-                *u += sign * h * wc;
+                *u += h * wc;
             }
             p.s = s;
             p.collisions += 1;
             let u2 = dot(&p.u, &p.u);
             let sp = u2.sqrt();
             let old = self.speed[idx];
-            delta_u2 += u2 - old * old;
+            if MIX {
+                delta_u2 += weight[k] * (u2 - old * old);
+            } else {
+                delta_u2 += u2 - old * old;
+            }
             delta_speed += sp - old;
             self.speed[idx] = sp;
             if sp > self.max_speed {
@@ -378,31 +482,45 @@ impl<const D: usize> Gas<D> {
     }
 
     /// Records the gas at scaled time `s` (real time `time`), sample `k` of the pass (global
-    /// index `global`).
+    /// index `global`). With intruders, `u2`, `u4`, `u6` are the gas species' sums (its shape)
+    /// and `primary`, `secondary`, the collisions and `tagged_u2` the intruders'.
     fn record(&mut self, sh: &Shared, k: usize, s: f64, time: f64, global: usize) {
-        let n = self.particles.len() as f64;
+        let n_acting = self.n_acting() as f64;
         let histogram = match sh.histogram {
             Some(h) if sh.taus[global] >= h.from_tau - 1e-9 * h.from_tau.max(1.0) => {
                 self.histogram.as_mut()
             }
             _ => None,
         };
-        // c = |u| / sqrt(2 T_u/m), T_u = m sum u^2 / (d N).
-        let inv_v0 = (D as f64 * n / (2.0 * self.sum_u2)).sqrt();
         let mut r = GasRecord::default();
         let mut com = [0.0; D];
-        for (p, &sp) in self.particles.iter().zip(&self.speed) {
+        let mut acting_u2 = 0.0;
+        for (idx, (p, &sp)) in self.particles.iter().zip(&self.speed).enumerate() {
+            let (tagged, gas_species, weight) = match &self.mix {
+                Some(m) => {
+                    let a = m.species(idx);
+                    (a == 1, a == 0, if m.acting[a] { m.mass[a] } else { 0.0 })
+                }
+                None => (true, true, 1.0),
+            };
             let dt = s - p.s;
             let mut pos = p.x;
             for c in 0..D {
                 pos[c] += p.u[c] * dt * crate::DISPLACEMENT_SCALE;
-                com[c] += p.u[c];
+                com[c] += weight * p.u[c];
             }
             let u2 = sp * sp;
-            r.u2 += u2;
-            let u4 = u2 * u2;
-            r.u4 += u4;
-            r.u6 += u4 * u2;
+            acting_u2 += weight * u2;
+            if gas_species {
+                r.u2 += u2;
+                let u4 = u2 * u2;
+                r.u4 += u4;
+                r.u6 += u4 * u2;
+            }
+            if !tagged {
+                continue;
+            }
+            r.tagged_u2 += u2;
             let nc = p.collisions as f64;
             r.collisions += nc;
             r.collisions_sq += nc * nc;
@@ -425,13 +543,27 @@ impl<const D: usize> Gas<D> {
             }
         }
         if let Some(h) = histogram {
-            // A second pass over the dense speeds, only on the samples that count.
+            // A second pass over the dense speeds, only on the samples that count (one
+            // species only: the config refuses a histogram with intruders).
+            // c = |u| / sqrt(2 T_u/m), T_u = m sum u^2 / (d N).
+            let inv_v0 = (D as f64 * n_acting / (2.0 * self.sum_u2)).sqrt();
             h.add_sample(self.speed.iter().map(|&sp| sp * inv_v0));
         }
-        let t_u = sh.mass * r.u2 / (D as f64 * n);
+        let t_u = sh.mass * acting_u2 / (D as f64 * n_acting);
         r.ln_temperature = t_u.ln() + 2.0 * self.ln_lambda;
         r.time = time;
-        r.com_speed = dot(&com, &com).sqrt() / (n * (t_u / sh.mass).sqrt());
+        let total_weight = match &self.mix {
+            Some(m) => {
+                m.mass[0] * m.n_gas as f64
+                    + if m.acting[1] {
+                        m.mass[1] * (self.particles.len() - m.n_gas) as f64
+                    } else {
+                        0.0
+                    }
+            }
+            None => n_acting,
+        };
+        r.com_speed = dot(&com, &com).sqrt() / (total_weight * (t_u / sh.mass).sqrt());
         self.records[k] = r;
     }
 }

@@ -81,6 +81,9 @@
 //! As [`crate::kernel::Units::new`]: `sigma = m = T(0) = 1`, `n` with `lambda = sigma`.
 
 mod gas;
+mod mixture;
+
+pub use mixture::{Coupling, GasIntruders};
 
 use haff_theory::Dim;
 use rayon::prelude::*;
@@ -92,6 +95,7 @@ use crate::rng::{block_rng, Variates};
 use crate::sim::{Method, Observables, Outcome, Sample, PASS_SAMPLES};
 use gas::{Gas, GasRecord, RecordKind, Shared};
 use haff_numerics::speed_histogram::SpeedHistogram;
+use mixture::MixTables;
 
 /// Bins of the speed histogram per gas counted in [`estimated_peak_bytes`] (the default of
 /// `[output.speed_histogram] bins`).
@@ -141,6 +145,9 @@ pub struct HcsParams {
     pub rescale_drop: f64,
     /// The speed histogram per gas, or none (costs nothing then).
     pub speed_histogram: Option<SpeedHistogramParams>,
+    /// Intruders in every gas ([`GasIntruders`], the tracer limit or a binary mixture); they
+    /// are then the tagged particles. `None`: one species, every particle tagged.
+    pub intruders: Option<GasIntruders>,
 }
 
 /// Per-sample HCS observables beyond [`Sample`].
@@ -161,6 +168,12 @@ pub struct HcsExtra<'a> {
     /// Largest centre-of-mass speed of a replica, in units of its thermal speed
     /// `sqrt(T/m)`: zero up to round-off.
     pub max_com_speed: f64,
+    /// With intruders: `T0/T_gas`, the intruders' temperature over the gas species' (the
+    /// tracer theory's `gamma`; in a mixture `T` of [`Sample`] is the mixture's), and its
+    /// standard error between replicas.
+    pub species_temperature_ratio: Option<(f64, Option<f64>)>,
+    /// The same per replica (empty without intruders).
+    pub species_temperature_ratio_replicas: &'a [f64],
 }
 
 /// What a finished HCS run returns. All floats are finite.
@@ -196,7 +209,91 @@ pub struct HcsSimulation {
     record: RecordKind,
     variates: Variates,
     replica_sizes: Vec<usize>,
+    counts: Vec<ReplicaCounts>,
     gases: Gases,
+}
+
+/// Particles of one replica by role (all equal to its size without intruders).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ReplicaCounts {
+    /// Gas-species particles (their shape: `a2`, `a3`).
+    gas: usize,
+    /// Tagged particles (the intruders, else all).
+    tagged: usize,
+    /// Particles that make the gas's temperature (module `mixture`).
+    acting: usize,
+    /// All particles of the replica's gas.
+    total: usize,
+}
+
+/// The replica sizes of `n` particles in `r` replicas (sizes differ by at most one).
+fn split_evenly(n: usize, r: usize) -> Vec<usize> {
+    let (n, r) = (n as u128, r as u128);
+    (0..r)
+        .map(|j| ((((j + 1) * n).div_ceil(r)) - (j * n).div_ceil(r)) as usize)
+        .collect()
+}
+
+/// Counts of every replica (`sizes` as [`split_evenly`]), checked: at least one intruder and
+/// one gas particle per replica, two gas particles in the tracer limit.
+fn replica_counts(p: &HcsParams, sizes: &[usize]) -> Result<Vec<ReplicaCounts>, DsmcError> {
+    let r = sizes.len();
+    sizes
+        .iter()
+        .enumerate()
+        .map(|(j, &size)| match &p.intruders {
+            None => Ok(ReplicaCounts {
+                gas: size,
+                tagged: size,
+                acting: size,
+                total: size,
+            }),
+            Some(i) => {
+                let (gas, n0) = i.split(size, j, r);
+                match i.coupling {
+                    Coupling::Tracer { count } if n0 == 0 => Err(invalid(
+                        "intruder.count",
+                        count,
+                        &format!("count >= replicas ({r}): at least one intruder per gas"),
+                    )),
+                    Coupling::Mixture { fraction } if n0 == 0 || gas == 0 => Err(invalid(
+                        "intruder.fraction",
+                        fraction,
+                        &format!(
+                            "round(fraction x {size}) between 1 and {}: at least one particle of                              each species in every gas of {size} particles",
+                            size - 1
+                        ),
+                    )),
+                    _ => Ok(ReplicaCounts {
+                        gas,
+                        tagged: n0,
+                        acting: match i.coupling {
+                            Coupling::Tracer { .. } => gas,
+                            Coupling::Mixture { .. } => size,
+                        },
+                        total: gas + n0,
+                    }),
+                }
+            }
+        })
+        .collect()
+}
+
+/// The Maxwellian-approximation `T0/T` the intruders start at (1 without them).
+fn initial_temperature_ratio(p: &HcsParams) -> Result<f64, DsmcError> {
+    let Some(i) = &p.intruders else {
+        return Ok(1.0);
+    };
+    let theory = i.species.intruder(p.alpha).map_err(|e| match e {
+        haff_theory::IntruderError::OutOfRange {
+            name,
+            value,
+            allowed,
+        } => invalid(name, value, allowed),
+        other => invalid("intruder", "(its parameters)", &other.to_string()),
+    })?;
+    haff_theory::intruder::temperature_ratio(&theory, p.dim)
+        .map_err(|e| invalid("intruder", "(its parameters)", &e.to_string()))
 }
 
 fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> DsmcError {
@@ -302,6 +399,22 @@ impl HcsSimulation {
                 ));
             }
         }
+        if let Some(i) = &p.intruders {
+            if p.speed_histogram.is_some() {
+                return Err(invalid(
+                    "speed_histogram",
+                    "(asked for)",
+                    "no speed histogram with intruders in the gas engine (not implemented)",
+                ));
+            }
+            if let Coupling::Mixture { fraction } = i.coupling {
+                if !(fraction > 0.0 && fraction < 1.0) {
+                    return Err(invalid("intruder.fraction", fraction, "0 < fraction < 1"));
+                }
+            }
+            initial_temperature_ratio(p)?;
+            replica_counts(p, &split_evenly(p.n_particles, p.replicas))?;
+        }
         let record = RecordKind::new(&p.method, &units)?;
         Ok((units, record))
     }
@@ -310,9 +423,17 @@ impl HcsSimulation {
     /// stream).
     pub fn new(params: HcsParams) -> Result<HcsSimulation, DsmcError> {
         let (units, record) = Self::checked(&params)?;
-        let (n, r) = (params.n_particles as u128, params.replicas as u128);
-        let replica_sizes: Vec<usize> = (0..r)
-            .map(|j| ((((j + 1) * n).div_ceil(r)) - (j * n).div_ceil(r)) as usize)
+        let replica_sizes = split_evenly(params.n_particles, params.replicas);
+        let counts = replica_counts(&params, &replica_sizes)?;
+        let gamma = initial_temperature_ratio(&params)?;
+        let tables: Vec<Option<MixTables>> = counts
+            .iter()
+            .map(|c| {
+                params
+                    .intruders
+                    .as_ref()
+                    .map(|i| MixTables::new(i, params.dim, params.alpha, gamma, c.gas, c.tagged))
+            })
             .collect();
         let mut sim = HcsSimulation {
             params,
@@ -320,6 +441,7 @@ impl HcsSimulation {
             record,
             variates: Variates::new(),
             replica_sizes,
+            counts,
             gases: Gases::Two(Vec::new()),
         };
         let amplitude = match sim.params.method {
@@ -335,24 +457,25 @@ impl HcsSimulation {
         let gases = {
             let sh = sim.shared();
             let (seed, stream) = (sim.params.seed, sim.params.stream);
-            let sizes = &sim.replica_sizes;
-            let make = |j: usize| (sizes[j], block_rng(seed, stream, j as u64));
+            let counts = &sim.counts;
+            let make = |j: usize| (counts[j].total, block_rng(seed, stream, j as u64));
+            let tables = &tables;
             match sim.params.dim {
                 Dim::Two => Gases::Two(
-                    (0..sizes.len())
+                    (0..counts.len())
                         .into_par_iter()
                         .map(|j| {
                             let (size, rng) = make(j);
-                            Gas::new(&sh, size, rng, amplitude).map_err(failed)
+                            Gas::new(&sh, size, rng, amplitude, tables[j]).map_err(failed)
                         })
                         .collect::<Result<_, _>>()?,
                 ),
                 Dim::Three => Gases::Three(
-                    (0..sizes.len())
+                    (0..counts.len())
                         .into_par_iter()
                         .map(|j| {
                             let (size, rng) = make(j);
-                            Gas::new(&sh, size, rng, amplitude).map_err(failed)
+                            Gas::new(&sh, size, rng, amplitude, tables[j]).map_err(failed)
                         })
                         .collect::<Result<_, _>>()?,
                 ),
@@ -364,7 +487,7 @@ impl HcsSimulation {
 
     fn shared(&self) -> Shared<'_> {
         let u = &self.units;
-        let min_size = self.replica_sizes.iter().copied().min().unwrap_or(2) as u64;
+        let min_size = self.counts.iter().map(|c| c.total).min().unwrap_or(2) as u64;
         Shared {
             half_one_plus_alpha: 0.5 * (1.0 + self.params.alpha),
             rate_per_speed: u.rate_per_speed,
@@ -413,7 +536,15 @@ impl HcsSimulation {
             RecordKind::Sine { layers, .. } => layers,
             RecordKind::Msd { .. } => 0,
         };
-        let n_total = self.params.n_particles as f64;
+        let total =
+            |f: fn(&ReplicaCounts) -> usize| self.counts.iter().map(f).sum::<usize>() as f64;
+        // Tagged particles (the series, collisions), gas species (its shape), and the
+        // particles that make the temperature: all `n_particles` without intruders.
+        let (n_total, n_gas_total, n_acting_total) =
+            (total(|c| c.tagged), total(|c| c.gas), total(|c| c.acting));
+        let with_intruders = self.params.intruders.is_some();
+        let mass_ratio = self.params.intruders.map_or(1.0, |i| i.species.mass_ratio);
+        let mut rep_gamma = vec![0.0; if with_intruders { r } else { 0 }];
         let mut gases = std::mem::replace(&mut self.gases, Gases::Two(Vec::new()));
         // The per-sample series kept for the fits and averages, allocated fallibly: a run too
         // large for the machine is an error, not an abort.
@@ -473,9 +604,9 @@ impl HcsSimulation {
                     ln_t_max = ln_t_max.max(x);
                 }
                 let t_rel: f64 = (0..r)
-                    .map(|j| self.replica_sizes[j] as f64 * (ln_t_rep[j * n + s] - ln_t_max).exp())
+                    .map(|j| self.counts[j].acting as f64 * (ln_t_rep[j * n + s] - ln_t_max).exp())
                     .sum();
-                ln_t_all[s] = ln_t_max + (t_rel / n_total).ln();
+                ln_t_all[s] = ln_t_max + (t_rel / n_acting_total).ln();
             }
             for s in s0..s1 {
                 let k = s - s0;
@@ -514,8 +645,11 @@ impl HcsSimulation {
                 // Per replica: shape, temperature, time.
                 let (mut a2_w, mut a3_w, mut coll, mut coll_sq, mut time_w) =
                     (0.0, 0.0, 0.0, 0.0, 0.0);
+                let (mut tagged_u2, mut gas_u2) = (0.0, 0.0);
                 for (j, x) in records.iter().enumerate() {
-                    let size = self.replica_sizes[j] as f64;
+                    let counts = self.counts[j];
+                    let size = counts.gas as f64;
+                    let tagged = counts.tagged as f64;
                     let m4 = d * x.u4 * size / ((d + 2.0) * x.u2 * x.u2);
                     let a2 = m4 - 1.0;
                     let a3 = 1.0 + 3.0 * a2
@@ -526,7 +660,13 @@ impl HcsSimulation {
                     a3_w += size * a3;
                     coll += x.collisions;
                     coll_sq += x.collisions_sq;
-                    time_w += size * x.time;
+                    time_w += counts.acting as f64 * x.time;
+                    if with_intruders {
+                        // T0/T_gas: both from the same scaled velocities (one lambda per gas).
+                        rep_gamma[j] = mass_ratio * x.tagged_u2 * size / (tagged * x.u2);
+                        tagged_u2 += x.tagged_u2;
+                        gas_u2 += x.u2;
+                    }
                     rep_zeta[j] = zeta_of(&ln_t_rep, j * n);
                     rep_lnt[j] = x.ln_temperature;
                     rep_time[j] = x.time;
@@ -534,17 +674,45 @@ impl HcsSimulation {
                     a3_rep[j * n + s] = a3;
                     max_com = max_com.max(x.com_speed);
                     match self.record {
-                        RecordKind::Msd { .. } => rep_a[j] = x.primary / size,
+                        RecordKind::Msd { .. } => rep_a[j] = x.primary / tagged,
                         RecordKind::Sine { .. } => {
-                            rep_a[j] = 2.0 * x.primary / size;
-                            rep_b[j] = 2.0 * x.secondary / size;
+                            rep_a[j] = 2.0 * x.primary / tagged;
+                            rep_b[j] = 2.0 * x.secondary / tagged;
                         }
                     }
                     series_rep[j * n + s] = rep_a[j];
                 }
                 let ln_temperature = ln_t_all[s];
                 let cooling_rate = zeta_of(&ln_t_all, 0);
-                let (a2, a3) = (a2_w / n_total, a3_w / n_total);
+                let (a2, a3) = (a2_w / n_gas_total, a3_w / n_gas_total);
+                // The tagged particles' temperature over the gas's T (1 without intruders: the
+                // tagged particles are the gas, a definition, not a measurement).
+                let species_gamma = with_intruders.then(|| {
+                    (
+                        mass_ratio * tagged_u2 * n_gas_total / (n_total * gas_u2),
+                        std_error(&rep_gamma),
+                    )
+                });
+                let (ratio, ratio_se) = match species_gamma {
+                    None => (1.0, None),
+                    Some((gamma, se)) => {
+                        // T_gas/T of the mixture: from the acting particles' ln T.
+                        let gas_over_t = (gas_u2 / n_gas_total)
+                            / records
+                                .iter()
+                                .zip(&self.counts)
+                                .map(|(x, c)| {
+                                    x.u2 + if c.acting > c.gas {
+                                        mass_ratio * x.tagged_u2
+                                    } else {
+                                        0.0
+                                    }
+                                })
+                                .sum::<f64>()
+                            * n_acting_total;
+                        (gamma * gas_over_t, se.map(|e| e * gas_over_t))
+                    }
+                };
                 a2_all.push(a2);
                 a3_all.push(a3);
                 let observables = match self.record {
@@ -570,18 +738,21 @@ impl HcsSimulation {
                     }
                 };
                 let temperature = ln_temperature.exp();
+                let ln_tagged = if with_intruders {
+                    ln_temperature + ratio.ln()
+                } else {
+                    ln_temperature
+                };
                 let sample = Sample {
                     index: s,
-                    time: time_w / n_total,
+                    time: time_w / n_acting_total,
                     tau: tau_s,
                     temperature_bath: temperature,
                     ln_temperature_bath: ln_temperature,
-                    temperature,
-                    ln_temperature,
-                    // The tagged particles are the gas: the ratio is 1 by definition, not a
-                    // measurement, so it has no standard error.
-                    temperature_ratio: 1.0,
-                    temperature_ratio_std_error: None,
+                    temperature: ln_tagged.exp(),
+                    ln_temperature: ln_tagged,
+                    temperature_ratio: ratio,
+                    temperature_ratio_std_error: ratio_se,
                     tagged_a2: a2,
                     tagged_a3: a3,
                     tagged_collisions_per_particle: coll / n_total,
@@ -599,6 +770,8 @@ impl HcsSimulation {
                     ln_temperature_replicas: &rep_lnt,
                     time_replicas: &rep_time,
                     max_com_speed: records.iter().map(|x| x.com_speed).fold(0.0, f64::max),
+                    species_temperature_ratio: species_gamma,
+                    species_temperature_ratio_replicas: &rep_gamma,
                 };
                 on_sample(&sample, &extra)?;
             }

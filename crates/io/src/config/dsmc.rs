@@ -105,6 +105,15 @@ pub struct IntruderConfig {
     /// Intruder–gas restitution in `[0, 1]`; absent: equal to each run's `alpha`.
     #[serde(default)]
     pub alpha0: Option<f64>,
+    /// With `bath = "hcs"`, the tracer limit: intruders over all replicas (default
+    /// `n_particles`, at least `replicas`), colliding with the gas and not acting on it.
+    #[serde(default)]
+    pub count: Option<usize>,
+    /// With `bath = "hcs"`, a binary mixture: the number fraction of intruders among the
+    /// `n_particles`, in `(0, 1)`; they act on the gas as it acts on them (like pairs of
+    /// intruders collide with `alpha`). Excludes `count`.
+    #[serde(default)]
+    pub fraction: Option<f64>,
 }
 
 fn one_f64() -> f64 {

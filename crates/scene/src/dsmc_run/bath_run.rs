@@ -141,7 +141,7 @@ pub(crate) fn run_alpha_bath(
         Some(t) => Some(IntruderSummary::new(
             dsmc.dim,
             alpha,
-            plan_bath,
+            IntruderGas::Prescribed(plan_bath),
             t,
             &outcome.d_star,
             &last,

@@ -219,22 +219,33 @@ pub(crate) fn write_parameters(
         d_star(DStarForm::FirstSonine, p.alpha, p.dim),
     )?;
     if let Some(t) = p.tagged {
-        // An intruder run (docs/kinetic_theory.md §8): its parameters, the reference of D0*
-        // and the Maxwellian-approximation values, so that a reader can convert and compare.
-        let intruder = match t.intruder(p.alpha) {
-            Ok(i) => i,
-            Err(e) => bail!("dsmc.intruder: {e}"),
-        };
-        w.set_parameter_f64("intruder_mass_ratio", t.mass_ratio)?;
-        w.set_parameter_f64("intruder_size_ratio", t.size_ratio)?;
-        w.set_parameter_f64("intruder_alpha0", t.alpha0)?;
-        let reference = haff_theory::intruder::d0_reference(&intruder, p.dim);
-        w.set_parameter_f64("intruder_d0_reference", reference)?;
-        w.set_parameter_str(
-            "intruder_d0_reference_unit",
-            "(T/m)/nu0 of the gas; D0* = D0/D0_ref = d_star (d/2)/intruder_d0_reference",
-        )?;
+        write_intruder_parameters(w, &t, p.alpha, p.dim)?;
+        w.set_parameter_str("intruder_coupling", "tracer")?;
     }
     write_sine_geometry(w, p.method, sim.sine_wave())?;
+    Ok(())
+}
+
+/// An intruder run's `/parameters` (docs/kinetic_theory.md §8): the intruder, the reference of
+/// D0* and its unit, so that a reader can convert and compare.
+pub(crate) fn write_intruder_parameters(
+    w: &H5mdWriter,
+    t: &haff_dsmc::sim::TaggedSpecies,
+    alpha: f64,
+    dim: haff_theory::Dim,
+) -> Result<()> {
+    let intruder = match t.intruder(alpha) {
+        Ok(i) => i,
+        Err(e) => bail!("dsmc.intruder: {e}"),
+    };
+    w.set_parameter_f64("intruder_mass_ratio", t.mass_ratio)?;
+    w.set_parameter_f64("intruder_size_ratio", t.size_ratio)?;
+    w.set_parameter_f64("intruder_alpha0", t.alpha0)?;
+    let reference = haff_theory::intruder::d0_reference(&intruder, dim);
+    w.set_parameter_f64("intruder_d0_reference", reference)?;
+    w.set_parameter_str(
+        "intruder_d0_reference_unit",
+        "(T/m)/nu0 of the gas; D0* = D0/D0_ref = d_star (d/2)/intruder_d0_reference",
+    )?;
     Ok(())
 }

@@ -8,6 +8,7 @@
 //! particle-weighted mean real time of the gases at the sample's `tau`.
 
 use super::*;
+use haff_dsmc::hcs_gas::Coupling;
 use haff_dsmc::tracer::collision_rate;
 
 /// Mean collision rate over `nu0` (E 35) of a gas `phi_M [1 + a2 S2 + a3 S3]` colliding
@@ -23,6 +24,31 @@ pub(super) fn gas_collision_rate(a2: f64, a3: f64) -> f64 {
     collision_rate(1.0, a2, a3, a2) - a3 / 128.0 - 35.0 * a2 * a3 / 4096.0
 }
 
+/// An intruder's collision rate over `nu0` at the gas's `T` (the mixture's in a mixture), both
+/// species Maxwellian at the measured `gamma = T0/T_gas`: `sum_j x_j K_0j sqrt((T0/m0 +
+/// T_j/m_j)/(2 T/m))` (`K_0j` of `haff_dsmc::hcs_gas` pair rates; the tracer limit has `x_gas =
+/// 1`). An estimate for the printed check, not a theory of the run.
+fn intruder_collision_rate(
+    i: &haff_dsmc::hcs_gas::GasIntruders,
+    dim: haff_theory::Dim,
+    gamma: f64,
+) -> f64 {
+    let s = &i.species;
+    let cross = |r: f64| match dim {
+        haff_theory::Dim::Two => r,
+        haff_theory::Dim::Three => r * r,
+    };
+    let x0 = match i.coupling {
+        Coupling::Tracer { .. } => 0.0,
+        Coupling::Mixture { fraction } => fraction,
+    };
+    // T_gas/T and T0/T of the mixture (T_gas/T = 1 in the tracer limit).
+    let t_gas = 1.0 / (1.0 - x0 + x0 * gamma);
+    let t0 = gamma * t_gas;
+    (1.0 - x0) * cross(0.5 * (1.0 + s.size_ratio)) * (0.5 * (t0 / s.mass_ratio + t_gas)).sqrt()
+        + x0 * cross(s.size_ratio) * (t0 / s.mass_ratio).sqrt()
+}
+
 pub(super) fn run_alpha(
     scene: &Scene,
     dsmc: &DsmcScene,
@@ -35,6 +61,7 @@ pub(super) fn run_alpha(
     let cpu_start = cpu_seconds();
     let (alpha, method, n_samples) = (params.alpha, params.method, params.sample_taus.len());
     let sim_histogram = params.speed_histogram;
+    let intruders = params.intruders;
     let sim = HcsSimulation::new(params)?;
     let (file, partial, writer) = create_file(scene, out_dir, alpha, n_samples)?;
     write_parameters(&writer, &sim, index, tau_end)?;
@@ -63,20 +90,35 @@ pub(super) fn run_alpha(
         "center_of_mass_speed",
         Some("largest |centre-of-mass velocity| of a gas / sqrt(T/m)"),
     )?;
+    // With intruders: T0/T of the gas species (the tracer theory's gamma; in a mixture the
+    // file's temperature_bath is the mixture's T).
+    let mut gamma_writers = match intruders {
+        Some(_) => Some((
+            writer.add_scalar_observable(
+                "species_temperature_ratio/all",
+                Some("T0/T_gas: the intruders' temperature over the gas species'"),
+            )?,
+            per_replica("species_temperature_ratio/replicas", "T0/T_gas")?,
+        )),
+        None => None,
+    };
+    let mut last_species_gamma = None;
     let progress = Progress::new(&format!("dsmc (hcs) alpha {alpha:.4}"), n_samples as u64);
     let mut last = None;
     let mut final_time = 0.0;
     let result = sim.run(|s, e| -> Result<()> {
+        let rate = match (intruders, e.species_temperature_ratio) {
+            (Some(i), Some((gamma, _))) => intruder_collision_rate(&i, dsmc.dim, gamma),
+            // The collision rate of the measured shape relative to nu0.
+            _ => gas_collision_rate(s.tagged_a2, s.tagged_a3),
+        };
         last = Some(LastSample {
-            ln_temperature_bath: s.ln_temperature,
+            ln_temperature_bath: s.ln_temperature_bath,
             temperature_ratio: s.temperature_ratio,
             temperature_ratio_std_error: s.temperature_ratio_std_error,
             tagged_collisions_per_particle: s.tagged_collisions_per_particle,
             tagged_collisions_std_error: s.tagged_collisions_std_error,
-            // 2 tau x the collision rate of the measured shape relative to nu0.
-            expected_collisions_per_particle: 2.0
-                * s.tau
-                * gas_collision_rate(s.tagged_a2, s.tagged_a3),
+            expected_collisions_per_particle: 2.0 * s.tau * rate,
         });
         final_time = s.time;
         let mut sample = writer.sample(s.index as i64, s.time);
@@ -91,6 +133,14 @@ pub(super) fn run_alpha(
             .observable(&mut ln_t_rep, e.ln_temperature_replicas)?
             .observable(&mut time_rep, e.time_replicas)?
             .scalar(&mut com, e.max_com_speed)?;
+        if let (Some((all, rep)), Some((gamma, se))) =
+            (gamma_writers.as_mut(), e.species_temperature_ratio)
+        {
+            sample
+                .scalar(all, gamma)?
+                .observable(rep, e.species_temperature_ratio_replicas)?;
+            last_species_gamma = Some((gamma, se));
+        }
         sample.flush()?;
         progress.advance(1);
         Ok(())
@@ -127,7 +177,33 @@ pub(super) fn run_alpha(
     drop((
         a2_all, a2_rep, a3_all, a3_rep, zeta_all, zeta_rep, ln_t_rep, time_rep, com,
     ));
+    drop(gamma_writers);
     finish_file(writer, w, &result.outcome, &file, &partial)?;
+    let last = last.context("the run recorded no sample")?;
+    let intruder = match intruders {
+        Some(i) => {
+            let gas = match i.coupling {
+                Coupling::Tracer { .. } => IntruderGas::GasTracer,
+                Coupling::Mixture { fraction } => IntruderGas::GasMixture(fraction),
+            };
+            let mut summary = IntruderSummary::new(
+                dsmc.dim,
+                alpha,
+                gas,
+                i.species,
+                &result.outcome.d_star,
+                &last,
+            )?;
+            // The theory's gamma is over the gas species' temperature (the file's ratio is
+            // over the mixture's T in a mixture).
+            if let Some((gamma, se)) = last_species_gamma {
+                summary.temperature_ratio = gamma;
+                summary.temperature_ratio_std_error = se;
+            }
+            Some(summary)
+        }
+        None => None,
+    };
     Ok(AlphaResult {
         alpha,
         file,
@@ -138,7 +214,7 @@ pub(super) fn run_alpha(
         n_particles: dsmc.n_particles,
         wall_seconds: start.elapsed().as_secs_f64(),
         cpu_seconds: cpu_seconds().zip(cpu_start).map(|(b, a)| b - a),
-        last: last.context("the run recorded no sample")?,
+        last,
         hcs: Some(HcsSummary {
             a2: result.a2,
             a3: result.a3,
@@ -148,7 +224,7 @@ pub(super) fn run_alpha(
             max_com_speed: result.max_com_speed,
             final_time,
         }),
-        intruder: None,
+        intruder,
         outcome: result.outcome,
     })
 }
@@ -190,6 +266,24 @@ pub(crate) fn write_parameters(
         "d_star_first_sonine",
         d_star(DStarForm::FirstSonine, p.alpha, p.dim),
     )?;
+    if let Some(i) = &p.intruders {
+        write_intruder_parameters(w, &i.species, p.alpha, p.dim)?;
+        match i.coupling {
+            Coupling::Tracer { count } => {
+                w.set_parameter_str("intruder_coupling", "tracer")?;
+                w.set_parameter_i64("intruder_count", count as i64)?;
+            }
+            Coupling::Mixture { fraction } => {
+                w.set_parameter_str("intruder_coupling", "mixture")?;
+                w.set_parameter_f64("intruder_fraction", fraction)?;
+                w.set_parameter_str(
+                    "temperature_meaning",
+                    "temperature_bath, tau and nu0: the mixture's T = sum m v^2/(d N) and the \
+                     density of all particles; species_temperature_ratio is T0/T_gas",
+                )?;
+            }
+        }
+    }
     write_sine_geometry(w, p.method, sim.sine_wave())?;
     Ok(())
 }

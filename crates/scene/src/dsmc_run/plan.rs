@@ -243,6 +243,15 @@ pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, alpha: f64) -> Result<Plan> {
                     from_tau: h.dsmc_from_tau(dsmc),
                 }
             }),
+            intruders: dsmc.intruder.map(|i| haff_dsmc::hcs_gas::GasIntruders {
+                species: tagged_species(&i, alpha),
+                coupling: match i.fraction {
+                    Some(fraction) => haff_dsmc::hcs_gas::Coupling::Mixture { fraction },
+                    None => haff_dsmc::hcs_gas::Coupling::Tracer {
+                        count: i.count.unwrap_or(dsmc.n_particles),
+                    },
+                },
+            }),
         };
         HcsSimulation::check(&params)?;
         return Ok(Plan {
@@ -266,11 +275,7 @@ pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, alpha: f64) -> Result<Plan> {
         // never changes another alpha's streams.
         stream,
         number_density: None,
-        tagged: dsmc.intruder.map(|i| haff_dsmc::sim::TaggedSpecies {
-            mass_ratio: i.mass_ratio,
-            size_ratio: i.size_ratio,
-            alpha0: i.alpha0.unwrap_or(alpha),
-        }),
+        tagged: dsmc.intruder.map(|i| tagged_species(&i, alpha)),
     };
     Simulation::check(&params)?;
     Ok(Plan {
@@ -278,4 +283,16 @@ pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, alpha: f64) -> Result<Plan> {
         t_end,
         tau_end,
     })
+}
+
+/// The intruder of `[dsmc.intruder]` at gas restitution `alpha` (`alpha0` defaults to it).
+fn tagged_species(
+    i: &haff_io::config::IntruderConfig,
+    alpha: f64,
+) -> haff_dsmc::sim::TaggedSpecies {
+    haff_dsmc::sim::TaggedSpecies {
+        mass_ratio: i.mass_ratio,
+        size_ratio: i.size_ratio,
+        alpha0: i.alpha0.unwrap_or(alpha),
+    }
 }

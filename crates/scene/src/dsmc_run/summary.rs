@@ -22,18 +22,32 @@ pub(crate) struct AlphaResult {
     pub(crate) intruder: Option<IntruderSummary>,
 }
 
+/// The gas an intruder run's intruders move in, for its theory.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum IntruderGas {
+    /// A prescribed bath (the tracer limit of its equation).
+    Prescribed(BathKind),
+    /// The gas engine, the tracer limit: the gas's own HCS.
+    GasTracer,
+    /// The gas engine, a binary mixture with this number fraction of intruders.
+    GasMixture(f64),
+}
+
 /// An intruder run's result against its theory (docs/kinetic_theory.md §8).
 pub(crate) struct IntruderSummary {
+    /// `"tracer"` or `"mixture"`, and the mixture's number fraction of intruders.
+    pub(crate) coupling: (&'static str, Option<f64>),
     pub(crate) mass_ratio: f64,
     pub(crate) size_ratio: f64,
     pub(crate) alpha0: f64,
     /// `D0* = D0/D0_ref` and its standard error (from D* of the gas's units).
     pub(crate) d0_star: f64,
     pub(crate) d0_star_std_error: Option<f64>,
-    /// `T0/T` at the last sample, its standard error.
+    /// `T0/T` of the gas species at the last sample, its standard error.
     pub(crate) temperature_ratio: f64,
     pub(crate) temperature_ratio_std_error: Option<f64>,
-    /// Maxwellian-approximation `T0/T` and first-Sonine `D0*`.
+    /// Maxwellian-approximation `T0/T` (of the mixture at its fraction, §8.9) and the
+    /// first-Sonine tracer `D0*` (`None` in a mixture: no theory at finite fraction).
     pub(crate) temperature_ratio_maxwellian: f64,
     pub(crate) d0_star_first_sonine: Option<f64>,
     /// The converged theory of the run's equation (its bath), or why it is missing.
@@ -56,57 +70,83 @@ impl IntruderSummary {
     pub(crate) fn new(
         dim: haff_theory::Dim,
         alpha: f64,
-        bath: BathKind,
+        bath: IntruderGas,
         tagged: haff_dsmc::sim::TaggedSpecies,
         d_star: &haff_dsmc::Estimate,
         last: &LastSample,
     ) -> Result<IntruderSummary> {
         use haff_theory::intruder::{
-            converged, d0_reference, d0_star_first_sonine, temperature_ratio, GasModel,
+            converged, d0_reference, d0_star_first_sonine, mixture_temperature_ratio,
+            temperature_ratio, GasModel,
         };
         let intruder = match tagged.intruder(alpha) {
             Ok(i) => i,
             Err(e) => bail!("dsmc.intruder: {e}"),
         };
         let to_star = 0.5 * dim.as_f64() / d0_reference(&intruder, dim);
-        let gamma = match temperature_ratio(&intruder, dim) {
+        let gamma = match bath {
+            IntruderGas::GasMixture(x) => mixture_temperature_ratio(&intruder, x, dim),
+            _ => temperature_ratio(&intruder, dim),
+        };
+        let gamma = match gamma {
             Ok(g) => g,
             Err(e) => bail!("dsmc.intruder: {e}"),
         };
-        let first = match d0_star_first_sonine(&intruder, dim) {
-            Ok(d) => d,
-            Err(e) => bail!("dsmc.intruder: {e}"),
+        let first = match (bath, d0_star_first_sonine(&intruder, dim)) {
+            (IntruderGas::GasMixture(_), _) => None,
+            (_, Ok(d)) => d,
+            (_, Err(e)) => bail!("dsmc.intruder: {e}"),
         };
-        let (gas, note, model) = match bath {
-            BathKind::Maxwellian => (
+        let coupling = match bath {
+            IntruderGas::GasMixture(x) => ("mixture", Some(x)),
+            _ => ("tracer", None),
+        };
+        let model = match bath {
+            IntruderGas::GasMixture(_) => None,
+            IntruderGas::GasTracer => Some((
+                "sonine_hcs",
+                "the gas's HCS with its Sonine cumulants a2, a3 (linear approximation), cooling \
+                 at that distribution's exact rate: the gas engine's gas up to higher cumulants",
+                GasModel::SonineHcs,
+            )),
+            IntruderGas::Prescribed(BathKind::Maxwellian) => Some((
                 "prescribed_maxwellian",
                 "the run's equation: a Maxwellian bath cooling with (E 14)",
                 GasModel::PrescribedMaxwellian,
-            ),
-            BathKind::FirstSonine => (
+            )),
+            IntruderGas::Prescribed(BathKind::FirstSonine) => Some((
                 "first_sonine",
                 "the first-Sonine bath unclipped (the run clips it where negative: the clipped \
                  mass is in the file)",
                 GasModel::FirstSonine,
-            ),
+            )),
         };
-        let converged = converged(
-            &intruder,
-            dim,
-            model,
-            CONVERGED_TERMS,
-            CONVERGED_TERMS,
-            None,
-        )
-        .map(|c| IntruderConverged {
-            gas,
-            note,
-            temperature_ratio: c.temperature_ratio,
-            d0_star: c.d0_star,
-            spread_last_terms: c.spread_last_terms,
-        })
-        .map_err(|e| e.to_string());
+        let converged = match model {
+            None => Err(
+                "a binary mixture at finite fraction: the Boltzmann-Lorentz (tracer) \
+                         theory does not apply; T0/T in the Maxwellian approximation only \
+                         (docs/kinetic_theory.md §8.9)"
+                    .into(),
+            ),
+            Some((gas, note, model)) => converged(
+                &intruder,
+                dim,
+                model,
+                CONVERGED_TERMS,
+                CONVERGED_TERMS,
+                None,
+            )
+            .map(|c| IntruderConverged {
+                gas,
+                note,
+                temperature_ratio: c.temperature_ratio,
+                d0_star: c.d0_star,
+                spread_last_terms: c.spread_last_terms,
+            })
+            .map_err(|e| e.to_string()),
+        };
         Ok(IntruderSummary {
+            coupling,
             mass_ratio: tagged.mass_ratio,
             size_ratio: tagged.size_ratio,
             alpha0: tagged.alpha0,
@@ -122,6 +162,8 @@ impl IntruderSummary {
 
     pub(crate) fn to_json(&self) -> Value {
         let mut out = json!({
+            "coupling": self.coupling.0,
+            "fraction": self.coupling.1,
             "mass_ratio": self.mass_ratio,
             "size_ratio": self.size_ratio,
             "alpha0": self.alpha0,
@@ -160,11 +202,19 @@ impl IntruderSummary {
             self.temperature_ratio,
             or_na(self.temperature_ratio_std_error, 5)
         );
-        println!(
-            "  theory: Maxwellian T0/T {:.5}, first Sonine D0* {}",
-            self.temperature_ratio_maxwellian,
-            or_na(self.d0_star_first_sonine, 5)
-        );
+        match self.coupling {
+            ("mixture", Some(x)) => println!(
+                "  binary mixture, intruder fraction {x}: T0/T of the gas species; theory: \
+                 Maxwellian T0/T {:.5} (docs/kinetic_theory.md §8.9); no D0 theory at finite \
+                 fraction",
+                self.temperature_ratio_maxwellian
+            ),
+            _ => println!(
+                "  theory: Maxwellian T0/T {:.5}, first Sonine D0* {}",
+                self.temperature_ratio_maxwellian,
+                or_na(self.d0_star_first_sonine, 5)
+            ),
+        }
         match &self.converged {
             Ok(c) => {
                 let sigmas = self

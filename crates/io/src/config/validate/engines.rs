@@ -246,13 +246,52 @@ impl Validator {
                 );
             }
         }
-        if dsmc.bath == BathDistribution::Hcs {
-            self.reject(
-                "dsmc.intruder",
-                "(a table, with dsmc.bath = \"hcs\")",
-                "only with bath = \"first_sonine\" or \"maxwellian\": intruders in the gas \
-                 engine are not implemented yet",
-            );
+        if dsmc.bath != BathDistribution::Hcs {
+            // The prescribed bath is the tracer limit by construction, its intruders are the
+            // n_particles tagged particles.
+            for (key, given) in [
+                ("count", i.count.is_some()),
+                ("fraction", i.fraction.is_some()),
+            ] {
+                if given {
+                    self.reject(
+                        format!("dsmc.intruder.{key}"),
+                        "(given)",
+                        "only with bath = \"hcs\" (the gas engine); with a prescribed bath the \
+                         n_particles tagged particles are the intruders",
+                    );
+                }
+            }
+            return;
+        }
+        match (i.count, i.fraction) {
+            (Some(_), Some(_)) => self.reject(
+                "dsmc.intruder.fraction",
+                "(given with dsmc.intruder.count)",
+                "either count (the tracer limit) or fraction (a binary mixture), not both",
+            ),
+            (Some(count), None) => {
+                if count < dsmc.replicas.max(1) {
+                    self.reject(
+                        "dsmc.intruder.count",
+                        count,
+                        &format!(
+                            "count >= replicas ({}): at least one intruder per gas",
+                            dsmc.replicas
+                        ),
+                    );
+                }
+            }
+            (None, Some(x)) => {
+                if !(x > 0.0 && x < 1.0) {
+                    self.reject(
+                        "dsmc.intruder.fraction",
+                        format_number(x),
+                        "0 < fraction < 1 (intruders / n_particles)",
+                    );
+                }
+            }
+            (None, None) => {}
         }
     }
 

@@ -311,6 +311,13 @@ impl Validator {
         let Some(h) = &output.speed_histogram else {
             return;
         };
+        if dsmc.bath == BathDistribution::Hcs && dsmc.intruder.is_some() {
+            self.reject(
+                "output.speed_histogram",
+                "(a table, with [dsmc.intruder] and dsmc.bath = \"hcs\")",
+                "not with intruders in the gas engine yet (its histogram is of one species)",
+            );
+        }
         // One histogram per replica, 8 bytes per bin, in memory until the end of the run.
         let cells = (h.bins as u128) * (dsmc.replicas as u128);
         if h.bins >= 1 && cells > MAX_SPEED_HISTOGRAM_CELLS as u128 {
