@@ -2,20 +2,23 @@
 """Intruders against the mass ratio: the temperature ratio T0/T and D0* = D0/D0_ref of an
 intruder in the homogeneous cooling state, from theory (`haff theory --intruder`: the
 Maxwellian approximation and first Sonine, and the converged Boltzmann-Lorentz solution of the
-prescribed Maxwellian bath's equation) and from DSMC of the same equation (`haff run` with
-`[dsmc.intruder]`, analysed by `haff-analyze --format json`), on one figure per quantity
-(docs/kinetic_theory.md §8; README "Intruders").
+prescribed Maxwellian bath's equation; with --bath hcs that with the gas's Sonine HCS) and from
+DSMC of the same equation (`haff run` with `[dsmc.intruder]`, analysed by `haff-analyze --format
+json`), on one figure per quantity (docs/kinetic_theory.md §8; README "Intruders").
 
 Grid: mass ratio M on a log grid from 1/16 to 16, size ratios and restitutions from the
 options (alpha0 = alpha unless --alpha0 is given). Each DSMC point is one scene (spheres or
-disks, Maxwellian bath, N intruders in 20 replicas); the fit starts after six relaxation times
+disks, N intruders in 20 replicas: in a Maxwellian bath, or with --bath hcs as tracers in the
+gas engine's gas of --gas-particles); the fit starts after six relaxation times
 of the intruder's velocity (first Sonine, at least tau 10) and the run lasts four times that,
 so that haff-analyze has two windows of D(t) for its plateau test (a heavy intruder stays
 correlated for ~ M collision times: a window started too early measures a D(t) still rising).
 
 Usage: python3 scripts/intruder_study.py --out DIR [--dim 3] [--size-ratio 1,2]
            [--alpha 0.7,0.9] [--alpha0 A] [--particles 100000] [--terms 10] [--no-dsmc]
+           [--bath maxwellian|hcs] [--gas-particles 50000] [--seed 22100]
            [--haff target/release/haff] [--analyze target/release/haff-analyze]
+The seed of the k-th point (k = 1, 2, ...) is SEED + k.
 Writes DIR/intruder_study.json (every number, with the command that produced it),
 DIR/intruder_temperature_ratio.png, DIR/intruder_d0_star.png and a markdown table on stdout.
 """
@@ -77,7 +80,7 @@ seed = {seed}
 dim = {dim}
 method = "msd"
 alpha = {alpha!r}
-bath = "maxwellian"
+bath = "{bath}"
 n_particles = {n}
 replicas = 20
 run = {{ tau = {tau_end!r} }}
@@ -87,22 +90,26 @@ fit_from_tau = {fit_from!r}
 mass_ratio = {mass_ratio!r}
 size_ratio = {size_ratio!r}
 alpha0 = {alpha0!r}
-[output]
+{count}[output]
 dir = "{out}"
 """
 
 
 def dsmc(args, dim, mass_ratio, size_ratio, alpha, alpha0, fit_from, seed):
-    name = f"d{dim}_M{mass_ratio:g}_w{size_ratio:g}_a{alpha:g}_a0{alpha0:g}"
+    name = f"d{dim}_{args.bath}_M{mass_ratio:g}_w{size_ratio:g}_a{alpha:g}_a0{alpha0:g}_s{seed}"
     base = os.path.join(args.out, "runs", name)
     cfg = base + ".toml"
     js = base + ".json"
     tau_end = 4.0 * fit_from
     os.makedirs(os.path.dirname(cfg), exist_ok=True)
     with open(cfg, "w") as f:
-        f.write(SCENE.format(seed=seed, dim=dim, alpha=alpha, n=args.particles, tau_end=tau_end,
+        # Gas engine: n_particles is the gas, the intruders are `count` tracers besides it.
+        hcs = args.bath == "hcs"
+        f.write(SCENE.format(seed=seed, dim=dim, alpha=alpha, bath=args.bath,
+                             n=args.gas_particles if hcs else args.particles, tau_end=tau_end,
                              every=tau_end / 400.0, fit_from=fit_from, mass_ratio=mass_ratio,
-                             size_ratio=size_ratio, alpha0=alpha0, out=base))
+                             size_ratio=size_ratio, alpha0=alpha0, out=base,
+                             count=f"count = {args.particles}\n" if hcs else ""))
     if not os.path.exists(js):
         run([args.haff, "run", cfg, "--force"])
         run([args.analyze, base, "--format", "json", "-o", js, "--force"])
@@ -168,6 +175,9 @@ def main():
     p.add_argument("--particles", type=int, default=100000)
     p.add_argument("--terms", type=int, default=10)
     p.add_argument("--no-dsmc", action="store_true")
+    p.add_argument("--bath", default="maxwellian", choices=["maxwellian", "hcs"])
+    p.add_argument("--gas-particles", type=int, default=50000)
+    p.add_argument("--seed", type=int, default=22100)
     p.add_argument("--haff", default="target/release/haff")
     p.add_argument("--analyze", default="target/release/haff-analyze")
     args = p.parse_args()
@@ -178,7 +188,9 @@ def main():
             fail(f"{b}: not found (cargo build --release)")
     os.makedirs(args.out, exist_ok=True)
     points, commands = [], []
-    seed = 22100
+    seed = args.seed
+    # The converged theory of the equation the DSMC solves.
+    model = {"maxwellian": "prescribed_maxwellian_bath", "hcs": "sonine_hcs_gas"}[args.bath]
     for w in sizes:
         for m in MASS_RATIOS:
             report, cmd = theory(args, args.dim, m, w, alphas, args.alpha0)
@@ -191,10 +203,12 @@ def main():
                     "theory": {
                         "first_temperature_ratio": row["temperature_ratio"],
                         "first_d0_star": row["d0_star_first_sonine"],
-                        # The DSMC's equation: a Maxwellian bath cooling with (E 14).
-                        "converged_temperature_ratio": conv["prescribed_maxwellian_bath"]["temperature_ratio"],
-                        "converged_d0_star": conv["prescribed_maxwellian_bath"]["d0_star"],
-                        "converged_spread": conv["prescribed_maxwellian_bath"]["spread_last_terms"],
+                        # The DSMC's equation: a Maxwellian bath cooling with (E 14), or the
+                        # gas's Sonine HCS (--bath hcs).
+                        "converged_model": model,
+                        "converged_temperature_ratio": conv[model]["temperature_ratio"],
+                        "converged_d0_star": conv[model]["d0_star"],
+                        "converged_spread": conv[model]["spread_last_terms"],
                         "converged_first_sonine_gas_d0_star": conv["first_sonine_gas"]["d0_star"],
                     },
                 }
@@ -221,10 +235,12 @@ def main():
     figure(points, "d0_star", "d0_star", "D0* = D0/D0_ref",
            os.path.join(args.out, "intruder_d0_star.png"), log_y=True)
     with open(os.path.join(args.out, "intruder_study.json"), "w") as f:
-        json.dump({"dim": args.dim, "commands": commands, "points": points,
-                   "note": "converged: the prescribed Maxwellian bath's equation (cooling with "
-                           "(E 14)), the one the DSMC solves; first: the Maxwellian approximation "
-                           "and first Sonine of a gas cooling at (1 - alpha^2)/d"},
+        json.dump({"dim": args.dim, "bath": args.bath, "seed": args.seed,
+                   "commands": commands, "points": points,
+                   "note": "converged: the equation the DSMC solves (bath maxwellian: a Maxwellian "
+                           "bath cooling with (E 14); bath hcs: the gas's Sonine HCS, "
+                           "sonine_hcs_gas); first: the Maxwellian approximation and first Sonine "
+                           "of a gas cooling at (1 - alpha^2)/d"},
                   f, indent=1)
     print("| M | omega | alpha | beta | T0/T Maxwellian | T0/T converged | T0/T DSMC | D0* first Sonine | "
           "D0* converged | D0* DSMC (verdict) | DSMC - theory of its equation (se) |")

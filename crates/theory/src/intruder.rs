@@ -56,6 +56,13 @@ pub enum IntruderError {
         /// Upper end of the search.
         high: f64,
     },
+    /// A mixture's balance of cooling rates changes sign more than once (several HCS
+    /// temperature ratios in the Maxwellian approximation; never seen, reported if met).
+    #[error("the mixture's cooling rates balance at {changes} temperature ratios: no unique HCS")]
+    SeveralRoots {
+        /// Sign changes of the excess cooling rate on the grid.
+        changes: usize,
+    },
 }
 
 /// The intruder's parameters against the gas (module docs), validated.
@@ -236,8 +243,9 @@ pub fn pair_cooling_rate(
 /// `fraction` of the particles are the intruder's species (the rest the gas), Maxwellian
 /// approximation (docs/kinetic_theory.md §8.9): both species cool at one rate,
 /// `x_g zeta_0g + x_0 zeta_00 = x_g zeta_gg + x_0 zeta_g0` ([`pair_cooling_rate`]); like pairs
-/// of intruders collide with `alpha`, intruder–gas pairs with `alpha0`. The root is unique
-/// (the difference increases with `gamma`, §8.9) and found by bisection in `ln gamma`.
+/// of intruders collide with `alpha`, intruder–gas pairs with `alpha0`. The difference runs
+/// from `-inf` to `+inf` in `gamma`; a second sign change on a grid is an error
+/// ([`IntruderError::SeveralRoots`], §8.9), the root is found by bisection in `ln gamma`.
 /// `fraction -> 0` gives [`temperature_ratio`]; elastic mixtures give 1. `fraction` in `[0, 1)`.
 pub fn mixture_temperature_ratio(
     intruder: &Intruder,
@@ -261,6 +269,17 @@ pub fn mixture_temperature_ratio(
             + x0 * pair_cooling_rate((1.0, 1.0), (m, gamma), half, intruder.alpha0, dim);
         zeta0 - zeta
     };
+    // Uniqueness is proved in the tracer limit only (§8.1): a second sign change on a grid of
+    // 400 points in ln gamma is reported, not hidden behind one of the roots.
+    let changes = (0..400)
+        .map(|k| excess((10f64).powf(-30.0 + 60.0 * k as f64 / 399.0)).signum())
+        .collect::<Vec<f64>>()
+        .windows(2)
+        .filter(|w| w[0] != w[1] && w[0] != 0.0 && w[1] != 0.0)
+        .count();
+    if changes > 1 {
+        return Err(IntruderError::SeveralRoots { changes });
+    }
     balance_root(excess)
 }
 
@@ -371,7 +390,8 @@ pub enum GasModel {
     /// The gas's own HCS as `haff theory --converged` takes it for self-diffusion
     /// (`converged_sonine_hcs_bath`): `phi_M [1 + a2 S2 + a3 S3]` with the cumulants of
     /// [`crate::sonine::CumulantApproximation::Linear`] (its default), cooling at that
-    /// distribution's exact rate. The theory of the gas engine (`bath = "hcs"`) and of MD.
+    /// distribution's exact rate (docs/kinetic_theory.md §8.10): the theory of the gas
+    /// engine's tracer limit (`bath = "hcs"`).
     SonineHcs,
 }
 

@@ -383,3 +383,36 @@ fn mixture_temperature_ratio_limits_and_symmetry() {
         }
     }
 }
+
+/// Over a wide grid (mass ratios 1e-3..1e3, size ratios 1/4..4, restitutions 0..1, fractions
+/// 0.01..0.99) the mixture's balance of cooling rates changes sign once: one HCS temperature
+/// ratio, found (no `SeveralRoots`), and the balance holds at it.
+#[test]
+fn the_mixture_temperature_ratio_is_unique_over_a_wide_grid() {
+    use haff_theory::intruder::{mixture_temperature_ratio, pair_cooling_rate};
+    for dim in [Dim::Two, Dim::Three] {
+        for m in [1e-3, 0.1, 0.5, 2.0, 10.0, 1e3] {
+            for omega in [0.25, 1.0, 4.0] {
+                for (alpha, alpha0) in [(0.0, 0.0), (0.5, 1.0), (1.0, 0.2), (0.9, 0.9)] {
+                    for x in [0.01, 0.3, 0.7, 0.99] {
+                        let i = Intruder::new(m, omega, alpha, alpha0).unwrap();
+                        let g = mixture_temperature_ratio(&i, x, dim)
+                            .unwrap_or_else(|e| panic!("{m} {omega} {alpha} {alpha0} {x}: {e}"));
+                        let half = 0.5 * (1.0 + omega);
+                        let z0 = (1.0 - x)
+                            * pair_cooling_rate((m, g), (1.0, 1.0), half, alpha0, dim)
+                            + x * pair_cooling_rate((m, g), (m, g), omega, alpha, dim);
+                        let zg = (1.0 - x)
+                            * pair_cooling_rate((1.0, 1.0), (1.0, 1.0), 1.0, alpha, dim)
+                            + x * pair_cooling_rate((1.0, 1.0), (m, g), half, alpha0, dim);
+                        let scale = z0.abs().max(zg.abs()).max(1e-300);
+                        assert!(
+                            (z0 - zg).abs() <= 1e-9 * scale,
+                            "{m} {omega} {alpha} {alpha0} {x}: {z0} {zg}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
