@@ -148,6 +148,9 @@ def figure(points, key_theory, key_dsmc, ylabel, path, log_y):
                 label=f"omega = {w:g}, alpha = {a:g}: converged")
         ax.plot(m, [val(p["theory"]["first_" + key_theory]) for p in ps], ":", color=c,
                 label="  Maxwellian / first Sonine")
+        if all("second_" + key_theory in p["theory"] for p in ps):
+            ax.plot(m, [val(p["theory"]["second_" + key_theory]) for p in ps], "--", color=c,
+                    lw=0.8, label="  second Sonine (§8.11)")
         dm = [p for p in ps if p.get("dsmc") and p["dsmc"].get(key_dsmc) is not None]
         if dm:
             err = [p["dsmc"].get(key_dsmc + "_std_error") or 0.0 for p in dm]
@@ -210,6 +213,9 @@ def main():
                         "converged_d0_star": conv[model]["d0_star"],
                         "converged_spread": conv[model]["spread_last_terms"],
                         "converged_first_sonine_gas_d0_star": conv["first_sonine_gas"]["d0_star"],
+                        # haff's second Sonine approximation (docs/kinetic_theory.md §8.11).
+                        "second_temperature_ratio": row["second_sonine"]["temperature_ratio"],
+                        "second_d0_star": row["second_sonine"]["d0_star"],
                     },
                 }
                 if not args.no_dsmc:

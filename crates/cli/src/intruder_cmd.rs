@@ -107,6 +107,20 @@ struct Row {
     /// `d0_star_first_sonine` must equal.
     #[serde(skip_serializing_if = "Option::is_none")]
     self_diffusion_check: Option<f64>,
+    /// The second Sonine approximation (only with --converged; docs/kinetic_theory.md §8.11:
+    /// this work's definition, `K = 2` with the standard weight, the first-Sonine gas, the
+    /// intruder's own `a2`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    second_sonine: Option<SecondSonineRow>,
+}
+
+/// `T0/T` and `D0*` in the second Sonine approximation of docs/kinetic_theory.md §8.11.
+#[derive(Debug, Serialize)]
+struct SecondSonineRow {
+    /// `first_sonine_gas`.
+    gas: &'static str,
+    temperature_ratio: f64,
+    d0_star: f64,
 }
 
 /// One converged Boltzmann–Lorentz solution for the intruder (docs/kinetic_theory.md §8.7).
@@ -169,6 +183,7 @@ fn row(spec: &IntruderSpec, alpha: f64, dim: Dim) -> Result<Row> {
         heavy_intruder_limit: heavy_intruder_temperature_ratio(alpha0, beta),
         self_diffusion_check: equal.then(|| d_star_gaussian_bath(alpha)),
         converged: Vec::new(),
+        second_sonine: None,
     })
 }
 
@@ -177,7 +192,7 @@ fn converged_rows(
     alpha: f64,
     dim: Dim,
     terms: usize,
-) -> Result<Vec<ConvergedRow>> {
+) -> Result<(Vec<ConvergedRow>, SecondSonineRow)> {
     let alpha0 = spec.alpha0.unwrap_or(alpha);
     let p = Intruder::new(spec.mass_ratio, spec.size_ratio, alpha, alpha0)
         .map_err(|e| anyhow::anyhow!("--intruder: {e}"))?;
@@ -199,7 +214,17 @@ fn converged_rows(
             sequence: c.sequence,
         });
     }
-    Ok(out)
+    let (temperature_ratio, d0_star) =
+        haff_theory::intruder::second_sonine(&p, dim, GasModel::FirstSonine)
+            .with_context(|| format!("second Sonine intruder at alpha = {alpha}"))?;
+    Ok((
+        out,
+        SecondSonineRow {
+            gas: "first_sonine_gas",
+            temperature_ratio,
+            d0_star,
+        },
+    ))
 }
 
 /// Runs `haff theory --intruder`; `alpha` is the gas's restitution list (already validated).
@@ -227,8 +252,9 @@ pub fn intruder(
     if let Some(terms) = converged {
         let all =
             crate::theory_cmd::parallel_map(alpha, |a| converged_rows(spec, a, dim_kind, terms))?;
-        for (row, c) in rows.iter_mut().zip(all) {
+        for (row, (c, second)) in rows.iter_mut().zip(all) {
             row.converged = c;
+            row.second_sonine = Some(second);
         }
     }
     let report = Report {
@@ -285,6 +311,10 @@ fn csv(report: &Report) -> String {
             header.push(format!("d0_star_converged_{}", c.gas));
             header.push(format!("spread_last_terms_{}", c.gas));
         }
+        if first.second_sonine.is_some() {
+            header.push("temperature_ratio_second_sonine".into());
+            header.push("d0_star_second_sonine".into());
+        }
     }
     let mut out = header.join(",") + "\n";
     for r in &report.rows {
@@ -294,6 +324,11 @@ fn csv(report: &Report) -> String {
             .collect();
         for c in &r.converged {
             for x in [c.temperature_ratio, c.d0_star, c.spread_last_terms] {
+                cells.push(format!("{x:.10}"));
+            }
+        }
+        if let Some(s) = &r.second_sonine {
+            for x in [s.temperature_ratio, s.d0_star] {
                 cells.push(format!("{x:.10}"));
             }
         }
@@ -343,6 +378,16 @@ fn table(report: &Report) -> String {
                 );
             }
             out += "\n";
+        }
+        out += "\nsecond Sonine (K = 2, standard weight, first-Sonine gas, the intruder's own a2; \
+                docs/kinetic_theory.md §8.11): T0/T, D0*\n";
+        for r in &report.rows {
+            if let Some(s) = &r.second_sonine {
+                out += &format!(
+                    "{:>12.6}   {:.6}, {:.6}\n",
+                    r.alpha, s.temperature_ratio, s.d0_star
+                );
+            }
         }
     }
     out += "\nbeta < 1: gamma tends to (1 + alpha0)/(2 (1 - beta)) as m0/m grows; beta > 1: gamma grows \

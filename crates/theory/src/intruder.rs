@@ -429,6 +429,43 @@ pub fn converged(
     tracer_terms: usize,
     reference_temperature_ratio: Option<f64>,
 ) -> Result<ConvergedIntruder, ConvergedError> {
+    galerkin(
+        intruder,
+        dim,
+        gas,
+        terms,
+        tracer_terms,
+        reference_temperature_ratio,
+        true,
+    )
+}
+
+/// `D0*` and `T0/T` in the second Sonine approximation as this work defines it
+/// (docs/kinetic_theory.md §8.11): the Galerkin solution of §8.7 with the standard (Maxwellian)
+/// weight and two Sonine polynomials for the current (`K = 2`), the intruder's stationary
+/// distribution with its own `a2` (three Sonine terms: `S_0`, `S_1`, `S_2`), in the gas `gas`.
+/// Its `K = 1` element with a Maxwellian intruder is [`d0_first_sonine`]. Not the expression of
+/// Garzó & Montanero, Phys. Rev. E 69, 021301 (2004), which could not be read for this work.
+/// Returns `(T0/T, D0*)`, dimensionless.
+pub fn second_sonine(
+    intruder: &Intruder,
+    dim: Dim,
+    gas: GasModel,
+) -> Result<(f64, f64), ConvergedError> {
+    let c = galerkin(intruder, dim, gas, 2, 3, None, false)?;
+    Ok((c.temperature_ratio, c.d0_star))
+}
+
+/// [`converged`] with the converged weight (`converged_weight`) or the standard one.
+fn galerkin(
+    intruder: &Intruder,
+    dim: Dim,
+    gas: GasModel,
+    terms: usize,
+    tracer_terms: usize,
+    reference_temperature_ratio: Option<f64>,
+    converged_weight: bool,
+) -> Result<ConvergedIntruder, ConvergedError> {
     use crate::lorentz::{
         tail_rate, CoolingRate, IsotropicDistribution, LorentzProblem, Weight,
         CONVERGED_TAIL_FACTOR,
@@ -486,7 +523,7 @@ pub fn converged(
     )?;
     let rate_factor = intruder.cross_section_ratio(dim) * (reference / intruder.mass_ratio).sqrt();
     let tail = CONVERGED_TAIL_FACTOR * tail_rate(dim, zeta) * rate_factor;
-    let weight_tail = (tail <= 1e3).then_some(tail);
+    let weight_tail = (converged_weight && tail <= 1e3).then_some(tail);
     if let Some(tail) = weight_tail {
         problem.weight = Weight::GaussianExponential {
             tail: tail.max(0.5),

@@ -169,3 +169,43 @@ fn the_answer_does_not_depend_on_the_velocity_unit() {
         b.d0_star
     );
 }
+
+/// The second Sonine approximation (`second_sonine`, docs/kinetic_theory.md §8.11) in its exact
+/// limits: equal elastic particles give the classical second Chapman–Enskog approximation,
+/// `59/58` (spheres) and `43/42` (disks) times the first (Chapman & Cowling §10.51); a light
+/// elastic intruder gives the Lorentz gas's two-term Galerkin value `13/12` (spheres) and
+/// `11/10` (disks), derived in §8.11 from `nu(c) ~ c` (mass corrections `O(M)`: band `0.2 M`,
+/// the measured correction is `0.08 M`-`0.11 M`); a heavy intruder gives the first Sonine value
+/// (exact in the Brownian limit; corrections `O(1/M)`: band `1/M`).
+#[test]
+fn the_second_sonine_approximation_meets_its_exact_limits() {
+    use haff_theory::intruder::{d0_star_first_sonine, second_sonine};
+    for (dim, equal, lorentz) in [
+        (Dim::Three, 59.0 / 58.0, 13.0 / 12.0),
+        (Dim::Two, 43.0 / 42.0, 11.0 / 10.0),
+    ] {
+        let same = Intruder::same_as_gas(1.0).unwrap();
+        let (gamma, d) = second_sonine(&same, dim, GasModel::FirstSonine).unwrap();
+        assert!((gamma - 1.0).abs() < 1e-12, "{gamma}");
+        assert!((d - equal).abs() < 1e-12, "{dim:?}: {d} vs {equal}");
+        for m in [1e-3, 1e-5] {
+            let light = Intruder::new(m, 1.0, 1.0, 1.0).unwrap();
+            let (_, d) = second_sonine(&light, dim, GasModel::Maxwellian).unwrap();
+            assert!(
+                (d - lorentz).abs() < 0.2 * m + 1e-9,
+                "{dim:?}, M = {m}: {d} vs {lorentz}"
+            );
+        }
+        for m in [1e3, 1e5] {
+            let heavy = Intruder::new(m, 1.0, 1.0, 0.8).unwrap();
+            let (gamma, d) = second_sonine(&heavy, dim, GasModel::Maxwellian).unwrap();
+            let first = d0_star_first_sonine(&heavy, dim).unwrap().unwrap();
+            let g = temperature_ratio(&heavy, dim).unwrap();
+            assert!(
+                (d / first - 1.0).abs() < 1.0 / m,
+                "{dim:?}, M = {m}: {d} vs {first}"
+            );
+            assert!((gamma / g - 1.0).abs() < 1.0 / m, "{gamma} vs {g}");
+        }
+    }
+}
