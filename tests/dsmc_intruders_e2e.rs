@@ -218,3 +218,57 @@ fraction = 0.2
         .expect("Maxwellian mixture T0/T");
     assert!((maxwellian - 1.0).abs() > 4.0 * combined + 0.01);
 }
+
+/// Green–Kubo for intruders in the prescribed bath (`[output.vacf]` with `[dsmc.intruder]`):
+/// `haff-analyze` gives `D0*` from the integral of the intruders' velocity autocorrelation,
+/// within 4 standard errors plus the integral's quadrature and truncation estimates of the
+/// converged theory of the run's equation. The window, 20 in tau, is 16 relaxation times of
+/// the intruder's velocity (`1/(2 (nu_D - zeta/2)) = 1.27`, `haff theory --intruder`).
+#[test]
+fn green_kubo_gives_the_intruders_d0_star() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path();
+    let scene = r#"
+format_version = 2
+kind = "dsmc"
+seed = 31
+[dsmc]
+dim = 3
+method = "msd"
+alpha = 0.9
+bath = "maxwellian"
+n_particles = 100000
+replicas = 20
+run = { tau = 50 }
+sampling = { every_tau = 0.05 }
+fit_from_tau = 10
+[dsmc.intruder]
+mass_ratio = 4
+size_ratio = 2
+alpha0 = 0.8
+[output.vacf]
+window_tau = 20
+origins_every_tau = 0.5
+"#;
+    std::fs::write(dir.join("gk.toml"), scene).expect("write config");
+    run_ok(dir, &["run", "gk.toml", "--out", "out"]);
+    let report = analyze(&dir.join("out"));
+    let g = &report["groups"][0];
+    let i = &g["intruder"];
+    let gk = &i["d0_star_green_kubo"];
+    let (d0, se) = (
+        gk["value"].as_f64().expect("GK D0*"),
+        gk["std_error"].as_f64().expect("its error"),
+    );
+    let theory = i["converged"]["d0_star"].as_f64().expect("converged");
+    let to_star = d0 / g["green_kubo"]["d_star"].as_f64().expect("GK D*");
+    let numerical = (g["green_kubo"]["discretisation"].as_f64().unwrap_or(0.0)
+        + g["green_kubo"]["truncation"].as_f64().map_or(0.0, f64::abs))
+        * to_star;
+    eprintln!("Green-Kubo D0* = {d0} +- {se} against {theory} (numerical {numerical:.1e})");
+    assert!(se / d0 < 0.004, "the run must resolve 1 %: {se}");
+    assert!(
+        (d0 - theory).abs() <= 4.0 * se + numerical,
+        "Green-Kubo D0* {d0} +- {se} vs {theory}"
+    );
+}

@@ -729,6 +729,20 @@ fn intruder_table(i: &crate::analysis::IntruderReport, out: &mut String) {
             let _ = writeln!(out, "  D0* not measured");
         }
     }
+    if let Some(g) = &i.d0_star_green_kubo {
+        let _ = writeln!(
+            out,
+            "  D0* from Green-Kubo = {} +- {}",
+            num(g.value, 5),
+            num(g.std_error, 5)
+        );
+    }
+    if let Some(x) = i.fraction {
+        let _ = writeln!(
+            out,
+            "  binary mixture, intruder fraction {x}: T0/T over the gas species' T; no D0 theory"
+        );
+    }
     let _ = writeln!(
         out,
         "  theory: Maxwellian T0/T {}, first Sonine D0* {}",

@@ -477,6 +477,15 @@ pub(super) fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupRe
             };
             vacf::compare(gk, d.value, d.std_error, per_unit);
         }
+        // An intruder's D0* from the same integral: C is of the intruders' velocities in the
+        // bath's thermal unit, so D*_GK is D/D0 of the gas as the MSD's d_star is.
+        if let (Some(gk), Some(i)) = (gk.as_ref(), report.intruder.as_mut()) {
+            let to_star = 0.5 * dim.as_f64() / i.d0_reference;
+            i.d0_star_green_kubo = gk.std_error.map(|e| ValueError {
+                value: gk.d_star * to_star,
+                std_error: e * to_star,
+            });
+        }
         report.green_kubo = gk;
     }
     report.notes = notes;
@@ -511,6 +520,7 @@ pub(super) fn intruder_report(
                     fraction: file.fraction,
                     d0_reference: f64::NAN,
                     d0_star: None,
+                    d0_star_green_kubo: None,
                     temperature_ratio: None,
                     temperature_ratio_maxwellian: f64::NAN,
                     d0_star_first_sonine: None,
@@ -598,6 +608,7 @@ pub(super) fn intruder_report(
         fraction: file.fraction,
         d0_reference: reference,
         d0_star,
+        d0_star_green_kubo: None,
         temperature_ratio: temperature_ratio_window,
         temperature_ratio_maxwellian: gamma,
         d0_star_first_sonine: first,

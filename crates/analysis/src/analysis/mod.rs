@@ -389,6 +389,9 @@ pub struct IntruderReport {
     pub d0_reference: f64,
     /// `D0* = D0/D0_ref` from `d_star`, with its error and the same verdict.
     pub d0_star: Option<ValueError>,
+    /// `D0*` from the Green–Kubo integral of the intruders' velocity autocorrelation (DSMC with
+    /// `[output.vacf]`), same conversion; `None` without it.
+    pub d0_star_green_kubo: Option<ValueError>,
     /// `T0/T` averaged over the D* window's samples (the run's `T0/T` per sample has the
     /// error of its particles' spread, `final_temperature_ratio_std_error` of the summary).
     pub temperature_ratio: Option<f64>,

@@ -242,19 +242,12 @@ impl Validator {
         }
     }
 
-    /// `[output.vacf]` of a DSMC scene: a prescribed bath, a uniform grid, `from_tau` and
-    /// `window_tau` inside the run.
+    /// `[output.vacf]` of a DSMC scene: a prescribed bath (tagged gas particles or intruders:
+    /// `C` is of the tagged velocities in the bath's thermal unit, whatever their mass), a
+    /// uniform grid, `from_tau` and `window_tau` inside the run.
     pub(crate) fn check_dsmc_vacf(&mut self, dsmc: &DsmcScene, output: &OutputConfig) {
         let Some(v) = &output.vacf else { return };
         self.check_vacf_keys(v);
-        if dsmc.intruder.is_some() {
-            self.reject(
-                "output.vacf",
-                "(a table, with [dsmc.intruder])",
-                "not with intruders yet (the Green-Kubo normalisation assumes particles of the \
-                 gas); use method = \"msd\" or \"sine\"",
-            );
-        }
         if dsmc.bath == BathDistribution::Hcs {
             self.reject(
                 "output.vacf",
