@@ -719,10 +719,12 @@ fn intruder_table(i: &crate::analysis::IntruderReport, out: &mut String) {
         Some(d) => {
             let _ = writeln!(
                 out,
-                "  D0* = D0/D0_ref = {} +- {}; T0/T over the window = {}",
+                "  D0* = D0/D0_ref = {} +- {}; T0/T over the window = {}{}",
                 num(d.value, 5),
                 num(d.std_error, 5),
-                opt(i.temperature_ratio, 5)
+                opt(i.temperature_ratio, 5),
+                i.temperature_ratio_std_error
+                    .map_or(String::new(), |e| format!(" +- {}", num(e, 5)))
             );
         }
         None => {

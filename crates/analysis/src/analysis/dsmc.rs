@@ -522,6 +522,7 @@ pub(super) fn intruder_report(
                     d0_star: None,
                     d0_star_green_kubo: None,
                     temperature_ratio: None,
+                    temperature_ratio_std_error: None,
                     temperature_ratio_maxwellian: f64::NAN,
                     d0_star_first_sonine: None,
                     converged: None,
@@ -534,17 +535,33 @@ pub(super) fn intruder_report(
         value: d.value * to_star,
         std_error: d.std_error * to_star,
     });
-    let temperature_ratio_window = d_star.map(|d| {
-        let (a, b) = (
-            d.window.first_sample,
-            d.window.last_sample.min(file.temperature_ratio.len() - 1),
-        );
-        let values = &file.temperature_ratio[a..=b];
-        values.iter().sum::<f64>() / values.len() as f64
-    });
-    let gamma = match file.fraction {
-        Some(x) => haff_theory::intruder::mixture_temperature_ratio(&intruder, x, dim),
-        None => temperature_ratio(&intruder, dim),
+    let window_mean = |series: &[f64]| {
+        d_star.and_then(|d| {
+            let (a, b) = (
+                d.window.first_sample,
+                d.window.last_sample.min(series.len().checked_sub(1)?),
+            );
+            let values = series.get(a..=b)?;
+            Some(values.iter().sum::<f64>() / values.len() as f64)
+        })
+    };
+    let temperature_ratio_window = window_mean(&file.temperature_ratio);
+    let unit_means: Vec<f64> = file
+        .temperature_ratio_units
+        .iter()
+        .filter_map(|u| window_mean(u))
+        .collect();
+    let temperature_ratio_std_error =
+        (unit_means.len() >= 2).then(|| crate::stats::mean_and_std_error(&unit_means).1);
+    let gamma = match (file.fraction, file.other_species) {
+        (Some(_), others) if others > 0 => {
+            notes.push(format!(
+                "{others} other species: no binary mixture theory for this species' T0/T"
+            ));
+            Ok(f64::NAN)
+        }
+        (Some(x), _) => haff_theory::intruder::mixture_temperature_ratio(&intruder, x, dim),
+        (None, _) => temperature_ratio(&intruder, dim),
     };
     let gamma = match gamma {
         Ok(g) => g,
@@ -610,6 +627,7 @@ pub(super) fn intruder_report(
         d0_star,
         d0_star_green_kubo: None,
         temperature_ratio: temperature_ratio_window,
+        temperature_ratio_std_error,
         temperature_ratio_maxwellian: gamma,
         d0_star_first_sonine: first,
         converged,

@@ -377,6 +377,10 @@ pub(super) fn analyse_md(
         // self-diffusion forms. T_s/T_1 averaged over the trajectories, per sample.
         Some((name, file)) => {
             let mut mean = file.clone();
+            mean.temperature_ratio_units = trajs
+                .iter()
+                .filter_map(|t| Some(t.intruder.as_ref()?.1.temperature_ratio.clone()))
+                .collect();
             mean.temperature_ratio = (0..n)
                 .map(|i| {
                     trajs
@@ -386,18 +390,26 @@ pub(super) fn analyse_md(
                         / m as f64
                 })
                 .collect();
-            notes.push(format!(
-                "species {name}: the MSD and D* are its own; as an intruder in the first \
+            if file.fraction.is_some() {
+                notes.push(format!(
+                    "species {name}: the MSD and D* are its own; the first species holds less \
+                     than {} % of the particles: a mixture, not the tracer limit",
+                    crate::input::TRACER_SHARE * 100.0
+                ));
+            } else {
+                notes.push(format!(
+                    "species {name}: the MSD and D* are its own; as an intruder in the first \
                  species, D0* and T0/T against the tracer-limit theory of a dilute gas (the \
                  Enskog factor g_e of the gas's packing fraction is taken out of D*; the \
                  intruder's own contact value is not known and not applied; its concentration is \
                  not in the theory)"
-            ));
+                ));
+            }
             report.intruder = Some(super::dsmc::intruder_report(
                 dim,
                 alpha,
                 &mean,
-                ("first_sonine", haff_theory::intruder::GasModel::FirstSonine),
+                ("sonine_hcs", haff_theory::intruder::GasModel::SonineHcs),
                 1.0 / first.contact_value,
                 d.as_ref(),
                 &mut notes,

@@ -395,6 +395,9 @@ pub struct IntruderReport {
     /// `T0/T` averaged over the D* window's samples (the run's `T0/T` per sample has the
     /// error of its particles' spread, `final_temperature_ratio_std_error` of the summary).
     pub temperature_ratio: Option<f64>,
+    /// Its standard error between the units' window means (MD trajectories, gas-engine
+    /// replicas); `None` where the file has no per-unit series.
+    pub temperature_ratio_std_error: Option<f64>,
     /// Maxwellian-approximation `T0/T` and the first-Sonine `D0*`.
     pub temperature_ratio_maxwellian: f64,
     /// First-Sonine `D0*` at the Maxwellian `T0/T`.

@@ -153,12 +153,22 @@ pub(crate) fn read_dsmc(reader: &H5mdReader) -> Result<DsmcRun> {
                     .map(|i| temperature.value[i] / bath.value[i])
                     .collect(),
             };
+            // The gas engine writes T0/T_gas per replica.
+            let temperature_ratio_units =
+                match opt(reader.observable("species_temperature_ratio/replicas"))? {
+                    Some(s) if s.width >= 1 && s.len() >= n => (0..s.width)
+                        .map(|j| (0..n).map(|k| s.value[k * s.width + j]).collect())
+                        .collect(),
+                    _ => Vec::new(),
+                };
             Some(IntruderFile {
                 mass_ratio,
                 size_ratio: reader.parameter_f64("intruder_size_ratio")?,
                 alpha0: reader.parameter_f64("intruder_alpha0")?,
                 temperature_ratio,
+                temperature_ratio_units,
                 fraction,
+                other_species: 0,
             })
         }
     };

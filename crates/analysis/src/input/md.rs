@@ -311,6 +311,14 @@ fn species_series(
         Err(e) => return Err(e.into()),
     };
     let of = |field: &str, s: usize| reader.parameter_f64(&format!("species_{s}_{field}"));
+    let count = |s: usize| reader.parameter_i64(&format!("species_{s}_count"));
+    let species = names.len();
+    let counts = (0..species)
+        .map(count)
+        .collect::<std::result::Result<Vec<i64>, _>>()?;
+    let total = counts.iter().sum::<i64>() as f64;
+    let fraction =
+        (counts[0] as f64 / total < super::TRACER_SHARE).then(|| counts[k] as f64 / total);
     Ok((
         msd,
         Some((
@@ -320,7 +328,9 @@ fn species_series(
                 size_ratio: of("diameter", k)? / of("diameter", 0)?,
                 alpha0,
                 temperature_ratio: ratio,
-                fraction: None,
+                temperature_ratio_units: Vec::new(),
+                fraction,
+                other_species: species.saturating_sub(2),
             },
         )),
     ))

@@ -322,10 +322,20 @@ pub struct IntruderFile {
     /// `observables/temperature_bath`; in a DSMC mixture `observables/species_temperature_ratio`
     /// (over the gas species' `T`, the theory's `gamma`).
     pub temperature_ratio: Vec<f64>,
-    /// A binary mixture's number fraction of intruders (DSMC gas engine, `intruder_coupling =
-    /// "mixture"`); `None`: the tracer limit (or MD, whose species report their own counts).
+    /// The same per independent unit (MD trajectory, gas-engine replica) for its standard
+    /// error; empty where the file has no per-unit series (the prescribed bath).
+    pub temperature_ratio_units: Vec<Vec<f64>>,
+    /// A mixture's number fraction of this species (DSMC gas engine with `intruder_coupling =
+    /// "mixture"`; MD where the first species holds less than [`TRACER_SHARE`] of the
+    /// particles); `None`: the tracer limit.
     pub fraction: Option<f64>,
+    /// Species besides the gas and this one (MD; 0 in DSMC): with any, no binary theory.
+    pub other_species: usize,
 }
+
+/// The share of the particles the first species must hold for another species to be compared
+/// with the tracer-limit theory (as the MD summary's tracer theory).
+pub const TRACER_SHARE: f64 = 0.95;
 
 /// All inputs, of one kind.
 #[derive(Clone, Debug)]

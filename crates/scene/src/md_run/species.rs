@@ -129,8 +129,9 @@ pub(crate) fn write_parameters(writer: &H5mdWriter, mixture: &Mixture, md: &MdSc
 const TRACER_THEORY_TERMS: usize = 6;
 
 /// `T0/T` of one intruder (mass and size ratios to the gas, `alpha0`) in the dilute gas's HCS
-/// at `alpha`: the converged Boltzmann-Lorentz solution, first-Sonine gas
-/// (`haff_theory::intruder::converged`, docs/kinetic_theory.md §8.7); `None` outside the
+/// at `alpha`: the converged Boltzmann-Lorentz solution with the gas's Sonine HCS
+/// (`haff_theory::intruder::converged`, `GasModel::SonineHcs`, docs/kinetic_theory.md §8.10,
+/// as for the DSMC gas engine's tracers); `None` outside the
 /// theory's ranges or if it does not converge.
 pub(crate) fn tracer_temperature_ratio(
     dim: Dim,
@@ -144,7 +145,7 @@ pub(crate) fn tracer_temperature_ratio(
     converged(
         &intruder,
         dim,
-        GasModel::FirstSonine,
+        GasModel::SonineHcs,
         TRACER_THEORY_TERMS,
         TRACER_THEORY_TERMS,
         None,

@@ -342,6 +342,6 @@ fn print_species(summaries: &[AlphaSummary]) {
         }
     }
     println!(
-        "(T_s/T_gas against the first species; tracer theory: the converged Boltzmann-Lorentz T0/T of one such intruder in the dilute gas's HCS, first Sonine gas, where the first species holds >= 95 % of the particles; T_s includes any flow of the species, so a gas that left the HCS (vortices) raises it for heavy species)"
+        "(T_s/T_gas against the first species; tracer theory: the converged Boltzmann-Lorentz T0/T of one such intruder in the dilute gas's HCS (its Sonine a2, a3), where the first species holds >= 95 % of the particles; T_s includes any flow of the species, so a gas that left the HCS (vortices) raises it for heavy species)"
     );
 }
