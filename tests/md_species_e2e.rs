@@ -121,6 +121,22 @@ fn mixture_files_are_reproducible_and_hold_the_species() {
             t.row(k)[0]
         );
     }
+    // Collisions per particle of each species since the origin: their count-weighted mean is
+    // the gas's collisions per particle (every binary collision counted once per partner).
+    let cpp = reader.observable("collisions_per_particle").expect("cpp");
+    let species_cpp = reader
+        .observable("species_collisions_per_particle")
+        .expect("species collisions");
+    assert_eq!(species_cpp.width, 2);
+    assert_eq!(species_cpp.row(0), [0.0, 0.0], "counted from the origin");
+    for k in 0..cpp.len() {
+        let mean = (800.0 * species_cpp.row(k)[0] + 20.0 * species_cpp.row(k)[1]) / 820.0;
+        assert!(
+            (mean - cpp.row(k)[0]).abs() <= 1e-12 * cpp.row(k)[0].max(1.0),
+            "sample {k}: {mean} vs {}",
+            cpp.row(k)[0]
+        );
+    }
     // The summary has the species block.
     let summary: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join("one/summary.json")).expect("summary"),

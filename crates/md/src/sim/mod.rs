@@ -693,6 +693,17 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             })
             .collect()
     }
+    /// Collisions suffered by the particles of each species since the engine was built (each
+    /// binary collision counts once for each partner's species; from the per-particle event
+    /// counters, which wrap at 2^32 per particle). Differences between two calls count the
+    /// collisions between them. O(N).
+    pub fn species_collision_counts(&self) -> Vec<u64> {
+        let mut sum = vec![0u64; self.species_count()];
+        for h in &self.hot {
+            sum[h.species as usize] += u64::from(h.counter);
+        }
+        sum
+    }
     /// Real kinetic energy `E_engine / S^2` (O(1)).
     pub fn kinetic_energy_real(&self) -> f64 {
         self.kinetic / (self.scale * self.scale)

@@ -46,6 +46,11 @@ pub(crate) fn observable_specs(
             "1 (E 36) with g_e nu0, Haff-exact quadrature between samples",
             1,
         ));
+        if species > 0 {
+            // Collisions suffered per particle of each species since the origin: their
+            // count-weighted mean is collisions_per_particle.
+            specs.push(spec("species_collisions_per_particle", "1", species));
+        }
     }
     if tagged > 0 {
         specs.push(spec("msd", "sigma^2", 1));
@@ -122,6 +127,10 @@ pub(crate) struct LoopState {
     pub(crate) speed_histogram: Option<SpeedHistogram>,
     /// `[output.vacf]`: the trajectory's velocity autocorrelation so far.
     pub(crate) vacf: Option<crate::vacf::MdVacf>,
+    /// With `[[md.species]]`: each species' collision count at the origin
+    /// (`Simulation::species_collision_counts`), from which its collisions per particle are
+    /// counted.
+    pub(crate) species_collisions_origin: Option<Vec<u64>>,
 }
 
 impl Mark {
@@ -226,6 +235,16 @@ impl LoopState {
                 v.encode(&mut e);
             }
         }
+        match &self.species_collisions_origin {
+            None => e.u64(0),
+            Some(c) => {
+                e.u64(1);
+                e.u64(c.len() as u64);
+                for &x in c {
+                    e.u64(x);
+                }
+            }
+        }
         e.bytes
     }
 
@@ -303,6 +322,24 @@ impl LoopState {
             1 => Some(crate::vacf::MdVacf::decode(&mut d)?),
             tag => return Err(format!("bad VACF tag {tag}")),
         };
+        // Checkpoints written before species collisions were counted end here (and
+        // `check_shape` refuses them for a mixture that asks for collisions).
+        let tag = if d.at_end() { 0 } else { d.u64()? };
+        let species_collisions_origin = match tag {
+            0 => None,
+            1 => {
+                let k = d.u64()?;
+                if k > 64 {
+                    return Err(format!("{k} species"));
+                }
+                Some(
+                    (0..k)
+                        .map(|_| d.u64())
+                        .collect::<std::result::Result<Vec<u64>, _>>()?,
+                )
+            }
+            tag => return Err(format!("bad species collisions tag {tag}")),
+        };
         d.finish()?;
         Ok(LoopState {
             k,
@@ -322,6 +359,7 @@ impl LoopState {
             unwrapped_start,
             speed_histogram,
             vacf,
+            species_collisions_origin,
         })
     }
 
@@ -372,6 +410,11 @@ impl LoopState {
             return Err(format!(
                 "its buffered samples do not fit this scene's observables ({n} samples)"
             ));
+        }
+        if self.species_collisions_origin.is_some()
+            != (sampler.collisions && !sampler.species_ranges.is_empty())
+        {
+            return Err("its per-species collision counts do not fit this scene".into());
         }
         let histogram_ok = match (&self.speed_histogram, &sampler.speed_histogram) {
             (None, None) => true,
@@ -490,6 +533,16 @@ impl Sampler {
         if self.collisions {
             put(&[collisions_per_particle(sim.collisions(), self.n)]);
             put(&[st.tau_e36]);
+            if let Some(origin) = &st.species_collisions_origin {
+                let now = sim.species_collision_counts();
+                let per: Vec<f64> = self
+                    .species_ranges
+                    .iter()
+                    .zip(now.iter().zip(origin))
+                    .map(|(&(a, b), (&c, &o))| c.wrapping_sub(o) as f64 / (b - a).max(1) as f64)
+                    .collect();
+                put(&per);
+            }
         }
         if self.tagged > 0 {
             positions.clear();

@@ -19,6 +19,7 @@ fn loop_state(speed_histogram: Option<SpeedHistogram>) -> LoopState {
         unwrapped_start: vec![1.0, 2.0, 3.0, 4.0],
         speed_histogram,
         vacf: None,
+        species_collisions_origin: None,
     }
 }
 

@@ -429,6 +429,9 @@ pub(crate) fn run_trajectory<V: Vector, Q: EventQueue>(
                     .speed_histogram
                     .map(|h| SpeedHistogram::new(h.bins, h.c_max)),
                 vacf: sampler.vacf.map(|_| crate::vacf::MdVacf::new()),
+                species_collisions_origin: (sampler.collisions
+                    && !sampler.species_ranges.is_empty())
+                .then(|| sim.species_collision_counts()),
             };
             (sim, st)
         }
