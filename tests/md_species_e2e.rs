@@ -42,6 +42,8 @@ diameter = 1.5
 [output.trajectory]
 every_samples = 5
 velocity = true
+[output.speed_histogram]
+from_tau = 1
 "#;
 
 #[test]
@@ -136,6 +138,25 @@ fn mixture_files_are_reproducible_and_hold_the_species() {
             "sample {k}: {mean} vs {}",
             cpp.row(k)[0]
         );
+    }
+    // One speed histogram per species, none of the whole (no common speed scale).
+    assert_eq!(
+        reader
+            .parameter_str("speed_histogram_species")
+            .expect("species of the histograms"),
+        "gas,big"
+    );
+    assert!(reader
+        .series_names("speed_histogram")
+        .map_or(true, |n| n.is_empty()));
+    for (name, count) in [("gas", 800.0), ("big", 20.0)] {
+        let sums = reader
+            .series(&format!("speed_histogram_{name}"), "power_sums")
+            .expect("power sums");
+        let samples = reader
+            .parameter_i64("speed_histogram_samples")
+            .expect("samples") as f64;
+        assert_eq!(sums.row(0)[0], count * samples, "{name}: values counted");
     }
     // The summary has the species block.
     let summary: serde_json::Value = serde_json::from_str(
@@ -335,5 +356,82 @@ fn a_mixture_starts_from_a_frame_of_the_same_mixture_only() {
     assert!(
         err.contains("md.start.from") && err.contains("particle 800 is of species 1 (big, mass 2"),
         "{err}"
+    );
+}
+
+/// An elastic mixture is in equilibrium: each species Maxwellian at its own temperature, so
+/// the kurtosis of each species' speed histogram (about its own mean velocity and
+/// temperature) is 0 within 4 standard errors between trajectories (the microcanonical
+/// correction, O(1/N_s), is far below them).
+#[test]
+fn an_elastic_mixture_has_a_maxwellian_speed_histogram_per_species() {
+    let scene = r#"
+format_version = 2
+kind = "md"
+seed = 47
+[md]
+dim = 3
+n_particles = 2000
+packing_fraction = 0.01
+alpha = [1.0]
+alpha0 = 1.0
+trajectories = 8
+equilibration_collisions_per_particle = 10
+run = { collisions_per_particle = 40 }
+sampling = { every_collisions_per_particle = 1 }
+[[md.species]]
+name = "gas"
+count = 1500
+[[md.species]]
+name = "heavy"
+count = 500
+mass = 5
+diameter = 1.5
+[output.speed_histogram]
+from_tau = 2
+"#;
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("scene.toml"), scene).expect("write scene");
+    run_ok(dir.path(), &["run", "scene.toml", "--out", "out"]);
+    for name in ["gas", "heavy"] {
+        let out = std::process::Command::new(common::analyze_bin())
+            .arg(dir.path().join("out"))
+            .args([
+                "--speed-distribution",
+                "--species",
+                name,
+                "--format",
+                "json",
+            ])
+            .output()
+            .expect("run haff-analyze");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        let g = &report["groups"][0];
+        assert_eq!(g["species"], name);
+        let a2 = g["a2"]["value"].as_f64().expect("a2");
+        let se = g["a2"]["std_error"].as_f64().expect("se");
+        eprintln!("{name}: a2 = {a2} +- {se}");
+        assert!(se < 0.01, "{name}: too few samples to test ({se})");
+        assert!(
+            a2.abs() < 4.0 * se,
+            "{name}: a2 = {a2} +- {se}, not Maxwellian"
+        );
+    }
+    // Without --species a mixture's histograms are refused, naming the species.
+    let out = std::process::Command::new(common::analyze_bin())
+        .arg(dir.path().join("out"))
+        .arg("--speed-distribution")
+        .output()
+        .expect("run haff-analyze");
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("give --species (one of gas, heavy)"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
 }

@@ -110,7 +110,7 @@ fn run(dir: &Path, name: &str, text: &str, extra: &[&str]) -> std::path::PathBuf
 }
 
 fn only_group(dir: &Path) -> SpeedGroup {
-    let mut r = analyse_speed_paths(&[dir.to_path_buf()]).expect("analysis");
+    let mut r = analyse_speed_paths(&[dir.to_path_buf()], None).expect("analysis");
     assert_eq!(r.groups.len(), 1);
     r.groups.remove(0)
 }
@@ -318,7 +318,7 @@ fn a_file_without_the_histogram_is_refused_by_name() {
         .replace("[output.speed_histogram]\nfrom_tau = 0\n", "")
         .replace("trajectories = 32", "trajectories = 1");
     let out = run(tmp.path(), "plain", &plain, &[]);
-    let err = analyse_speed_paths(std::slice::from_ref(&out)).expect_err("no histogram");
+    let err = analyse_speed_paths(std::slice::from_ref(&out), None).expect_err("no histogram");
     assert!(
         matches!(err, AnalysisError::NoSpeedHistogram { .. }),
         "{err:?}"
@@ -360,7 +360,7 @@ fn a_file_without_the_histogram_is_refused_by_name() {
         drop((e, c));
         w.finish().expect("finish");
     }
-    let err = analyse_speed_paths(&[path]).expect_err("malformed");
+    let err = analyse_speed_paths(&[path], None).expect_err("malformed");
     let text = err.to_string();
     assert!(
         text.contains("dataset /speed_histogram/counts/value: width 3, expected 4"),
@@ -386,7 +386,7 @@ fn a_file_without_the_histogram_is_refused_by_name() {
         drop(c);
         w.finish().expect("finish");
     }
-    let text = analyse_speed_paths(&[old])
+    let text = analyse_speed_paths(&[old], None)
         .expect_err("old layout")
         .to_string();
     assert!(

@@ -68,6 +68,10 @@ pub struct SpeedGroup {
     pub n_particles: i64,
     /// Packing fraction (MD).
     pub packing_fraction: Option<f64>,
+    /// The species of an MD mixture (`--species`), `None` for one species. For a species
+    /// other than the first the one-species theory (`a2_first_sonine`, its deviation, the
+    /// tail rate) does not apply and is `null`.
+    pub species: Option<String>,
     /// What `c` is (`/parameters@speed_histogram_speed`).
     pub speed: String,
     /// What a unit is (`/parameters@speed_histogram_unit`).
@@ -139,6 +143,8 @@ struct FileHistograms {
     /// Particles per run and (MD) packing fraction: files of one ensemble share them.
     n_particles: i64,
     packing_fraction: Option<f64>,
+    /// `--species` and whether it is the mixture's first.
+    species: Option<(String, bool)>,
     speed: String,
     unit: String,
     from_tau: f64,
@@ -157,10 +163,49 @@ fn data(path: &Path, object: &str, reason: impl Into<String>) -> AnalysisError {
     }
 }
 
-/// Reads and checks one file's speed histograms.
-fn read_file(path: &Path) -> Result<FileHistograms> {
+/// Reads and checks one file's speed histograms (of `species` in an MD mixture).
+fn read_file(path: &Path, species: Option<&str>) -> Result<FileHistograms> {
     let r = H5mdReader::open(path)?;
-    let names = r.series_names(SPEED_HISTOGRAM_ROOT)?;
+    let mixture = match r.parameter_str("speed_histogram_species") {
+        Ok(names) => Some(names.split(',').map(str::to_string).collect::<Vec<_>>()),
+        Err(haff_io::h5md::H5mdError::NotFound { .. }) => None,
+        Err(e) => return Err(e.into()),
+    };
+    let (root, species) = match (&mixture, species) {
+        (None, None) => (SPEED_HISTOGRAM_ROOT.to_string(), None),
+        (Some(names), None) => {
+            return Err(data(
+                path,
+                "attribute /parameters@speed_histogram_species",
+                format!(
+                    "a mixture's histograms are per species: give --species (one of {})",
+                    names.join(", ")
+                ),
+            ))
+        }
+        (None, Some(name)) => {
+            return Err(data(
+                path,
+                "attribute /parameters@speed_histogram_species",
+                format!("--species {name}: the file is not of a mixture (no species histograms)"),
+            ))
+        }
+        (Some(names), Some(name)) => match names.iter().position(|n| n == name) {
+            Some(k) => (
+                format!("{SPEED_HISTOGRAM_ROOT}_{name}"),
+                Some((name.to_string(), k == 0)),
+            ),
+            None => {
+                return Err(data(
+                    path,
+                    "attribute /parameters@speed_histogram_species",
+                    format!("--species {name}: not one of {}", names.join(", ")),
+                ))
+            }
+        },
+    };
+    let root = root.as_str();
+    let names = r.series_names(root)?;
     if !names.iter().any(|n| n == "counts") {
         // The layout of haff up to commit 9e20dfd, which MDAnalysis could not open: named, not
         // read (the file holds a histogram, so "not found" would mislead).
@@ -209,8 +254,8 @@ fn read_file(path: &Path) -> Result<FileHistograms> {
     }
     let (units, bins) = (units as usize, bins as usize);
     let last_row = |name: &str, width: usize| -> Result<Vec<f64>> {
-        let ts = r.series(SPEED_HISTOGRAM_ROOT, name)?;
-        let object = format!("dataset /{SPEED_HISTOGRAM_ROOT}/{name}/value");
+        let ts = r.series(root, name)?;
+        let object = format!("dataset /{root}/{name}/value");
         if ts.is_empty() {
             return Err(data(path, &object, "no row"));
         }
@@ -265,6 +310,7 @@ fn read_file(path: &Path) -> Result<FileHistograms> {
     }
     Ok(FileHistograms {
         path: path.to_path_buf(),
+        species,
         kind,
         bath,
         dim,
@@ -316,10 +362,10 @@ fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
 
 /// Reads every file (directories: their `*.h5`), groups them by (kind, bath, dim, alpha,
 /// particles per run, MD packing fraction) and reports the velocity distribution of each group.
-pub fn analyse_speed_paths(paths: &[PathBuf]) -> Result<SpeedReport> {
+pub fn analyse_speed_paths(paths: &[PathBuf], species: Option<&str>) -> Result<SpeedReport> {
     let files = expand(paths)?
         .iter()
-        .map(|p| read_file(p))
+        .map(|p| read_file(p, species))
         .collect::<Result<Vec<_>>>()?;
     let mut groups: Vec<Vec<FileHistograms>> = Vec::new();
     for f in files {
@@ -331,6 +377,7 @@ pub fn analyse_speed_paths(paths: &[PathBuf]) -> Result<SpeedReport> {
                 && h.alpha == f.alpha
                 && h.n_particles == f.n_particles
                 && h.packing_fraction == f.packing_fraction
+                && h.species == f.species
         };
         match groups.iter_mut().find(|g| same(g)) {
             Some(g) => g.push(f),
@@ -402,7 +449,13 @@ fn group(files: &[FileHistograms]) -> Result<SpeedGroup> {
     };
     let a2 = estimate(units.iter().map(|u| u.a2).collect());
     let a3 = estimate(units.iter().map(|u| u.a3).collect());
-    let a2_first_sonine = haff_theory::hcs::a2(first.alpha, first.dim);
+    // The one-species theory is the gas's: not another species' of a mixture.
+    let gas = first.species.as_ref().is_none_or(|(_, is_first)| *is_first);
+    let a2_first_sonine = if gas {
+        haff_theory::hcs::a2(first.alpha, first.dim)
+    } else {
+        f64::NAN
+    };
     let total = counts.iter().sum::<f64>() + overflow;
     let omega = match first.dim {
         Dim::Two => 2.0 * std::f64::consts::PI,
@@ -428,6 +481,7 @@ fn group(files: &[FileHistograms]) -> Result<SpeedGroup> {
         alpha: first.alpha,
         n_particles: first.n_particles,
         packing_fraction: first.packing_fraction,
+        species: first.species.as_ref().map(|(name, _)| name.clone()),
         speed: first.speed.clone(),
         unit: first.unit.clone(),
         from_tau: first.from_tau,
@@ -436,16 +490,23 @@ fn group(files: &[FileHistograms]) -> Result<SpeedGroup> {
         counts,
         overflow,
         f,
-        a2_deviation_std_errors: a2.std_error.map(|se| (a2.value - a2_first_sonine) / se),
+        a2_deviation_std_errors: a2
+            .std_error
+            .filter(|_| gas)
+            .map(|se| (a2.value - a2_first_sonine) / se),
         a2,
         a3,
         a2_pooled: pooled.a2(d),
         a3_pooled: pooled.a3(d),
         a2_first_sonine,
-        tail_rate_first_sonine: haff_theory::lorentz::tail_rate(
-            first.dim,
-            haff_theory::hcs::zeta_star(first.alpha, first.dim),
-        ),
+        tail_rate_first_sonine: if gas {
+            haff_theory::lorentz::tail_rate(
+                first.dim,
+                haff_theory::hcs::zeta_star(first.alpha, first.dim),
+            )
+        } else {
+            f64::NAN
+        },
         binning,
         units,
     })
@@ -482,7 +543,11 @@ pub fn to_table(r: &SpeedReport) -> String {
         out.push_str(&format!(
             "{:<5} {:<13} {:>2} {:>7.4} {:>8} {:>6} {:>9.5} {:>10} {:>9.5} {:>10} {:>9.5} {:>9} {:>8.3} {:>7.3}\n",
             g.kind,
-            g.bath.as_deref().unwrap_or("-"),
+            // An MD mixture's species in the bath column (MD has no bath).
+            g.bath
+                .clone()
+                .or_else(|| g.species.as_ref().map(|n| format!("species {n}")))
+                .unwrap_or_else(|| "-".into()),
             g.dim,
             g.alpha,
             g.n_particles,
@@ -538,7 +603,10 @@ pub fn to_csv(r: &SpeedReport) -> String {
     for g in &r.groups {
         let row = [
             g.kind.clone(),
-            g.bath.clone().unwrap_or_default(),
+            g.bath
+                .clone()
+                .or_else(|| g.species.as_ref().map(|n| format!("species {n}")))
+                .unwrap_or_default(),
             g.dim.to_string(),
             format!("{}", g.alpha),
             g.n_particles.to_string(),

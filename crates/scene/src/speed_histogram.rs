@@ -29,6 +29,10 @@ use crate::error::Result;
 pub const GAS_SPEED: &str =
     "c = |v - u| / v0, v0 = sqrt(2 T/m), u and T the mean velocity and temperature of the gas \
      at the sample";
+/// `c` of one species of an MD mixture.
+pub const SPECIES_SPEED: &str =
+    "c = |v - u_s| / v0_s, v0_s = sqrt(2 T_s/m_s), u_s and T_s the mean velocity and temperature \
+     of the species at the sample";
 /// `c` of the DSMC tagged particles in a prescribed bath.
 pub const TAGGED_IN_BATH_SPEED: &str =
     "c = |v| / v0 of the tagged particles, v0 = sqrt(2 T_bath/m), T_bath the prescribed bath \
@@ -50,11 +54,44 @@ pub struct Meta<'a> {
 
 /// Writes `hists` (one per unit, same binning; at least one) with `meta` (module docs).
 pub fn write(writer: &H5mdWriter, hists: &[SpeedHistogram], meta: &Meta) -> Result<()> {
+    write_series(writer, SPEED_HISTOGRAM_ROOT, hists, meta)?;
+    write_parameters(writer, hists, meta)
+}
+
+/// An MD mixture's histograms: species `k` (named `names[k]`) in the root group
+/// `/speed_histogram_<name>` ([`species_root`]), each in the layout of the module docs with one
+/// unit (the trajectory) and `c` of the species' own mean velocity and temperature; the
+/// `/parameters` once, plus `speed_histogram_species` (the names, comma-separated). There is no
+/// `/speed_histogram`: the species' speeds have no common scale.
+pub fn write_species(
+    writer: &H5mdWriter,
+    names: &[String],
+    hists: &[SpeedHistogram],
+    meta: &Meta,
+) -> Result<()> {
+    for (name, h) in names.iter().zip(hists) {
+        write_series(writer, &species_root(name), std::slice::from_ref(h), meta)?;
+    }
+    write_parameters(writer, &hists[..hists.len().min(1)], meta)?;
+    writer.set_parameter_str("speed_histogram_species", &names.join(","))?;
+    Ok(())
+}
+
+/// The root group of species `name`'s histogram in an MD mixture's file.
+pub fn species_root(name: &str) -> String {
+    format!("{SPEED_HISTOGRAM_ROOT}_{name}")
+}
+
+fn write_series(
+    writer: &H5mdWriter,
+    root: &str,
+    hists: &[SpeedHistogram],
+    meta: &Meta,
+) -> Result<()> {
     let Some(first) = hists.first() else {
         return Ok(());
     };
     let (bins, r) = (first.bins(), hists.len());
-    let root = SPEED_HISTOGRAM_ROOT;
     let mut edges =
         writer.add_vector_series(root, "edges", bins + 1, Some("c = v/v0, v0 = sqrt(2T/m)"))?;
     edges.append(meta.step, meta.time, &first.edges())?;
@@ -83,6 +120,14 @@ pub fn write(writer: &H5mdWriter, hists: &[SpeedHistogram], meta: &Meta) -> Resu
     )?;
     p.append(meta.step, meta.time, &sums)?;
     drop((edges, w, o, p));
+    Ok(())
+}
+
+fn write_parameters(writer: &H5mdWriter, hists: &[SpeedHistogram], meta: &Meta) -> Result<()> {
+    let Some(first) = hists.first() else {
+        return Ok(());
+    };
+    let (bins, r) = (first.bins(), hists.len());
     writer.set_parameter_i64("speed_histogram_bins", bins as i64)?;
     writer.set_parameter_f64("speed_histogram_c_max", first.c_max())?;
     writer.set_parameter_f64("speed_histogram_from_tau", meta.from_tau)?;

@@ -249,7 +249,7 @@ fn run() -> Result<()> {
         },
     };
     if args.speed_distribution {
-        let report = velocity::analyse_speed_paths(&args.inputs)?;
+        let report = velocity::analyse_speed_paths(&args.inputs, args.species.as_deref())?;
         let text = match args.format {
             Format::Table => velocity::to_table(&report),
             Format::Json => {

@@ -131,6 +131,32 @@ pub(crate) struct LoopState {
     /// (`Simulation::species_collision_counts`), from which its collisions per particle are
     /// counted.
     pub(crate) species_collisions_origin: Option<Vec<u64>>,
+    /// `[output.speed_histogram]` with `[[md.species]]`: each species' histogram so far (of
+    /// `c` about its own mean velocity and temperature); `speed_histogram` is then `None`.
+    pub(crate) species_speed_histograms: Option<Vec<SpeedHistogram>>,
+}
+
+fn encode_histogram(e: &mut Enc, h: &SpeedHistogram) {
+    e.f64(h.c_max());
+    e.f64s(&h.counts_f64());
+    e.u64(h.overflow);
+    e.f64s(&h.sums.to_array());
+    e.u64(h.samples);
+}
+
+fn decode_histogram(d: &mut Dec) -> std::result::Result<SpeedHistogram, String> {
+    let c_max = d.f64()?;
+    let counts = d.f64s()?;
+    let mut h = SpeedHistogram::new(counts.len(), c_max);
+    h.counts = counts.iter().map(|&c| c as u64).collect();
+    h.overflow = d.u64()?;
+    let sums = d.f64s()?;
+    let sums: [f64; 4] = sums
+        .try_into()
+        .map_err(|_| "speed histogram power sums of the wrong length".to_string())?;
+    h.sums = PowerSums::from_array(sums);
+    h.samples = d.u64()?;
+    Ok(h)
 }
 
 impl Mark {
@@ -221,11 +247,7 @@ impl LoopState {
             None => e.u64(0),
             Some(h) => {
                 e.u64(1);
-                e.f64(h.c_max());
-                e.f64s(&h.counts_f64());
-                e.u64(h.overflow);
-                e.f64s(&h.sums.to_array());
-                e.u64(h.samples);
+                encode_histogram(&mut e, h);
             }
         }
         match &self.vacf {
@@ -242,6 +264,16 @@ impl LoopState {
                 e.u64(c.len() as u64);
                 for &x in c {
                     e.u64(x);
+                }
+            }
+        }
+        match &self.species_speed_histograms {
+            None => e.u64(0),
+            Some(hs) => {
+                e.u64(1);
+                e.u64(hs.len() as u64);
+                for h in hs {
+                    encode_histogram(&mut e, h);
                 }
             }
         }
@@ -298,20 +330,7 @@ impl LoopState {
         let tag = if d.at_end() { 0 } else { d.u64()? };
         let speed_histogram = match tag {
             0 => None,
-            1 => {
-                let c_max = d.f64()?;
-                let counts = d.f64s()?;
-                let mut h = SpeedHistogram::new(counts.len(), c_max);
-                h.counts = counts.iter().map(|&c| c as u64).collect();
-                h.overflow = d.u64()?;
-                let sums = d.f64s()?;
-                let sums: [f64; 4] = sums
-                    .try_into()
-                    .map_err(|_| "speed histogram power sums of the wrong length".to_string())?;
-                h.sums = PowerSums::from_array(sums);
-                h.samples = d.u64()?;
-                Some(h)
-            }
+            1 => Some(decode_histogram(&mut d)?),
             tag => return Err(format!("bad speed histogram tag {tag}")),
         };
         // Checkpoints written before `[output.vacf]` existed end here: no VACF (and
@@ -340,6 +359,22 @@ impl LoopState {
             }
             tag => return Err(format!("bad species collisions tag {tag}")),
         };
+        let tag = if d.at_end() { 0 } else { d.u64()? };
+        let species_speed_histograms = match tag {
+            0 => None,
+            1 => {
+                let k = d.u64()?;
+                if k > 64 {
+                    return Err(format!("{k} species histograms"));
+                }
+                Some(
+                    (0..k)
+                        .map(|_| decode_histogram(&mut d))
+                        .collect::<std::result::Result<Vec<_>, _>>()?,
+                )
+            }
+            tag => return Err(format!("bad species speed histogram tag {tag}")),
+        };
         d.finish()?;
         Ok(LoopState {
             k,
@@ -360,6 +395,7 @@ impl LoopState {
             speed_histogram,
             vacf,
             species_collisions_origin,
+            species_speed_histograms,
         })
     }
 
@@ -416,9 +452,22 @@ impl LoopState {
         {
             return Err("its per-species collision counts do not fit this scene".into());
         }
-        let histogram_ok = match (&self.speed_histogram, &sampler.speed_histogram) {
-            (None, None) => true,
-            (Some(h), Some(want)) => h.bins() == want.bins && h.c_max() == want.c_max,
+        let mixture = !sampler.species_ranges.is_empty();
+        let fits = |h: &SpeedHistogram, want: &HistogramSpec| {
+            h.bins() == want.bins && h.c_max() == want.c_max
+        };
+        let histogram_ok = match (
+            &self.speed_histogram,
+            &self.species_speed_histograms,
+            &sampler.speed_histogram,
+        ) {
+            (None, None, None) => true,
+            (Some(h), None, Some(want)) => !mixture && fits(h, want),
+            (None, Some(hs), Some(want)) => {
+                mixture
+                    && hs.len() == sampler.species_ranges.len()
+                    && hs.iter().all(|h| fits(h, want))
+            }
             _ => false,
         };
         if !histogram_ok {
@@ -556,12 +605,22 @@ impl Sampler {
                 ));
             }
         }
-        let histogram = self
+        let histogram_due = self
             .speed_histogram
             .filter(|h| st.tau_e36 >= h.from_tau - 1e-9 * h.from_tau.max(1.0))
-            .and(st.speed_histogram.as_mut());
+            .is_some();
+        let species_histograms = st
+            .species_speed_histograms
+            .as_mut()
+            .filter(|_| histogram_due);
+        let histogram = st.speed_histogram.as_mut().filter(|_| histogram_due);
         let vacf = self.vacf.as_ref().zip(st.vacf.as_mut());
-        if self.a2 || self.homogeneity || histogram.is_some() || vacf.is_some() {
+        if self.a2
+            || self.homogeneity
+            || histogram.is_some()
+            || species_histograms.is_some()
+            || vacf.is_some()
+        {
             velocities.clear();
             velocities.extend(sim.velocities());
         }
@@ -585,6 +644,16 @@ impl Sampler {
                 .map(|&(a, b)| VelocityMoments::of(&velocities[a..b]).a2())
                 .collect();
             put(&per);
+        }
+        if let Some(hs) = species_histograms {
+            // Each species' c about its own mean velocity and temperature (mass-free).
+            for (h, &(a, b)) in hs.iter_mut().zip(&self.species_ranges) {
+                let slice = &velocities[a..b];
+                let moments = VelocityMoments::of(slice);
+                if moments.mean_c2 > 0.0 {
+                    h.add_sample(scaled_speeds(slice, &moments));
+                }
+            }
         }
         if (self.a2 && self.species_ranges.is_empty()) || histogram.is_some() {
             let moments = VelocityMoments::of(velocities);

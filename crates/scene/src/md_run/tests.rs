@@ -20,6 +20,7 @@ fn loop_state(speed_histogram: Option<SpeedHistogram>) -> LoopState {
         speed_histogram,
         vacf: None,
         species_collisions_origin: None,
+        species_speed_histograms: None,
     }
 }
 

@@ -119,23 +119,34 @@ pub(crate) fn write_trajectory_file(
             )?;
         }
     }
-    if let Some(h) = &st.speed_histogram {
-        let from_tau = scene
-            .output
-            .speed_histogram
-            .as_ref()
-            .map_or(0.0, |s| s.md_from_tau());
+    let histogram_meta = |speed| {
         let last = r.steps.len().checked_sub(1);
+        crate::speed_histogram::Meta {
+            from_tau: scene
+                .output
+                .speed_histogram
+                .as_ref()
+                .map_or(0.0, |s| s.md_from_tau()),
+            speed,
+            unit: "trajectory (this file)",
+            step: last.map_or(0, |i| r.steps[i]),
+            time: last.map_or(0.0, |i| r.times[i]),
+        }
+    };
+    if let Some(h) = &st.speed_histogram {
         crate::speed_histogram::write(
             &writer,
             std::slice::from_ref(h),
-            &crate::speed_histogram::Meta {
-                from_tau,
-                speed: crate::speed_histogram::GAS_SPEED,
-                unit: "trajectory (this file)",
-                step: last.map_or(0, |i| r.steps[i]),
-                time: last.map_or(0.0, |i| r.times[i]),
-            },
+            &histogram_meta(crate::speed_histogram::GAS_SPEED),
+        )?;
+    }
+    if let (Some(hs), Some(mixture)) = (&st.species_speed_histograms, &mixture) {
+        let names: Vec<String> = mixture.species.iter().map(|s| s.name.clone()).collect();
+        crate::speed_histogram::write_species(
+            &writer,
+            &names,
+            hs,
+            &histogram_meta(crate::speed_histogram::SPECIES_SPEED),
         )?;
     }
     if let (Some(v), Some(spec)) = (&st.vacf, &scene.output.vacf) {
@@ -427,7 +438,16 @@ pub(crate) fn run_trajectory<V: Vector, Q: EventQueue>(
                 unwrapped_start: start,
                 speed_histogram: sampler
                     .speed_histogram
+                    .filter(|_| sampler.species_ranges.is_empty())
                     .map(|h| SpeedHistogram::new(h.bins, h.c_max)),
+                species_speed_histograms: sampler
+                    .speed_histogram
+                    .filter(|_| !sampler.species_ranges.is_empty())
+                    .map(|h| {
+                        (0..sampler.species_ranges.len())
+                            .map(|_| SpeedHistogram::new(h.bins, h.c_max))
+                            .collect()
+                    }),
                 vacf: sampler.vacf.map(|_| crate::vacf::MdVacf::new()),
                 species_collisions_origin: (sampler.collisions
                     && !sampler.species_ranges.is_empty())

@@ -202,7 +202,7 @@ impl Validator {
 
     /// What MD scenes with `[[md.species]]` do not support yet, each refused by its key:
     /// observables and outputs whose normalisation assumes particles of one mass
-    /// (`homogeneity`, `[output.vacf]`, `[output.speed_histogram]`); `a2` is written per species.
+    /// (`homogeneity`, `[output.vacf]`); `a2` and `[output.speed_histogram]` are per species.
     pub(crate) fn check_species_support(&mut self, md: &MdScene, output: &OutputConfig) {
         if md.species.is_empty() {
             return;
@@ -213,9 +213,6 @@ impl Validator {
         }
         if output.vacf.is_some() {
             self.reject("output.vacf", "(a table)", why);
-        }
-        if output.speed_histogram.is_some() {
-            self.reject("output.speed_histogram", "(a table)", why);
         }
     }
 
