@@ -30,7 +30,7 @@ trajectories = 2
 equilibration_collisions_per_particle = 4
 run = { collisions_per_particle = 10 }
 sampling = { every_collisions_per_particle = 1 }
-observables = { msd = "all", a2 = true }
+observables = { msd = "all", a2 = true, homogeneity = true }
 [[md.species]]
 name = "gas"
 count = 800
@@ -158,11 +158,19 @@ fn mixture_files_are_reproducible_and_hold_the_species() {
             .expect("samples") as f64;
         assert_eq!(sums.row(0)[0], count * samples, "{name}: values counted");
     }
+    // Homogeneity with masses (the flow mass-weighted): recorded, and this short dilute run
+    // stays homogeneous by the summary's verdict.
+    assert!(reader.observable("homogeneity/flow_energy_ratio").is_ok());
     // The summary has the species block.
     let summary: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join("one/summary.json")).expect("summary"),
     )
     .expect("json");
+    assert_eq!(
+        summary["alphas"][0]["left_hcs"], false,
+        "{}",
+        summary["alphas"][0]
+    );
     let sp = &summary["alphas"][0]["species"];
     assert_eq!(sp[1]["name"], "big");
     assert!(sp[1]["temperature_ratio_to_gas"].as_f64().is_some());

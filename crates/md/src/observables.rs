@@ -125,11 +125,13 @@ pub struct Homogeneity {
     /// `sqrt((1 - 1/M) M / N)`.
     pub density_rms_ideal: f64,
     /// Coarse-grained flow kinetic energy over thermal energy,
-    /// `sum_c N_c |u_c|^2 / sum_i |v_i - u_c(i)|^2`, `u_c` the mean velocity of cell c.
+    /// `sum_c M_c |u_c|^2 / sum_i m_i |v_i - u_c(i)|^2`, `u_c = sum m v / M_c` the mass-weighted
+    /// mean velocity of cell c and `M_c` its mass (`N_c` for particles of one mass).
     pub flow_energy_ratio: f64,
-    /// The same for uncorrelated velocities: each occupied cell's `N_c |u_c|^2` has mean
-    /// `d T` and each particle's thermal part loses one `d T / N_c` share, so
-    /// `M_occ / (N - M_occ)` with `M_occ` the occupied cells.
+    /// The same for uncorrelated velocities: each occupied cell's `M_c |u_c|^2 = |P_c|^2/M_c`
+    /// has mean `d T` (any masses at one temperature: `<|P_c|^2> = sum m_i^2 d T/m_i`) and the
+    /// thermal part loses one `d T` per occupied cell, so `M_occ / (N - M_occ)` with `M_occ`
+    /// the occupied cells.
     pub flow_energy_ratio_ideal: f64,
 }
 
@@ -140,6 +142,8 @@ pub struct CoarseGrid<V: Vector> {
     box_side: f64,
     counts: Vec<u32>,
     momenta: Vec<V>,
+    /// Mass per cell (the count for particles of unit mass).
+    masses: Vec<f64>,
     /// Each particle's cell, kept between the two passes of `measure`.
     cell_of_particle: Vec<u32>,
 }
@@ -154,6 +158,7 @@ impl<V: Vector> CoarseGrid<V> {
             box_side,
             counts: vec![0; cells],
             momenta: vec![V::zero(); cells],
+            masses: vec![0.0; cells],
             cell_of_particle: Vec::new(),
         }
     }
@@ -176,14 +181,29 @@ impl<V: Vector> CoarseGrid<V> {
 
     /// Measures both indicators for wrapped (or unwrapped) `positions` and `velocities`.
     pub fn measure(&mut self, positions: &[V], velocities: &[V]) -> Homogeneity {
+        self.measure_with_masses(positions, velocities, |_| 1.0)
+    }
+
+    /// [`CoarseGrid::measure`] for particles of masses `mass(i)` (units of `m`; a mixture):
+    /// the density counts particles, the flow is mass-weighted (the field docs). With unit
+    /// masses the arithmetic is [`CoarseGrid::measure`]'s, bit for bit.
+    pub fn measure_with_masses(
+        &mut self,
+        positions: &[V],
+        velocities: &[V],
+        mass: impl Fn(usize) -> f64,
+    ) -> Homogeneity {
         self.counts.iter_mut().for_each(|c| *c = 0);
         self.momenta.iter_mut().for_each(|p| *p = V::zero());
+        self.masses.iter_mut().for_each(|m| *m = 0.0);
         self.cell_of_particle.clear();
-        for (&r, &v) in positions.iter().zip(velocities) {
+        for (i, (&r, &v)) in positions.iter().zip(velocities).enumerate() {
             let c = self.cell_of(r);
+            let m = mass(i);
             self.cell_of_particle.push(c as u32);
             self.counts[c] += 1;
-            self.momenta[c] += v;
+            self.masses[c] += m;
+            self.momenta[c] += v * m;
         }
         let n = positions.len() as f64;
         let m = self.cells() as f64;
@@ -191,19 +211,19 @@ impl<V: Vector> CoarseGrid<V> {
         let mut density_var = 0.0;
         let mut flow = 0.0;
         let mut occupied = 0usize;
-        for (&count, &p) in self.counts.iter().zip(&self.momenta) {
+        for ((&count, &p), &cell_mass) in self.counts.iter().zip(&self.momenta).zip(&self.masses) {
             let dn = count as f64 - mean;
             density_var += dn * dn;
             if count > 0 {
                 occupied += 1;
-                flow += p.length_squared() / count as f64;
+                flow += p.length_squared() / cell_mass;
             }
         }
         let mut thermal = 0.0;
-        for (&c, &v) in self.cell_of_particle.iter().zip(velocities) {
+        for (i, (&c, &v)) in self.cell_of_particle.iter().zip(velocities).enumerate() {
             let c = c as usize;
-            let u = self.momenta[c] / self.counts[c] as f64;
-            thermal += (v - u).length_squared();
+            let u = self.momenta[c] / self.masses[c];
+            thermal += mass(i) * (v - u).length_squared();
         }
         let occupied = occupied as f64;
         Homogeneity {
@@ -289,6 +309,64 @@ mod tests {
         let hc = grid.measure(&clustered, &thermal);
         assert!(hc.density_rms > 10.0 * hc.density_rms_ideal, "{hc:?}");
         let hs = grid.measure(&uniform, &sheared);
+        assert!(
+            hs.flow_energy_ratio > 10.0 * hs.flow_energy_ratio_ideal,
+            "{hs:?}"
+        );
+    }
+
+    #[test]
+    fn mass_weighted_homogeneity_is_ideal_for_a_thermal_mixture_and_a_counterflow_and_flags_a_flow()
+    {
+        // Uniform positions; half the particles of mass 9 with velocities 1/3 as wide (one
+        // temperature): the mass-weighted flow ratio is the ideal one within its noise (~5 %
+        // here, 64 cells of ~600), as the one-mass test; unit masses are measure() bit for bit.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(6);
+        let side = 100.0;
+        let n = 40_000;
+        let r: Vec<DVec2> = (0..n)
+            .map(|_| DVec2::random_uniform(&mut rng) * side)
+            .collect();
+        let mass = |i: usize| -> f64 {
+            if i % 2 == 0 {
+                9.0
+            } else {
+                1.0
+            }
+        };
+        let v: Vec<DVec2> = (0..n)
+            .map(|i| DVec2::random_gaussian(&mut rng) / mass(i).sqrt())
+            .collect();
+        let mut grid = CoarseGrid::<DVec2>::new(8, side);
+        let h = grid.measure_with_masses(&r, &v, mass);
+        assert!(
+            (h.flow_energy_ratio / h.flow_energy_ratio_ideal - 1.0).abs() < 0.5,
+            "{h:?}"
+        );
+        assert_eq!(
+            grid.measure_with_masses(&r, &v, |_| 1.0),
+            grid.measure(&r, &v)
+        );
+        // The species in counterflow with zero momentum in every cell (heavy +0.1, light
+        // -0.9): no flow of the fluid, so the mass-weighted ratio stays ideal, while the
+        // unweighted mean velocity (-0.4) would flag one; a common drift is flagged by both.
+        let counter: Vec<DVec2> = v
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| x + DVec2::new(if i % 2 == 0 { 0.1 } else { -0.9 }, 0.0))
+            .collect();
+        let hc = grid.measure_with_masses(&r, &counter, mass);
+        assert!(
+            (hc.flow_energy_ratio / hc.flow_energy_ratio_ideal - 1.0).abs() < 0.5,
+            "{hc:?}"
+        );
+        assert!(grid.measure(&r, &counter).flow_energy_ratio > 10.0 * hc.flow_energy_ratio_ideal);
+        let sheared: Vec<DVec2> = r
+            .iter()
+            .zip(&v)
+            .map(|(p, &x)| x + DVec2::new((p.y / side - 0.5) * 2.0, 0.0))
+            .collect();
+        let hs = grid.measure_with_masses(&r, &sheared, mass);
         assert!(
             hs.flow_energy_ratio > 10.0 * hs.flow_energy_ratio_ideal,
             "{hs:?}"

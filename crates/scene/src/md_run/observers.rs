@@ -669,7 +669,12 @@ impl Sampler {
         if let Some(g) = grid.as_mut() {
             positions.clear();
             positions.extend(sim.positions());
-            let h = g.measure(positions, velocities);
+            // A mixture's flow is mass-weighted (haff_md::observables::Homogeneity).
+            let h = if self.species_ranges.is_empty() {
+                g.measure(positions, velocities)
+            } else {
+                g.measure_with_masses(positions, velocities, |i| sim.mass(i))
+            };
             let values = [
                 h.density_rms,
                 h.density_rms_ideal,

@@ -201,16 +201,13 @@ impl Validator {
     }
 
     /// What MD scenes with `[[md.species]]` do not support yet, each refused by its key:
-    /// observables and outputs whose normalisation assumes particles of one mass
-    /// (`homogeneity`, `[output.vacf]`); `a2` and `[output.speed_histogram]` are per species.
+    /// `[output.vacf]`, whose normalisation assumes particles of one mass; `a2` and
+    /// `[output.speed_histogram]` are per species, `homogeneity` mass-weighted.
     pub(crate) fn check_species_support(&mut self, md: &MdScene, output: &OutputConfig) {
         if md.species.is_empty() {
             return;
         }
         let why = "not with [[md.species]] yet (it assumes particles of one mass)";
-        if md.observables.homogeneity {
-            self.reject("md.observables.homogeneity", "true", why);
-        }
         if output.vacf.is_some() {
             self.reject("output.vacf", "(a table)", why);
         }
