@@ -28,14 +28,19 @@ pub struct IntruderSpec {
     pub size_ratio: f64,
     /// Intruder-gas restitution; `None`: the gas's alpha of each row.
     pub alpha0: Option<f64>,
+    /// A binary mixture's number fraction of intruders, `[0, 1)`: adds the mixture's
+    /// Maxwellian temperature ratio (docs/kinetic_theory.md §8.9); `None`: the tracer limit.
+    pub fraction: Option<f64>,
 }
 
 const ALLOWED: &str = "comma-separated key=value pairs: mass_ratio (required, in [1e-8, 1e8]), \
-                       size_ratio (default 1, in [1e-4, 1e4]), alpha0 (default: alpha, in [0, 1])";
+                       size_ratio (default 1, in [1e-4, 1e4]), alpha0 (default: alpha, in [0, 1]), \
+                       fraction (a binary mixture's number fraction of intruders, in [0, 1); \
+                       default: the tracer limit)";
 
 /// Parses `mass_ratio=2,size_ratio=0.5,alpha0=0.8` (`--intruder`).
 pub fn parse_intruder(text: &str) -> Result<IntruderSpec> {
-    let (mut mass_ratio, mut size_ratio, mut alpha0) = (None, None, None);
+    let (mut mass_ratio, mut size_ratio, mut alpha0, mut fraction) = (None, None, None, None);
     for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
         let Some((key, value)) = part.split_once('=') else {
             bail!("--intruder: {part:?} is not key=value; allowed: {ALLOWED}");
@@ -49,6 +54,7 @@ pub fn parse_intruder(text: &str) -> Result<IntruderSpec> {
             "mass_ratio" => &mut mass_ratio,
             "size_ratio" => &mut size_ratio,
             "alpha0" => &mut alpha0,
+            "fraction" => &mut fraction,
             _ => bail!("--intruder: unknown key {key:?}; allowed: {ALLOWED}"),
         };
         if slot.replace(number).is_some() {
@@ -58,10 +64,16 @@ pub fn parse_intruder(text: &str) -> Result<IntruderSpec> {
     let Some(mass_ratio) = mass_ratio else {
         bail!("--intruder: mass_ratio is missing; allowed: {ALLOWED}");
     };
+    if let Some(x) = fraction {
+        if !(0.0..1.0).contains(&x) {
+            bail!("--intruder: fraction = {x}: allowed range is [0, 1)");
+        }
+    }
     let spec = IntruderSpec {
         mass_ratio,
         size_ratio: size_ratio.unwrap_or(1.0),
         alpha0,
+        fraction,
     };
     // The ranges, checked once here with the library's own messages.
     Intruder::new(
@@ -107,6 +119,10 @@ struct Row {
     /// `d0_star_first_sonine` must equal.
     #[serde(skip_serializing_if = "Option::is_none")]
     self_diffusion_check: Option<f64>,
+    /// With `fraction`: `T0/T_gas` of the binary mixture, Maxwellian approximation
+    /// (docs/kinetic_theory.md §8.9; the other columns are the tracer limit's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    mixture_temperature_ratio: Option<f64>,
     /// The second Sonine approximation (only with --converged; docs/kinetic_theory.md §8.11:
     /// this work's definition, `K = 2` with the standard weight, the first-Sonine gas, the
     /// intruder's own `a2`).
@@ -152,6 +168,8 @@ struct Report {
     size_ratio: f64,
     /// `null`: alpha0 = alpha in every row.
     alpha0: Option<f64>,
+    /// A binary mixture's fraction of intruders (`null`: the tracer limit only).
+    fraction: Option<f64>,
     approximation: &'static str,
     units: &'static str,
     /// `K_max` of the converged sequences (absent without --converged).
@@ -183,6 +201,13 @@ fn row(spec: &IntruderSpec, alpha: f64, dim: Dim) -> Result<Row> {
         heavy_intruder_limit: heavy_intruder_temperature_ratio(alpha0, beta),
         self_diffusion_check: equal.then(|| d_star_gaussian_bath(alpha)),
         converged: Vec::new(),
+        mixture_temperature_ratio: match spec.fraction {
+            Some(x) => Some(
+                haff_theory::intruder::mixture_temperature_ratio(&p, x, dim)
+                    .with_context(|| format!("mixture at alpha = {alpha}"))?,
+            ),
+            None => None,
+        },
         second_sonine: None,
     })
 }
@@ -263,6 +288,7 @@ pub fn intruder(
         mass_ratio: spec.mass_ratio,
         size_ratio: spec.size_ratio,
         alpha0: spec.alpha0,
+        fraction: spec.fraction,
         approximation:
             "Maxwellian distributions of intruder (at T0) and gas (at T); D0 in the first \
                         Sonine approximation (docs/kinetic_theory.md §8)",
@@ -315,6 +341,9 @@ fn csv(report: &Report) -> String {
             header.push("temperature_ratio_second_sonine".into());
             header.push("d0_star_second_sonine".into());
         }
+        if first.mixture_temperature_ratio.is_some() {
+            header.push("mixture_temperature_ratio".into());
+        }
     }
     let mut out = header.join(",") + "\n";
     for r in &report.rows {
@@ -331,6 +360,9 @@ fn csv(report: &Report) -> String {
             for x in [s.temperature_ratio, s.d0_star] {
                 cells.push(format!("{x:.10}"));
             }
+        }
+        if let Some(g) = r.mixture_temperature_ratio {
+            cells.push(format!("{g:.10}"));
         }
         out += &(cells.join(",") + "\n");
     }
@@ -390,6 +422,17 @@ fn table(report: &Report) -> String {
             }
         }
     }
+    if let Some(x) = report.fraction {
+        out += &format!(
+            "\nbinary mixture, intruder fraction {x} (docs/kinetic_theory.md §8.9; the table \
+             above is the tracer limit): T0/T_gas, Maxwellian\n"
+        );
+        for r in &report.rows {
+            if let Some(g) = r.mixture_temperature_ratio {
+                out += &format!("{:>12.6}   {g:.6}\n", r.alpha);
+            }
+        }
+    }
     out += "\nbeta < 1: gamma tends to (1 + alpha0)/(2 (1 - beta)) as m0/m grows; beta > 1: gamma grows \
             without bound (docs/kinetic_theory.md §8.5)\n";
     out
@@ -407,7 +450,8 @@ mod tests {
             IntruderSpec {
                 mass_ratio: 2.0,
                 size_ratio: 0.5,
-                alpha0: Some(0.8)
+                alpha0: Some(0.8),
+                fraction: None,
             }
         );
         let e = parse_intruder("size_ratio=2").unwrap_err().to_string();
@@ -422,5 +466,15 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("alpha0 = 2: allowed range is [0, 1]"), "{e}");
+        assert_eq!(
+            parse_intruder("mass_ratio=4,fraction=0.2")
+                .unwrap()
+                .fraction,
+            Some(0.2)
+        );
+        let e = parse_intruder("mass_ratio=4,fraction=1")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("fraction = 1: allowed range is [0, 1)"), "{e}");
     }
 }
