@@ -111,6 +111,16 @@ count = 60000
         (d0 - theory("d0_star")).abs() <= 4.0 * se + allowance,
         "analysed D0* {d0} +- {se}"
     );
+    // And against the theory with the gas's measured a2, a3 (no gas-shape allowance needed:
+    // the shape is the run's own; the spread of the last terms is the theory's band).
+    let m = &i["converged_measured_gas"];
+    assert_eq!(m["gas"], "measured_sonine_hcs");
+    let measured = m["d0_star"].as_f64().expect("measured-gas theory");
+    let spread = m["spread_last_terms"].as_f64().expect("spread");
+    assert!(
+        (d0 - measured).abs() <= 4.0 * se + spread,
+        "analysed D0* {d0} +- {se} vs {measured} (measured gas)"
+    );
 }
 
 /// The MD and DSMC mixture of the module docs; returns `(T0/T_gas, standard error)`.

@@ -751,7 +751,7 @@ fn intruder_table(i: &crate::analysis::IntruderReport, out: &mut String) {
         num(i.temperature_ratio_maxwellian, 5),
         opt(i.d0_star_first_sonine, 5)
     );
-    if let Some(c) = &i.converged {
+    for c in i.converged.iter().chain(&i.converged_measured_gas) {
         let _ = writeln!(
             out,
             "  converged ({}, K = {}): T0/T {}, D0* {} (spread {:.1e}); D0* - theory = {} se",

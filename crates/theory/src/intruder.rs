@@ -378,7 +378,7 @@ pub fn heavy_intruder_temperature_ratio(alpha0: f64, beta: f64) -> Option<f64> {
 }
 
 /// The gas the intruder moves in, for [`converged`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum GasModel {
     /// A Maxwellian gas cooling at `(1 - alpha^2)/d` (the closed forms' gas).
     Maxwellian,
@@ -393,6 +393,14 @@ pub enum GasModel {
     /// distribution's exact rate (docs/kinetic_theory.md §8.10): the theory of the gas
     /// engine's tracer limit (`bath = "hcs"`).
     SonineHcs,
+    /// A gas `phi_M [1 + a2 S2 + a3 S3]` with given cumulants (e.g. those a gas-engine run
+    /// measured), cooling at that distribution's exact rate.
+    SonineShape {
+        /// `a2` (docs/kinetic_theory.md §1).
+        a2: f64,
+        /// `a3`.
+        a3: f64,
+    },
 }
 
 /// The converged Boltzmann–Lorentz solution for an intruder ([`converged`]).
@@ -493,12 +501,15 @@ fn galerkin(
             CoolingRate::FirstSonine,
             crate::hcs::zeta_star(intruder.alpha, dim),
         ),
-        GasModel::SonineHcs => {
-            let shape = crate::sonine::hcs_cumulants(
-                crate::sonine::CumulantApproximation::Linear,
-                intruder.alpha,
-                dim,
-            )?;
+        GasModel::SonineHcs | GasModel::SonineShape { .. } => {
+            let shape = match gas {
+                GasModel::SonineShape { a2, a3 } => crate::sonine::SonineShape { a2, a3 },
+                _ => crate::sonine::hcs_cumulants(
+                    crate::sonine::CumulantApproximation::Linear,
+                    intruder.alpha,
+                    dim,
+                )?,
+            };
             let z = crate::sonine::cooling_rate_sonine(intruder.alpha, dim, shape.a2, shape.a3);
             (
                 IsotropicDistribution::sonine(dim, &[shape.a2, shape.a3])?,

@@ -415,6 +415,52 @@ pub(super) fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupRe
             ));
         }
     }
+    // Tracer intruders in the gas engine: also the converged theory with the gas's measured
+    // shape (its a2, a3 over the window), as the gas's own D* is compared with its measured
+    // bath: the linear cumulants of `sonine_hcs` can be off where the gas is far from
+    // Maxwellian (disks at strong dissipation).
+    if let (Some(gas), Some(i), Some(file)) = (
+        report.gas.as_ref(),
+        report.intruder.as_mut(),
+        run.intruder.as_ref(),
+    ) {
+        if file.fraction.is_none() && run.bath == "hcs" {
+            let model = haff_theory::intruder::GasModel::SonineShape {
+                a2: gas.a2.value,
+                a3: gas.a3.value,
+            };
+            match haff_theory::Intruder::new(file.mass_ratio, file.size_ratio, alpha, file.alpha0)
+                .map_err(haff_theory::intruder::ConvergedError::from)
+                .and_then(|p| {
+                    haff_theory::intruder::converged(
+                        &p,
+                        dim,
+                        model,
+                        INTRUDER_TERMS,
+                        INTRUDER_TERMS,
+                        None,
+                    )
+                }) {
+                Ok(c) => {
+                    i.converged_measured_gas = Some(IntruderConvergedReport {
+                        gas: "measured_sonine_hcs",
+                        terms: INTRUDER_TERMS,
+                        temperature_ratio: c.temperature_ratio,
+                        d0_star: c.d0_star,
+                        spread_last_terms: c.spread_last_terms,
+                        deviation_std_errors: i
+                            .d0_star
+                            .as_ref()
+                            .filter(|d| d.std_error > 0.0)
+                            .map(|d| (d.value - c.d0_star) / d.std_error),
+                    })
+                }
+                Err(e) => notes.push(format!(
+                    "converged intruder theory with the measured gas shape not computed: {e}"
+                )),
+            }
+        }
+    }
     // The self-diffusion theory of the measured bath is the gas's own D*: not an intruder's.
     let self_diffusion = run.intruder.is_none();
     if let (Some(gas), Some(d), true) = (report.gas.as_mut(), &report.d_star, self_diffusion) {
@@ -526,6 +572,7 @@ pub(super) fn intruder_report(
                     temperature_ratio_maxwellian: f64::NAN,
                     d0_star_first_sonine: None,
                     converged: None,
+                    converged_measured_gas: None,
                 };
             }
         };
@@ -631,5 +678,6 @@ pub(super) fn intruder_report(
         temperature_ratio_maxwellian: gamma,
         d0_star_first_sonine: first,
         converged,
+        converged_measured_gas: None,
     }
 }

@@ -405,6 +405,10 @@ pub struct IntruderReport {
     /// The converged theory of the run's equation: gas model, `T0/T`, `D0*`, spread of the
     /// last terms and `K_max`; `None` with a note if it could not be computed.
     pub converged: Option<IntruderConvergedReport>,
+    /// Tracer intruders in the DSMC gas engine: the converged theory with the gas's measured
+    /// `a2`, `a3` (gas `measured_sonine_hcs`; the errors of the measured cumulants are not
+    /// propagated); `None` elsewhere.
+    pub converged_measured_gas: Option<IntruderConvergedReport>,
 }
 
 /// The converged intruder theory a group is compared with.
