@@ -131,6 +131,8 @@ pub(crate) struct Gas<const D: usize> {
     /// Intruders (species 1 from index `n_gas` on), or none: one species, every particle
     /// tagged.
     mix: Option<MixTables>,
+    /// Particles that make the gas's temperature (`n_gas` in the tracer limit, else all).
+    n_acting: usize,
 }
 
 impl<const D: usize> Gas<D> {
@@ -199,6 +201,10 @@ impl<const D: usize> Gas<D> {
             histogram: sh.histogram.map(|h| SpeedHistogram::new(h.bins, h.c_max)),
             records: Vec::new(),
             profile: Vec::new(),
+            n_acting: match &mix {
+                Some(m) if !m.acting[1] => m.n_gas,
+                _ => n,
+            },
             mix,
         };
         gas.rescale(sh);
@@ -224,13 +230,11 @@ impl<const D: usize> Gas<D> {
         self.rescales
     }
 
-    /// Particles that make the gas's temperature (all of them without intruders).
+    /// Particles that make the gas's temperature (all of them without intruders): fixed at
+    /// the start, kept so that the per-collision temperature costs no branch.
     #[inline]
     fn n_acting(&self) -> usize {
-        match &self.mix {
-            Some(m) if !m.acting[1] => m.n_gas,
-            _ => self.particles.len(),
-        }
+        self.n_acting
     }
 
     /// Weight of particle `i` in the gas's temperature and centre of mass: its mass over the
