@@ -4,6 +4,7 @@ mod bench_cmd;
 mod bench_dsmc;
 mod export;
 mod intruder_cmd;
+mod rough_cmd;
 mod plan;
 mod stress;
 mod theory_cmd;
@@ -70,6 +71,15 @@ enum Command {
         /// solution for a Maxwellian and a first-Sonine gas (docs/kinetic_theory.md §8).
         #[arg(long, value_name = "KEY=VALUE,..", conflicts_with = "phi")]
         intruder: Option<String>,
+        /// Rough particles: the tangential restitution in [-1, 1] (-1 smooth, +1 perfectly
+        /// rough); the HCS temperature ratio T_rot/T_tr, cooling rate and first-Sonine D*
+        /// (Maxwellian approximation, docs/kinetic_theory.md §9).
+        #[arg(long, conflicts_with_all = ["phi", "intruder", "converged"], allow_negative_numbers = true)]
+        beta: Option<f64>,
+        /// Reduced moment of inertia 4 I/(m sigma^2) (with --beta): default 1/2 for disks, 2/5
+        /// for spheres (uniform solids); at most 1 (disks) or 2/3 (spheres).
+        #[arg(long, requires = "beta")]
+        kappa: Option<f64>,
         /// Output format.
         #[arg(long, value_enum, default_value = "table")]
         format: theory_cmd::Format,
@@ -268,9 +278,15 @@ fn dispatch(command: Command) -> Result<()> {
             terms,
             hcs_cumulants,
             intruder,
+            beta,
+            kappa,
             format,
         } => {
             let alpha = theory_cmd::parse_alpha_list(&alpha)?;
+            if let Some(beta) = beta {
+                print!("{}", rough_cmd::rough(dim, &alpha, beta, kappa, format)?);
+                return Ok(());
+            }
             if let Some(intruder) = intruder {
                 let spec = intruder_cmd::parse_intruder(&intruder)?;
                 let converged_terms = converged.then_some(terms);

@@ -17,6 +17,8 @@
 //! - [`dense`]: dense elastic hard spheres in a periodic box: the Enskog shear viscosity, the
 //!   Yeh–Hummer finite-size shift of D, the slowest shear mode's relaxation time.
 //! - [`lorentz`]: numerical Boltzmann–Lorentz solver (converged `D*` by Galerkin quadrature).
+//! - [`rough`]: rough particles (tangential restitution): the two temperatures, their cooling
+//!   rates and HCS ratio (Maxwellian), first-Sonine `D*`.
 //! - [`intruder`]: an intruder of another mass, size and restitution: its temperature ratio and
 //!   diffusion coefficient (Maxwellian, first Sonine), the Lorentz-gas and heavy-intruder limits.
 
@@ -28,6 +30,7 @@ pub mod dim;
 pub mod hcs;
 pub mod intruder;
 pub mod lorentz;
+pub mod rough;
 pub mod sonine;
 
 pub use dense::{
