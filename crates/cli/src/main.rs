@@ -4,8 +4,8 @@ mod bench_cmd;
 mod bench_dsmc;
 mod export;
 mod intruder_cmd;
-mod rough_cmd;
 mod plan;
+mod rough_cmd;
 mod stress;
 mod theory_cmd;
 

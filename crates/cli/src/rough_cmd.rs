@@ -128,8 +128,19 @@ fn table(report: &Report) -> String {
         "rough particles in the HCS, d = {}: beta = {}, kappa = {}\n{}\nunits: {}\n\n",
         report.dim, report.beta, report.kappa, report.approximation, report.units
     );
-    let headers = ["alpha", "eta", "Trot/Ttr", "zeta*", "nu_D*", "D*", "D*_smooth"];
-    out += &headers.iter().map(|h| format!("{h:>12}")).collect::<String>();
+    let headers = [
+        "alpha",
+        "eta",
+        "Trot/Ttr",
+        "zeta*",
+        "nu_D*",
+        "D*",
+        "D*_smooth",
+    ];
+    out += &headers
+        .iter()
+        .map(|h| format!("{h:>12}"))
+        .collect::<String>();
     out += "\n";
     for r in &report.rows {
         out += &values(r)

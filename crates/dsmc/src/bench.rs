@@ -128,6 +128,7 @@ pub fn run_hcs_case(
         rescale_drop: DEFAULT_RESCALE_DROP,
         speed_histogram: None,
         intruders: None,
+        rotation: None,
     };
     let start = Instant::now();
     let sim = HcsSimulation::new(params)?;

@@ -89,6 +89,7 @@ fn hcs_bath_dsmc_matches_the_converged_theory_of_its_measured_bath() {
             rescale_drop: DEFAULT_RESCALE_DROP,
             speed_histogram: None,
             intruders: None,
+            rotation: None,
         };
         let out = HcsSimulation::new(params)
             .expect("valid parameters")

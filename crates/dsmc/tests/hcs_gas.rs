@@ -89,6 +89,7 @@ impl Setup {
                 from_tau: self.fit_from,
             }),
             intruders: None,
+            rotation: None,
         }
     }
 

@@ -39,6 +39,7 @@ fn params(dim: Dim, alpha: f64, n: usize, tau_end: f64, fit_from: f64) -> HcsPar
         rescale_drop: DEFAULT_RESCALE_DROP,
         speed_histogram: None,
         intruders: None,
+        rotation: None,
     }
 }
 

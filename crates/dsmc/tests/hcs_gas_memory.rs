@@ -34,6 +34,7 @@ fn measure(replicas: usize) {
         rescale_drop: DEFAULT_RESCALE_DROP,
         speed_histogram: None,
         intruders: None,
+        rotation: None,
     };
     let estimate = estimated_peak_bytes(params.dim, N, replicas, params.sample_taus.len(), 0);
     let out = HcsSimulation::new(params)

@@ -21,6 +21,10 @@ pub enum SceneError {
     /// The DSMC engine refused or failed.
     #[error(transparent)]
     Dsmc(#[from] haff_dsmc::DsmcError),
+    /// Rough-particle parameters out of range (checked before a run; kept for the theory's
+    /// own check).
+    #[error(transparent)]
+    Rough(#[from] haff_theory::rough::RoughError),
     /// Writing or reading an HDF5 (H5MD) file failed.
     #[error(transparent)]
     H5md(#[from] haff_io::h5md::H5mdError),

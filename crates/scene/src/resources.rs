@@ -978,6 +978,16 @@ fn check_dsmc(
             layers,
         )
         .saturating_add(hdf5_chunk_buffer(dsmc.replicas.max(layers)))
+        // A rough gas keeps a spin per particle and three more per-replica series.
+        .saturating_add(dsmc.rough.map_or(0, |_| {
+            (dsmc.n_particles as u64)
+                .saturating_mul(haff_dsmc::hcs_gas::SPIN_BYTES_PER_PARTICLE as u64)
+                .saturating_add(
+                    (dsmc.replicas as u64)
+                        .saturating_mul(times.len() as u64)
+                        .saturating_mul(3 * size_of::<f64>() as u64),
+                )
+        }))
         .saturating_add(vacf.map_or(0, |v| {
             // The rings of every particle, and per replica and lag three sums (at most one
             // lag per sample).

@@ -39,6 +39,40 @@ pub(crate) struct Shared<'a> {
     pub histogram: Option<SpeedHistogramParams>,
     /// Normal and exponential sampler tables.
     pub variates: &'a Variates,
+    /// Rough particles ([`RotationShared`]), or none: smooth, no spins stored.
+    pub rotation: Option<RotationShared>,
+}
+
+/// The rough collision rule's constants (docs/kinetic_theory.md §9.1; units: `m = sigma = 1`,
+/// spins stored as the velocity `W = (sigma/2) omega`, in the scaled variables like `u`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RotationShared {
+    /// `eta = kappa (1 + beta) / (2 (1 + kappa))`: `u_i' = u_i - (1+alpha)/2 (s.g) s - eta g_t`.
+    pub eta: f64,
+    /// `eta / kappa`: `W_i' = W_i - (eta/kappa) s x g_t` (approach `s.g > 0`).
+    pub eta_over_kappa: f64,
+    /// Reduced moment of inertia: `T_rot = kappa m <W^2> / d_r`.
+    pub kappa: f64,
+    /// `T_rot/T_tr` at the start.
+    pub start_ratio: f64,
+}
+
+/// `a x b` (disks: `a`, `b` in the plane embedded in 3D, spins along `z`).
+#[inline]
+fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// A `D`-vector embedded in 3D.
+#[inline]
+fn embed<const D: usize>(a: &[f64; D]) -> [f64; 3] {
+    let mut e = [0.0; 3];
+    e[..D].copy_from_slice(a);
+    e
 }
 
 /// One particle (the speed is kept apart, in a dense array, for the speed-biased choice).
@@ -79,6 +113,12 @@ pub(crate) struct GasRecord {
     pub com_speed: f64,
     /// `sum u^2` over the tagged particles (scaled; with intruders, over them; else `u2`).
     pub tagged_u2: f64,
+    /// Rough particles: `sum W^2`, `sum W^4`, `sum u^2 W^2` (scaled spins; 0 when smooth).
+    pub w2: f64,
+    /// `sum W^4`.
+    pub w4: f64,
+    /// `sum u^2 W^2`.
+    pub u2w2: f64,
 }
 
 #[inline]
@@ -133,12 +173,17 @@ pub(crate) struct Gas<const D: usize> {
     mix: Option<MixTables>,
     /// Particles that make the gas's temperature (`n_gas` in the tracer limit, else all).
     n_acting: usize,
+    /// Rough particles: the spins `W = (sigma/2) omega` (scaled like `u`; disks use `z` only);
+    /// empty when smooth.
+    spin: Vec<[f64; 3]>,
 }
 
 impl<const D: usize> Gas<D> {
     /// A gas of `n` particles: Maxwellian velocities at `T(0)`, centre-of-mass velocity removed
     /// and the temperature set to `T(0)` exactly; positions at the origin (MSD) or with the
     /// density `1 + eps sin(q x)` on `[0, L)` (sine, by rejection).
+    ///
+    /// Rough gases (`sh.rotation`) draw their spins from `spin_rng`.
     ///
     /// With intruders (`mix`), `n` counts gas particles and intruders, the intruders last and
     /// at their own thermal speed ([`MixTables::thermal`]); the random numbers are drawn in the
@@ -149,6 +194,7 @@ impl<const D: usize> Gas<D> {
         mut rng: BlockRng,
         sine_amplitude: f64,
         mix: Option<MixTables>,
+        mut spin_rng: Option<BlockRng>,
     ) -> Result<Self, std::collections::TryReserveError> {
         let normal = &sh.variates.normal;
         let gas_thermal = (sh.temperature0 / sh.mass).sqrt();
@@ -206,8 +252,40 @@ impl<const D: usize> Gas<D> {
                 _ => n,
             },
             mix,
+            spin: Vec::new(),
         };
+        if let (Some(_), Some(spin_rng)) = (&sh.rotation, spin_rng.as_mut()) {
+            // From their own stream, so that the velocities, positions and collisions draw
+            // exactly the numbers of a smooth gas; Maxwellian components (z only for disks),
+            // set to the exact start ratio after the initial rescale.
+            gas.spin.try_reserve_exact(n)?;
+            for _ in 0..n {
+                let mut w = [0.0; 3];
+                let first = if D == 2 { 2 } else { 0 };
+                for c in w.iter_mut().skip(first) {
+                    *c = normal.sample(spin_rng);
+                }
+                gas.spin.push(w);
+            }
+        }
         gas.rescale(sh);
+        if let Some(r) = &sh.rotation {
+            // T_rot = kappa m sum W^2 / (d_r N) = start_ratio T_tr exactly.
+            let dof = if D == 2 { 1.0 } else { 3.0 };
+            let sum_w2: f64 = gas.spin.iter().map(|w| dot(w, w)).sum();
+            let t_tr = gas.scaled_temperature(sh);
+            let target = r.start_ratio * t_tr * dof * n as f64 / (r.kappa * sh.mass);
+            let c = if sum_w2 > 0.0 {
+                (target / sum_w2).sqrt()
+            } else {
+                0.0
+            };
+            for w in &mut gas.spin {
+                for x in w.iter_mut() {
+                    *x *= c;
+                }
+            }
+        }
         // The initial rescale is the choice of units, not a rescale of the dynamics.
         gas.ln_lambda = 0.0;
         gas.inv_lambda = 1.0;
@@ -308,6 +386,13 @@ impl<const D: usize> Gas<D> {
             sum_speed += *sp;
             max_speed = max_speed.max(*sp);
         }
+        // Spins scale with the velocities (the rule is linear in both; docs/kinetic_theory.md
+        // §9.1); they have no conserved mean to remove.
+        for w in &mut self.spin {
+            for x in w.iter_mut() {
+                *x *= c;
+            }
+        }
         self.sum_u2 = sum_u2;
         self.sum_speed = sum_speed;
         self.max_speed = max_speed;
@@ -321,13 +406,15 @@ impl<const D: usize> Gas<D> {
     /// Advances the gas through the sampling times `sh.taus[s0..s1]`, recording each.
     pub fn advance(&mut self, sh: &Shared, s0: usize, s1: usize) {
         // One species keeps its own instance of the loop (no pair tables on its hot path).
-        match self.mix {
-            Some(m) => self.advance_with::<true>(sh, &m, s0, s1),
-            None => self.advance_with::<false>(sh, &MixTables::NONE, s0, s1),
+        // Rough particles likewise (one species only: the config refuses rough intruders).
+        match (self.mix, sh.rotation.is_some()) {
+            (Some(m), _) => self.advance_with::<true, false>(sh, &m, s0, s1),
+            (None, false) => self.advance_with::<false, false>(sh, &MixTables::NONE, s0, s1),
+            (None, true) => self.advance_with::<false, true>(sh, &MixTables::NONE, s0, s1),
         }
     }
 
-    fn advance_with<const MIX: bool>(
+    fn advance_with<const MIX: bool, const ROUGH: bool>(
         &mut self,
         sh: &Shared,
         mix: &MixTables,
@@ -414,7 +501,7 @@ impl<const D: usize> Gas<D> {
             } else if bound * bound >= g2 {
                 continue;
             }
-            self.collide::<MIX>(sh, mix, i, j, &g, g2);
+            self.collide::<MIX, ROUGH>(sh, mix, i, j, &g, g2);
         }
     }
 
@@ -424,8 +511,13 @@ impl<const D: usize> Gas<D> {
     /// ([`impact`]; with intruders the shares of [`MixTables::share`]); sums, speed bound and
     /// `d tau/ds` updated; rescale if due. A particle not acted on (a gas particle meeting an
     /// intruder in the tracer limit) keeps its velocity and its collision count.
+    ///
+    /// Rough particles (`ROUGH`): the rule of docs/kinetic_theory.md §9.1 with `s = w/|w|`
+    /// (`w = (s.g) s`, approach `s.g = |w| > 0`): the tangential contact velocity
+    /// `g_t = g - w - s x (W_i + W_j)`; `u_i -= eta g_t`, `u_j += eta g_t`, both spins
+    /// `-= (eta/kappa) s x g_t`.
     #[inline]
-    fn collide<const MIX: bool>(
+    fn collide<const MIX: bool, const ROUGH: bool>(
         &mut self,
         sh: &Shared,
         mix: &MixTables,
@@ -434,7 +526,40 @@ impl<const D: usize> Gas<D> {
         g: &[f64; D],
         g2: f64,
     ) {
-        let w = impact(g, g2.sqrt(), &mut self.rng);
+        let mut w = impact(g, g2.sqrt(), &mut self.rng);
+        let mut tangential = [0.0; D];
+        if ROUGH {
+            if let Some(r) = &sh.rotation {
+                let sg = dot(&w, &w).sqrt();
+                if sg > 0.0 {
+                    let unit = embed(&w.map(|x| x / sg));
+                    let wi = self.spin[i];
+                    let wj = self.spin[j];
+                    let sum = [wi[0] + wj[0], wi[1] + wj[1], wi[2] + wj[2]];
+                    let sw = cross(&unit, &sum);
+                    let mut gt = [0.0; 3];
+                    for c in 0..D {
+                        gt[c] = g[c] - w[c] - sw[c];
+                    }
+                    let dw = cross(&unit, &gt);
+                    for spin in [i, j] {
+                        let x = &mut self.spin[spin];
+                        for c in 0..3 {
+                            x[c] -= r.eta_over_kappa * dw[c];
+                        }
+                    }
+                    // The velocity change -(1+alpha)/2 w - eta g_t, written as
+                    // -(1+alpha)/2 (w + 2 eta/(1+alpha) g_t) through the same `h` below.
+                    let scale = r.eta / sh.half_one_plus_alpha;
+                    for c in 0..D {
+                        tangential[c] = scale * gt[c];
+                    }
+                }
+            }
+            for c in 0..D {
+                w[c] += tangential[c];
+            }
+        }
         let s = self.s;
         let (h_i, h_j, weight) = if MIX {
             let (a, b) = (mix.species(i), mix.species(j));
@@ -520,6 +645,12 @@ impl<const D: usize> Gas<D> {
                 let u4 = u2 * u2;
                 r.u4 += u4;
                 r.u6 += u4 * u2;
+                if let Some(w) = self.spin.get(idx) {
+                    let w2 = dot(w, w);
+                    r.w2 += w2;
+                    r.w4 += w2 * w2;
+                    r.u2w2 += u2 * w2;
+                }
             }
             if !tagged {
                 continue;

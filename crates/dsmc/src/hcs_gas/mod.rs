@@ -148,6 +148,63 @@ pub struct HcsParams {
     /// Intruders in every gas ([`GasIntruders`], the tracer limit or a binary mixture); they
     /// are then the tagged particles. `None`: one species, every particle tagged.
     pub intruders: Option<GasIntruders>,
+    /// Rough particles ([`Rotation`]; one species only), or `None`: smooth, no spins stored.
+    pub rotation: Option<Rotation>,
+}
+
+/// Rough particles in the gas engine (docs/kinetic_theory.md §9): every collision exchanges
+/// energy between translation and rotation by the tangential restitution `beta`. The spins
+/// start Maxwellian at `T_rot = start_ratio T_tr` (exactly). The gas's `T`, `tau`, `nu0` and
+/// the cooling rate of the series are the translational ones (the collision rate depends on
+/// the translational relative velocity only).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rotation {
+    /// Tangential restitution, `[-1, 1]`.
+    pub beta: f64,
+    /// Reduced moment of inertia `4 I/(m sigma^2)`, `(0, 1]` disks, `(0, 2/3]` spheres.
+    pub kappa: f64,
+    /// `T_rot/T_tr` at the start, `[0, 1e6]`.
+    pub start_ratio: f64,
+}
+
+/// The block index of gas `j`'s spin stream is `SPIN_STREAM_BLOCK | j`.
+const SPIN_STREAM_BLOCK: u64 = 1 << 63;
+
+/// Extra heap bytes per particle of a rough gas (its spin).
+pub const SPIN_BYTES_PER_PARTICLE: usize = std::mem::size_of::<[f64; 3]>();
+
+/// Per-sample rotational observables of a rough gas (docs/kinetic_theory.md §9, docs/config.md
+/// "Rough particles"): with `W = (sigma/2) omega`, `u` the velocity, `N` the gas's particles,
+/// `d_r` its rotational degrees of freedom.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RotationSample<'a> {
+    /// `T_rot/T_tr = (kappa sum W^2 / d_r) / (sum u^2 / d)`: particle-weighted mean over the
+    /// replicas.
+    pub temperature_ratio: f64,
+    /// The same per replica.
+    pub temperature_ratio_replicas: &'a [f64],
+    /// The rotational kurtosis `d_r N sum W^4 / ((d_r + 2)(sum W^2)^2) - 1` (0 for Maxwellian
+    /// spins).
+    pub a2: f64,
+    /// The same per replica.
+    pub a2_replicas: &'a [f64],
+    /// The translation-rotation correlation `N sum u^2 W^2 / (sum u^2 sum W^2) - 1` (0 for
+    /// independent distributions).
+    pub a11: f64,
+    /// The same per replica.
+    pub a11_replicas: &'a [f64],
+}
+
+/// The window means of a rough run (samples with `tau >= fit_from_tau`; errors between
+/// replicas).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RotationOutcome {
+    /// `T_rot/T_tr`.
+    pub temperature_ratio: Estimate,
+    /// Rotational kurtosis.
+    pub a2: Estimate,
+    /// Translation-rotation correlation.
+    pub a11: Estimate,
 }
 
 /// Per-sample HCS observables beyond [`Sample`].
@@ -174,6 +231,8 @@ pub struct HcsExtra<'a> {
     pub species_temperature_ratio: Option<(f64, Option<f64>)>,
     /// The same per replica (empty without intruders).
     pub species_temperature_ratio_replicas: &'a [f64],
+    /// Rough particles: the rotational observables.
+    pub rotation: Option<RotationSample<'a>>,
 }
 
 /// What a finished HCS run returns. All floats are finite.
@@ -194,6 +253,8 @@ pub struct HcsOutcome {
     pub rescales: u64,
     /// Largest centre-of-mass speed seen at a sample (thermal units).
     pub max_com_speed: f64,
+    /// Rough particles: the rotational window means.
+    pub rotation: Option<RotationOutcome>,
 }
 
 enum Gases {
@@ -415,6 +476,32 @@ impl HcsSimulation {
             initial_temperature_ratio(p)?;
             replica_counts(p, &split_evenly(p.n_particles, p.replicas))?;
         }
+        if let Some(r) = &p.rotation {
+            if p.intruders.is_some() {
+                return Err(invalid(
+                    "rough",
+                    "(with intruders)",
+                    "rough particles of one species only (not with intruders yet)",
+                ));
+            }
+            haff_theory::rough::Rough::new(p.alpha, r.beta, r.kappa, p.dim).map_err(
+                |e| match e {
+                    haff_theory::rough::RoughError::OutOfRange {
+                        name,
+                        value,
+                        allowed,
+                    } => invalid(name, value, allowed),
+                    other => invalid("rough", "(its parameters)", &other.to_string()),
+                },
+            )?;
+            if !(r.start_ratio.is_finite() && (0.0..=1e6).contains(&r.start_ratio)) {
+                return Err(invalid(
+                    "rough.start_ratio",
+                    r.start_ratio,
+                    "0 <= start_ratio <= 1e6",
+                ));
+            }
+        }
         let record = RecordKind::new(&p.method, &units)?;
         Ok((units, record))
     }
@@ -459,6 +546,10 @@ impl HcsSimulation {
             let (seed, stream) = (sim.params.seed, sim.params.stream);
             let counts = &sim.counts;
             let make = |j: usize| (counts[j].total, block_rng(seed, stream, j as u64));
+            // The spins' own stream per gas (block indices from 2^63 on: never a replica's).
+            let rough = sim.params.rotation.is_some();
+            let spin_rng =
+                |j: usize| rough.then(|| block_rng(seed, stream, SPIN_STREAM_BLOCK | j as u64));
             let tables = &tables;
             match sim.params.dim {
                 Dim::Two => Gases::Two(
@@ -466,7 +557,8 @@ impl HcsSimulation {
                         .into_par_iter()
                         .map(|j| {
                             let (size, rng) = make(j);
-                            Gas::new(&sh, size, rng, amplitude, tables[j]).map_err(failed)
+                            Gas::new(&sh, size, rng, amplitude, tables[j], spin_rng(j))
+                                .map_err(failed)
                         })
                         .collect::<Result<_, _>>()?,
                 ),
@@ -475,7 +567,8 @@ impl HcsSimulation {
                         .into_par_iter()
                         .map(|j| {
                             let (size, rng) = make(j);
-                            Gas::new(&sh, size, rng, amplitude, tables[j]).map_err(failed)
+                            Gas::new(&sh, size, rng, amplitude, tables[j], spin_rng(j))
+                                .map_err(failed)
                         })
                         .collect::<Result<_, _>>()?,
                 ),
@@ -500,6 +593,15 @@ impl HcsSimulation {
             taus: &self.params.sample_taus,
             histogram: self.params.speed_histogram,
             variates: &self.variates,
+            rotation: self.params.rotation.map(|r| {
+                let eta = r.kappa * (1.0 + r.beta) / (2.0 * (1.0 + r.kappa));
+                gas::RotationShared {
+                    eta,
+                    eta_over_kappa: eta / r.kappa,
+                    kappa: r.kappa,
+                    start_ratio: r.start_ratio,
+                }
+            }),
         }
     }
 
@@ -577,6 +679,23 @@ impl HcsSimulation {
             vec![0.0; r],
             vec![0.0; r],
         );
+        let rough = self.params.rotation;
+        let nr = if rough.is_some() { r } else { 0 };
+        let (mut rep_theta, mut rep_a2_rot, mut rep_a11) =
+            (vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]);
+        let rot_len = if rough.is_some() { rn } else { 0 };
+        let mut theta_rep = zeros(rot_len, "the per-replica T_rot/T_tr series")?;
+        let mut a2_rot_rep = zeros(rot_len, "the per-replica rotational a2 series")?;
+        let mut a11_rep = zeros(rot_len, "the per-replica a11 series")?;
+        let (mut theta_all, mut a2_rot_all, mut a11_all) = (
+            Vec::with_capacity(if rough.is_some() { n } else { 0 }),
+            Vec::with_capacity(if rough.is_some() { n } else { 0 }),
+            Vec::with_capacity(if rough.is_some() { n } else { 0 }),
+        );
+        let dof = match self.params.dim {
+            Dim::Two => 1.0,
+            Dim::Three => 3.0,
+        };
         let mut profile = vec![0.0; layers];
         let mut max_com = 0.0f64;
         let mut records: Vec<GasRecord> = vec![GasRecord::default(); r];
@@ -646,6 +765,7 @@ impl HcsSimulation {
                 let (mut a2_w, mut a3_w, mut coll, mut coll_sq, mut time_w) =
                     (0.0, 0.0, 0.0, 0.0, 0.0);
                 let (mut tagged_u2, mut gas_u2) = (0.0, 0.0);
+                let (mut theta_w, mut a2_rot_w, mut a11_w) = (0.0, 0.0, 0.0);
                 for (j, x) in records.iter().enumerate() {
                     let counts = self.counts[j];
                     let size = counts.gas as f64;
@@ -666,6 +786,29 @@ impl HcsSimulation {
                         rep_gamma[j] = mass_ratio * x.tagged_u2 * size / (tagged * x.u2);
                         tagged_u2 += x.tagged_u2;
                         gas_u2 += x.u2;
+                    }
+                    if let Some(rot) = &rough {
+                        // One gas, one lambda: the ratios of its scaled sums are its own.
+                        let theta = (rot.kappa * x.w2 / dof) / (x.u2 / d);
+                        let a2_rot = if x.w2 > 0.0 {
+                            dof * size * x.w4 / ((dof + 2.0) * x.w2 * x.w2) - 1.0
+                        } else {
+                            0.0
+                        };
+                        let a11 = if x.w2 > 0.0 {
+                            size * x.u2w2 / (x.u2 * x.w2) - 1.0
+                        } else {
+                            0.0
+                        };
+                        rep_theta[j] = theta;
+                        rep_a2_rot[j] = a2_rot;
+                        rep_a11[j] = a11;
+                        theta_rep[j * n + s] = theta;
+                        a2_rot_rep[j * n + s] = a2_rot;
+                        a11_rep[j * n + s] = a11;
+                        theta_w += size * theta;
+                        a2_rot_w += size * a2_rot;
+                        a11_w += size * a11;
                     }
                     rep_zeta[j] = zeta_of(&ln_t_rep, j * n);
                     rep_lnt[j] = x.ln_temperature;
@@ -715,6 +858,24 @@ impl HcsSimulation {
                 };
                 a2_all.push(a2);
                 a3_all.push(a3);
+                let rotation = rough.map(|_| {
+                    let (t, a, b) = (
+                        theta_w / n_gas_total,
+                        a2_rot_w / n_gas_total,
+                        a11_w / n_gas_total,
+                    );
+                    theta_all.push(t);
+                    a2_rot_all.push(a);
+                    a11_all.push(b);
+                    RotationSample {
+                        temperature_ratio: t,
+                        temperature_ratio_replicas: &rep_theta,
+                        a2: a,
+                        a2_replicas: &rep_a2_rot,
+                        a11: b,
+                        a11_replicas: &rep_a11,
+                    }
+                });
                 let observables = match self.record {
                     RecordKind::Msd { .. } => {
                         let all = records.iter().map(|x| x.primary).sum::<f64>() / n_total;
@@ -772,6 +933,7 @@ impl HcsSimulation {
                     max_com_speed: records.iter().map(|x| x.com_speed).fold(0.0, f64::max),
                     species_temperature_ratio: species_gamma,
                     species_temperature_ratio_replicas: &rep_gamma,
+                    rotation,
                 };
                 on_sample(&sample, &extra)?;
             }
@@ -858,6 +1020,11 @@ impl HcsSimulation {
             a2: window_mean(&a2_all, &a2_rep),
             a3: window_mean(&a3_all, &a3_rep),
             cooling_rate,
+            rotation: rough.map(|_| RotationOutcome {
+                temperature_ratio: window_mean(&theta_all, &theta_rep),
+                a2: window_mean(&a2_rot_all, &a2_rot_rep),
+                a11: window_mean(&a11_all, &a11_rep),
+            }),
 
             candidates,
             rescales,

@@ -128,3 +128,34 @@ impl Sampling {
             && self.log_points.is_none()
     }
 }
+
+/// `[md.rough]` and `[dsmc.rough]`: rough particles, whose collisions exchange energy between
+/// translation and rotation (docs/kinetic_theory.md §9, docs/config.md "Rough particles").
+/// Absent: smooth particles (no rotation stored, none computed).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RoughConfig {
+    /// Tangential restitution in `[-1, 1]` (required): `-1` smooth (the rotation decouples),
+    /// `+1` perfectly rough (the tangential contact velocity is reversed).
+    pub beta: f64,
+    /// Reduced moment of inertia `4 I/(m sigma^2)`: default the uniform solid's (1/2 disks,
+    /// 2/5 spheres); `0 < kappa <= 1` for disks (a ring), `<= 2/3` for spheres (a thin shell).
+    #[serde(default)]
+    pub kappa: Option<f64>,
+    /// `T_rot/T_tr` at the start (Maxwellian spins at that temperature), `0 <= start_ratio
+    /// <= 1e6` (default 1, equipartition).
+    #[serde(default = "one")]
+    pub start_ratio: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl RoughConfig {
+    /// `kappa`, or the uniform solid particle's in `dim`.
+    pub fn kappa_or_default(&self, dim: Dim) -> f64 {
+        self.kappa
+            .unwrap_or_else(|| haff_theory::rough::kappa_uniform(dim))
+    }
+}

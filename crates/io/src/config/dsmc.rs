@@ -91,6 +91,10 @@ pub struct DsmcScene {
     /// restitution in the prescribed bath (docs/config.md); absent: particles of the gas.
     #[serde(default)]
     pub intruder: Option<IntruderConfig>,
+    /// `[dsmc.rough]`: rough particles (the gas engine, `bath = "hcs"`, one species);
+    /// absent: smooth.
+    #[serde(default)]
+    pub rough: Option<RoughConfig>,
 }
 
 /// `[dsmc.intruder]`: tagged particles that differ from the gas (docs/kinetic_theory.md §8).

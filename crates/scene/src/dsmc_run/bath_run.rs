@@ -162,5 +162,6 @@ pub(crate) fn run_alpha_bath(
         last,
         hcs: None,
         intruder,
+        rough: None,
     })
 }

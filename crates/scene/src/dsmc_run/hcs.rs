@@ -62,6 +62,7 @@ pub(super) fn run_alpha(
     let (alpha, method, n_samples) = (params.alpha, params.method, params.sample_taus.len());
     let sim_histogram = params.speed_histogram;
     let intruders = params.intruders;
+    let rotation = params.rotation;
     let sim = HcsSimulation::new(params)?;
     let (file, partial, writer) = create_file(scene, out_dir, alpha, n_samples)?;
     write_parameters(&writer, &sim, index, tau_end)?;
@@ -100,6 +101,30 @@ pub(super) fn run_alpha(
             )?,
             per_replica("species_temperature_ratio/replicas", "T0/T_gas")?,
         )),
+        None => None,
+    };
+    // Rough particles: T_rot/T_tr and the rotational cumulants (docs/config.md "Rough
+    // particles").
+    let mut rotation_writers = match rotation {
+        Some(_) => {
+            let pair = |name: &str, unit: &str| -> Result<_> {
+                Ok((
+                    writer.add_scalar_observable(&format!("rotation/{name}/all"), Some(unit))?,
+                    per_replica(&format!("rotation/{name}/replicas"), unit)?,
+                ))
+            };
+            Some([
+                pair(
+                    "temperature_ratio",
+                    "T_rot/T_tr, T_rot = I <omega^2>/d_r, T_tr = m <v^2>/d",
+                )?,
+                pair(
+                    "a2",
+                    "1 (d_r <W^4>/((d_r + 2) <W^2>^2) - 1, W = sigma omega/2)",
+                )?,
+                pair("a11", "1 (<v^2 W^2>/(<v^2> <W^2>) - 1)")?,
+            ])
+        }
         None => None,
     };
     let mut last_species_gamma = None;
@@ -141,6 +166,16 @@ pub(super) fn run_alpha(
                 .observable(rep, e.species_temperature_ratio_replicas)?;
             last_species_gamma = Some((gamma, se));
         }
+        if let (Some(ws), Some(rot)) = (rotation_writers.as_mut(), e.rotation) {
+            let [(t_all, t_rep), (a_all, a_rep), (b_all, b_rep)] = ws;
+            sample
+                .scalar(t_all, rot.temperature_ratio)?
+                .observable(t_rep, rot.temperature_ratio_replicas)?
+                .scalar(a_all, rot.a2)?
+                .observable(a_rep, rot.a2_replicas)?
+                .scalar(b_all, rot.a11)?
+                .observable(b_rep, rot.a11_replicas)?;
+        }
         sample.flush()?;
         progress.advance(1);
         Ok(())
@@ -178,6 +213,29 @@ pub(super) fn run_alpha(
         a2_all, a2_rep, a3_all, a3_rep, zeta_all, zeta_rep, ln_t_rep, time_rep, com,
     ));
     drop(gamma_writers);
+    drop(rotation_writers);
+    let rough = match (rotation, &result.rotation) {
+        (Some(r), Some(outcome)) => {
+            for (key, e) in [
+                ("rotational_temperature_ratio", &outcome.temperature_ratio),
+                ("rotational_a2", &outcome.a2),
+                ("a11", &outcome.a11),
+            ] {
+                writer.set_parameter_f64(key, e.value)?;
+                match e.std_error {
+                    Some(se) => writer.set_parameter_f64(&format!("{key}_std_error"), se)?,
+                    None => writer
+                        .set_parameter_str(&format!("{key}_std_error_unavailable"), NO_STD_ERROR)?,
+                }
+            }
+            Some(RoughSummary {
+                particles: haff_theory::rough::Rough::new(alpha, r.beta, r.kappa, dsmc.dim)?,
+                start_ratio: r.start_ratio,
+                rotation: outcome.clone(),
+            })
+        }
+        _ => None,
+    };
     finish_file(writer, w, &result.outcome, &file, &partial)?;
     let last = last.context("the run recorded no sample")?;
     let intruder = match intruders {
@@ -225,6 +283,7 @@ pub(super) fn run_alpha(
             final_time,
         }),
         intruder,
+        rough,
         outcome: result.outcome,
     })
 }
@@ -284,6 +343,35 @@ pub(crate) fn write_parameters(
             }
         }
     }
+    if let Some(r) = &p.rotation {
+        write_rough_parameters(w, p.alpha, r, p.dim)?;
+    }
     write_sine_geometry(w, p.method, sim.sine_wave())?;
+    Ok(())
+}
+
+/// `/parameters` of a rough gas: its particles and the Maxwellian theory
+/// (docs/kinetic_theory.md §9; `rough_temperature_ratio_maxwellian` absent for `beta = -1`,
+/// which has none).
+fn write_rough_parameters(
+    w: &H5mdWriter,
+    alpha: f64,
+    r: &haff_dsmc::hcs_gas::Rotation,
+    dim: haff_theory::Dim,
+) -> Result<()> {
+    let p = haff_theory::rough::Rough::new(alpha, r.beta, r.kappa, dim)?;
+    w.set_parameter_f64("beta", r.beta)?;
+    w.set_parameter_f64("kappa", r.kappa)?;
+    w.set_parameter_f64("rough_start_ratio", r.start_ratio)?;
+    w.set_parameter_str(
+        "temperature_meaning",
+        "temperature_bath, tau, nu0 and D0: the translational T_tr = m <v^2>/d; \
+         rotation/temperature_ratio is T_rot/T_tr",
+    )?;
+    if let Ok(theta) = p.temperature_ratio(dim) {
+        w.set_parameter_f64("rough_temperature_ratio_maxwellian", theta)?;
+    }
+    w.set_parameter_f64("rough_cooling_rate_maxwellian", p.cooling_rate(dim))?;
+    w.set_parameter_f64("rough_d_star_first_sonine", p.d_star_first_sonine(dim))?;
     Ok(())
 }

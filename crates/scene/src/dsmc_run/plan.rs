@@ -252,6 +252,11 @@ pub fn plan_alpha(scene: &Scene, dsmc: &DsmcScene, alpha: f64) -> Result<Plan> {
                     },
                 },
             }),
+            rotation: dsmc.rough.map(|r| haff_dsmc::hcs_gas::Rotation {
+                beta: r.beta,
+                kappa: r.kappa_or_default(dsmc.dim),
+                start_ratio: r.start_ratio,
+            }),
         };
         HcsSimulation::check(&params)?;
         return Ok(Plan {

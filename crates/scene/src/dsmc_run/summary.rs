@@ -20,6 +20,69 @@ pub(crate) struct AlphaResult {
     /// `[dsmc.intruder]`: the intruder's D0* and T0/T against its theory; `None` for particles
     /// of the gas.
     pub(crate) intruder: Option<IntruderSummary>,
+    /// `[dsmc.rough]`: the rotational window means against the Maxwellian theory
+    /// (docs/kinetic_theory.md §9); `None` for smooth particles.
+    pub(crate) rough: Option<RoughSummary>,
+}
+
+/// A rough gas's rotation and its theory.
+pub(crate) struct RoughSummary {
+    /// The particles (alpha, beta, kappa), checked.
+    pub(crate) particles: haff_theory::rough::Rough,
+    /// `T_rot/T_tr` at the start.
+    pub(crate) start_ratio: f64,
+    /// `T_rot/T_tr`, rotational `a2`, `a11` over the window.
+    pub(crate) rotation: haff_dsmc::hcs_gas::RotationOutcome,
+}
+
+impl RoughSummary {
+    /// The Maxwellian HCS `T_rot/T_tr` (`None` for `beta = -1`: none exists).
+    pub(crate) fn temperature_ratio_maxwellian(&self, dim: haff_theory::Dim) -> Option<f64> {
+        self.particles.temperature_ratio(dim).ok()
+    }
+
+    fn to_json(&self, dim: haff_theory::Dim) -> Value {
+        let p = &self.particles;
+        let est = |e: &haff_dsmc::Estimate| json!({"value": e.value, "std_error": e.std_error, "replicas": e.replicas});
+        json!({
+            "beta": p.beta,
+            "kappa": p.kappa,
+            "start_ratio": self.start_ratio,
+            "temperature_ratio": est(&self.rotation.temperature_ratio),
+            "rotational_a2": est(&self.rotation.a2),
+            "a11": est(&self.rotation.a11),
+            "theory": {
+                "approximation": "Maxwellian translational and rotational distributions \
+                                  (docs/kinetic_theory.md §9)",
+                "temperature_ratio_maxwellian": self.temperature_ratio_maxwellian(dim),
+                "cooling_rate_maxwellian": p.cooling_rate(dim),
+                "d_star_first_sonine": p.d_star_first_sonine(dim),
+            },
+        })
+    }
+
+    fn print(&self, dim: haff_theory::Dim) {
+        let r = &self.rotation;
+        let theta = match self.temperature_ratio_maxwellian(dim) {
+            Some(t) => format!(
+                "{t:.5}, deviation {:+.2}%",
+                100.0 * (r.temperature_ratio.value / t - 1.0)
+            ),
+            None => "none: beta = -1, the rotation keeps its start".to_string(),
+        };
+        println!(
+            "  rough (beta = {}, kappa = {}): T_rot/T_tr = {:.5} +- {} (Maxwellian HCS {theta}); \
+             rotational a2 = {:.5} +- {}, a11 = {:.5} +- {}",
+            self.particles.beta,
+            self.particles.kappa,
+            r.temperature_ratio.value,
+            or_na(r.temperature_ratio.std_error, 5),
+            r.a2.value,
+            or_na(r.a2.std_error, 5),
+            r.a11.value,
+            or_na(r.a11.std_error, 5),
+        );
+    }
 }
 
 /// The gas an intruder run's intruders move in, for its theory.
@@ -263,9 +326,13 @@ impl AlphaResult {
         DStarForm::ALL.map(|f| (f, d_star(f, self.alpha, self.dim)))
     }
 
-    /// Deviation from (E 31) in percent and, with a standard error, in standard errors.
+    /// Deviation from (E 31) in percent and, with a standard error, in standard errors; for
+    /// rough particles from their first-Sonine `D*` (docs/kinetic_theory.md §9.4).
     pub(crate) fn deviation(&self) -> (f64, Option<f64>) {
-        let theory = d_star(DStarForm::FirstSonine, self.alpha, self.dim);
+        let theory = match &self.rough {
+            Some(r) => r.particles.d_star_first_sonine(self.dim),
+            None => d_star(DStarForm::FirstSonine, self.alpha, self.dim),
+        };
         let e = &self.outcome.d_star;
         (
             100.0 * (e.value / theory - 1.0),
@@ -304,6 +371,10 @@ impl AlphaResult {
                 json!("D/D0 of the gas (E 32); the intruder's D0* is in intruder"),
             );
             put("intruder", i.to_json());
+        } else if let Some(r) = &self.rough {
+            // The smooth forms do not apply: the rough theory instead.
+            put("rough", r.to_json(self.dim));
+            put("deviation_from_first_sonine_percent", json!(percent));
         } else {
             put("theory", Value::Object(theory));
             put("deviation_from_first_sonine_percent", json!(percent));
@@ -334,14 +405,16 @@ impl AlphaResult {
             put("a3_replicas", json!(h.a3.replicas));
             put("cooling_rate", json!(h.cooling_rate.value));
             put("cooling_rate_replicas", json!(h.cooling_rate.replicas));
-            put(
-                "a2_van_noije_ernst",
-                json!(haff_theory::a2(self.alpha, self.dim)),
-            );
-            put(
-                "cooling_rate_first_sonine",
-                json!(zeta_star(self.alpha, self.dim)),
-            );
+            if self.rough.is_none() {
+                put(
+                    "a2_van_noije_ernst",
+                    json!(haff_theory::a2(self.alpha, self.dim)),
+                );
+                put(
+                    "cooling_rate_first_sonine",
+                    json!(zeta_star(self.alpha, self.dim)),
+                );
+            }
             put("candidates", json!(h.candidates));
             put(
                 "candidates_per_collision",
@@ -434,6 +507,18 @@ pub(crate) fn print_summary(r: &AlphaResult) {
     if let Some(i) = &r.intruder {
         println!("  (D* = D/D0 of the gas)");
         i.print();
+    } else if let Some(rough) = &r.rough {
+        println!(
+            "  theory (rough, Maxwellian HCS, first Sonine): D* {:.5}",
+            rough.particles.d_star_first_sonine(r.dim)
+        );
+        match sigmas {
+            Some(sigmas) => {
+                println!("  deviation from it: {percent:+.2}% = {sigmas:+.1} standard errors")
+            }
+            None => println!("  deviation from it: {percent:+.2}% (standard errors n/a)"),
+        }
+        rough.print(r.dim);
     } else {
         let theory: Vec<String> = r
             .theory()
@@ -459,7 +544,7 @@ pub(crate) fn print_summary(r: &AlphaResult) {
         or_na(last.tagged_collisions_std_error, 4),
         last.expected_collisions_per_particle
     );
-    if r.dim == haff_theory::Dim::Three && r.alpha == 1.0 {
+    if r.dim == haff_theory::Dim::Three && r.alpha == 1.0 && r.rough.is_none() {
         println!(
             "  elastic spheres: converged Chapman-Enskog D* = {CHAPMAN_ENSKOG_SELF_DIFFUSION_CONVERGED_SPHERES} \
              (deviation {:+.2}%)",
@@ -472,18 +557,31 @@ pub(crate) fn print_summary(r: &AlphaResult) {
         .unwrap_or_else(|| "?".into());
     if let Some(h) = &r.hcs {
         let pm = |e: &haff_dsmc::Estimate| or_na(e.std_error, 5);
+        // Smooth particles: the first-Sonine theory; rough ones: the Maxwellian rough theory
+        // (no a2 theory for them here, docs/kinetic_theory.md §9.4).
+        let (a2_theory, zeta_theory) = match &r.rough {
+            None => (
+                format!("van Noije-Ernst {:.5}", haff_theory::a2(r.alpha, r.dim)),
+                format!("first Sonine {:.5}", zeta_star(r.alpha, r.dim)),
+            ),
+            Some(rough) => (
+                "no theory for rough particles here".to_string(),
+                format!(
+                    "rough, Maxwellian {:.5}",
+                    rough.particles.cooling_rate(r.dim)
+                ),
+            ),
+        };
         println!(
-            "  gas (bath = hcs): a2 = {:.5} +- {} (van Noije-Ernst {:.5}), a3 = {:.5} +- {}, \
-             zeta* = {:.5} +- {} (first Sonine {:.5}); {} binary collisions, {:.3} candidates \
+            "  gas (bath = hcs): a2 = {:.5} +- {} ({a2_theory}), a3 = {:.5} +- {}, \
+             zeta* = {:.5} +- {} ({zeta_theory}); {} binary collisions, {:.3} candidates \
              per collision, {} rescales, centre-of-mass speed <= {:.1e}; wall {:.2} s, CPU {cpu} s",
             h.a2.value,
             pm(&h.a2),
-            haff_theory::a2(r.alpha, r.dim),
             h.a3.value,
             pm(&h.a3),
             h.cooling_rate.value,
             pm(&h.cooling_rate),
-            zeta_star(r.alpha, r.dim),
             r.outcome.collisions,
             h.candidates as f64 / r.outcome.collisions.max(1) as f64,
             h.rescales,

@@ -289,6 +289,38 @@ impl Validator {
         }
     }
 
+    /// `[md.rough]` / `[dsmc.rough]` (`table` = "md" or "dsmc"): the ranges of
+    /// `haff_theory::rough`.
+    pub(crate) fn check_rough(&mut self, table: &str, dim: Dim, r: &RoughConfig) {
+        if !(-1.0..=1.0).contains(&r.beta) {
+            self.reject(
+                format!("{table}.rough.beta"),
+                format_number(r.beta),
+                "-1 <= beta <= 1 (-1 smooth, +1 perfectly rough)",
+            );
+        }
+        if let Some(kappa) = r.kappa {
+            let max = haff_theory::rough::kappa_max(dim);
+            if !(kappa > 0.0 && kappa <= max) {
+                self.reject(
+                    format!("{table}.rough.kappa"),
+                    format_number(kappa),
+                    match dim {
+                        Dim::Two => "0 < kappa <= 1 (4 I/(m sigma^2); a ring at most)",
+                        Dim::Three => "0 < kappa <= 2/3 (4 I/(m sigma^2); a thin shell at most)",
+                    },
+                );
+            }
+        }
+        if !(r.start_ratio.is_finite() && (0.0..=1e6).contains(&r.start_ratio)) {
+            self.reject(
+                format!("{table}.rough.start_ratio"),
+                format_number(r.start_ratio),
+                "0 <= start_ratio <= 1e6 (T_rot/T_tr at the start)",
+            );
+        }
+    }
+
     pub(crate) fn check_dsmc(&mut self, dsmc: &DsmcScene) {
         self.check_particles("dsmc.n_particles", dsmc.n_particles, 1);
         self.check_alpha("dsmc", &dsmc.alpha);
@@ -309,6 +341,24 @@ impl Validator {
         }
         if let Some(i) = &dsmc.intruder {
             self.check_intruder(dsmc, i);
+        }
+        if let Some(r) = &dsmc.rough {
+            self.check_rough("dsmc", dsmc.dim, r);
+            if dsmc.bath != BathDistribution::Hcs {
+                self.reject(
+                    "dsmc.rough",
+                    "(a table)",
+                    "only with bath = \"hcs\" (the gas engine; a prescribed rough bath is not \
+                     implemented)",
+                );
+            }
+            if dsmc.intruder.is_some() {
+                self.reject(
+                    "dsmc.rough",
+                    "(a table, with [dsmc.intruder])",
+                    "not with intruders yet (rough particles of one species)",
+                );
+            }
         }
         if dsmc.bath == BathDistribution::Hcs {
             self.check_hcs_bath(dsmc);
