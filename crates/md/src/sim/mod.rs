@@ -93,6 +93,7 @@
 //! - `start.rs`: the start protocol (insertion, lattice, velocities, equilibration);
 //! - `dense.rs`: the dense start (reduced-diameter insertion, the FIRE overlap removal);
 //! - `mixture.rs`: a mixture's pair tables (masses, contacts, restitutions);
+//! - `rough.rs`: rough particles (spins, the rough rule's constants, rotational observables);
 //! - `persist.rs`: saving and restoring the exact engine state;
 //! - `tests.rs`: unit tests of the kernels and records.
 //!
@@ -126,12 +127,15 @@ mod mixture;
 mod persist;
 mod prediction;
 mod rescale;
+mod rough;
 mod start;
 
 use cells::*;
 use mixture::MixTables;
 pub use prediction::contact_time;
 use prediction::*;
+use rough::RoughState;
+pub use rough::Roughness;
 pub use start::estimated_peak_bytes;
 
 /// "No particle" in the intrusive lists and as "no partner".
@@ -281,6 +285,8 @@ pub struct Snapshot<V: Vector> {
     pub real_time: f64,
     /// Event counts.
     pub counts: EventCounts,
+    /// Rough particles: the engine spins `W = (sigma/2) omega` by id (empty when smooth).
+    pub spins: Vec<[f64; 3]>,
 }
 
 impl<V: Vector> Snapshot<V> {
@@ -308,6 +314,7 @@ impl<V: Vector> Snapshot<V> {
             self.counts.rescales,
             self.counts.rebases,
         ]);
+        out.extend(self.spins.iter().flatten().map(|x| x.to_bits()));
         out
     }
 }
@@ -383,6 +390,9 @@ pub struct Simulation<V: Vector, Q: EventQueue = FastQueue> {
     /// The pair tables of a mixture; `None` for one species (whose scans and collisions
     /// keep their constant contact distance and equal masses).
     mix: Option<Box<MixTables>>,
+    /// Rough particles' spins and constants ([`Simulation::enable_rotation`]); `None`:
+    /// smooth (nothing stored, one untaken branch per collision).
+    rough: Option<Box<RoughState>>,
 }
 
 impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
@@ -802,6 +812,10 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             engine_time: self.engine_time(),
             real_time: self.real_time(),
             counts: self.counts,
+            spins: self
+                .rough
+                .as_ref()
+                .map_or_else(Vec::new, |r| r.spin.clone()),
         }
     }
 
@@ -853,6 +867,10 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             + (self.id_of_slot.capacity() + self.slot_of_id.capacity() + self.new_of_old.capacity())
                 * std::mem::size_of::<u32>()
             + self.sort_scratch.capacity() * std::mem::size_of::<u64>()
+            + self
+                .rough
+                .as_ref()
+                .map_or(0, |r| r.spin.capacity() * std::mem::size_of::<[f64; 3]>())
     }
 }
 

@@ -130,6 +130,19 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             e.u32(r.j);
         }
         e.u64(self.recent_next as u64);
+        // Rough particles: a trailing section (smooth states end before it, byte for byte as
+        // before; a build without rotation refuses it as bytes after the body's end).
+        if let Some(r) = &self.rough {
+            e.bytes.extend_from_slice(ROUGH_TAG);
+            e.f64(r.roughness.beta);
+            e.f64(r.roughness.kappa);
+            for w in &r.spin {
+                for &x in w {
+                    e.f64(x);
+                }
+            }
+            e.f64(r.kinetic);
+        }
         let sum = fnv1a64(&e.bytes);
         e.u64(sum);
         e.bytes
@@ -476,10 +489,59 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         if recent_next >= RECENT {
             return Err(bad("recent_next", format!("{recent_next} >= {RECENT}")));
         }
+        let rough = if d.remaining() > 0 {
+            let tag = d.take(ROUGH_TAG.len(), "the rough section")?;
+            if tag != ROUGH_TAG {
+                return Err(bad(
+                    "the body",
+                    format!("{} bytes after its end", d.remaining() + ROUGH_TAG.len()),
+                ));
+            }
+            let beta = d.f64("rough.beta")?;
+            let kappa = d.f64("rough.kappa")?;
+            let max = if V::D == 2 { 1.0 } else { 2.0 / 3.0 };
+            if !((-1.0..=1.0).contains(&beta) && kappa > 0.0 && kappa <= max) {
+                return Err(bad(
+                    "rough",
+                    format!("beta = {beta}, kappa = {kappa}: allowed -1 <= beta <= 1, 0 < kappa <= {max}"),
+                ));
+            }
+            if d.remaining() < n.saturating_mul(24) {
+                return Err(StateError::Truncated {
+                    field: "rough.spin",
+                    offset: bytes.len(),
+                    len: bytes.len(),
+                });
+            }
+            let mut spin = Vec::with_capacity(n);
+            for _ in 0..n {
+                let w = [
+                    d.f64("rough.spin")?,
+                    d.f64("rough.spin")?,
+                    d.f64("rough.spin")?,
+                ];
+                if !w.iter().all(|x| x.is_finite()) {
+                    return Err(bad("rough.spin", format!("{w:?}: allowed finite numbers")));
+                }
+                spin.push(w);
+            }
+            let kinetic = d.f64("rough.kinetic")?;
+            let mut state = RoughState::new(super::Roughness { beta, kappa }, spin);
+            state.kinetic = kinetic;
+            Some(Box::new(state))
+        } else {
+            None
+        };
         if d.remaining() != 0 {
             return Err(bad(
                 "the body",
                 format!("{} bytes after its end", d.remaining()),
+            ));
+        }
+        if rough.is_some() && params.mixture.is_some() {
+            return Err(bad(
+                "rough",
+                "with a mixture: rough particles are of one species only".to_string(),
             ));
         }
         if !(0.0..=1.0).contains(&alpha_now) {
@@ -525,6 +587,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             recent,
             recent_next,
             mix: None,
+            rough,
         };
         // Species follow from the ids (blocks in species order) and the parameters.
         if let Some(mixture) = &sim.params.mixture {
@@ -537,6 +600,9 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         Ok(sim)
     }
 }
+
+/// Marks the rough section at the end of a state.
+const ROUGH_TAG: &[u8; 8] = b"ROUGH\0\0\x01";
 
 /// Bytes of the header before the body: magic, version, dimension, queue name, N.
 pub(super) fn d_header_len(queue: &str) -> usize {

@@ -68,6 +68,15 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         for h in self.hot.iter_mut() {
             h.vel *= s;
         }
+        // Spins scale with the velocities (the rough rule is linear in both).
+        if let Some(rs) = self.rough.as_deref_mut() {
+            for w in rs.spin.iter_mut() {
+                for x in w.iter_mut() {
+                    *x *= s;
+                }
+            }
+            rs.kinetic = rs.kinetic_exact();
+        }
         // Durations shrink by s: t' = (t - now)/s. Collision predictions survive (relative
         // velocities are unchanged by the centre-of-mass shift); crossings are recomputed.
         self.rebase(s);

@@ -534,6 +534,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
             recent: Box::new([Recent::default(); RECENT]),
             recent_next: 0,
             mix,
+            rough: None,
         };
         sim.refresh_protection();
         // Huge pages before the buffers are first touched (see `advise_huge_pages`).
