@@ -67,7 +67,7 @@
 //! ([`HaffReport::excess_at_end`]). Positive: slower cooling than Haff's law, the signature of
 //! clustering and of shear (vortex) modes; negative: faster.
 
-use haff_theory::{nu0, zeta_star, Dim, HaffCooling};
+use haff_theory::{nu0, Dim, HaffCooling};
 
 use crate::error::{AnalysisError, Result};
 use crate::stats::{mean, mean_and_std_error, t_to_z};
@@ -104,6 +104,9 @@ pub struct HaffSetup {
     pub contact_value: f64,
     /// k of the departure test.
     pub sigmas: f64,
+    /// The theory's reduced cooling rate `zeta*`: (E 14) for smooth particles, the rough
+    /// particles' Maxwellian HCS rate (docs/kinetic_theory.md §9.3) for rough ones.
+    pub zeta_star: f64,
 }
 
 /// The Haff line `T^(-1/2) = a + c t` of one trajectory (T in units of T(0), t in
@@ -327,7 +330,7 @@ pub fn analyse(
 ) -> Result<HaffReport> {
     let n = t_nu0.len();
     let nu_unit = nu0(setup.number_density, 1.0, 1.0, 1.0, setup.dim);
-    let theory = HaffCooling::new(
+    let mut theory = HaffCooling::new(
         setup.alpha,
         setup.dim,
         setup.number_density,
@@ -336,6 +339,7 @@ pub fn analyse(
         1.0,
         setup.contact_value,
     );
+    theory.zeta_star = setup.zeta_star;
     // ln T_theory(t) = -2 ln(1 + zeta0 t / 2) (E 9), T(0) = 1.
     let ln_theory = |t: f64| -2.0 * (0.5 * theory.zeta0() * t).ln_1p();
 
@@ -524,7 +528,7 @@ pub fn analyse(
     let zstar: Vec<f64> = fitted.iter().map(|(_, l)| zstar_of(l)).collect();
     let (z0, z0e) = std_error(&zeta0);
     let (zs, zse) = std_error(&zstar);
-    let zt = zeta_star(setup.alpha, setup.dim);
+    let zt = setup.zeta_star;
     // No deviation in standard errors when there is no scatter (elastic: T = 1 exactly).
     let dev_se = zse
         .filter(|&e| e > 1e-12)

@@ -49,6 +49,8 @@ pub struct HcsSetup {
     pub nu0_initial: f64,
     /// The rules (blocks, k of the Haff test, homogeneity thresholds and cut).
     pub settings: Settings,
+    /// The theory's `zeta*` ([`crate::haff::HaffSetup::zeta_star`]).
+    pub zeta_star: f64,
 }
 
 impl HcsSetup {
@@ -62,6 +64,7 @@ impl HcsSetup {
             contact_value,
             nu0_initial: nu0(number_density, 1.0, 1.0, 1.0, dim),
             settings: Settings::default(),
+            zeta_star: haff_theory::zeta_star(alpha, dim),
         }
     }
 }
@@ -485,6 +488,7 @@ pub fn assess(setup: &HcsSetup, members: &[HcsMember]) -> Result<HcsAssessment> 
             number_density: setup.number_density,
             contact_value: setup.contact_value,
             sigmas: settings.haff_sigmas,
+            zeta_star: setup.zeta_star,
         },
         &bounds,
         &t_nu0,

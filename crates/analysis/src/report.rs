@@ -495,6 +495,7 @@ fn group_table(g: &GroupReport, out: &mut String) {
             let _ = writeln!(out, "D* not measured");
         }
     }
+    rough_lines(g, out);
     green_kubo_table(g, out);
     if let Some(w) = &g.writer_d_star {
         let _ = writeln!(
@@ -706,6 +707,38 @@ pub fn to_table(report: &Report) -> String {
         );
     }
     out
+}
+
+/// The rough particles' lines of a group (docs/kinetic_theory.md §9).
+fn rough_lines(g: &crate::analysis::GroupReport, out: &mut String) {
+    let Some(r) = &g.rough else {
+        return;
+    };
+    let theory = match r.temperature_ratio_maxwellian {
+        Some(t) => format!(
+            "Maxwellian HCS {}, dev {:+.2} %{}",
+            num(t, 5),
+            100.0 * (r.temperature_ratio / t - 1.0),
+            r.temperature_ratio_std_error
+                .map_or(String::new(), |e| format!(
+                    " = {:+.1} se",
+                    (r.temperature_ratio - t) / e
+                ))
+        ),
+        None => "no HCS value: beta = -1".to_string(),
+    };
+    let _ = writeln!(
+        out,
+        "  rough beta = {}, kappa = {}: T_rot/T_tr = {} +- {} over tau [{}, {}] ({theory}); \
+         zeta* (Maxwellian) {}",
+        r.beta,
+        r.kappa,
+        num(r.temperature_ratio, 5),
+        opt(r.temperature_ratio_std_error, 5),
+        num(r.window_tau.0, 3),
+        num(r.window_tau.1, 3),
+        num(r.cooling_rate_maxwellian, 5)
+    );
 }
 
 /// The intruder's lines of a group (docs/kinetic_theory.md §8).

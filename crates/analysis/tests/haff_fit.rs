@@ -85,6 +85,7 @@ fn run(s: &Synthetic) -> haff::HaffReport {
             number_density: N,
             contact_value: G_E,
             sigmas: 3.0,
+            zeta_star: haff_theory::zeta_star(ALPHA, Dim::Two),
         },
         &bounds,
         &s.t_nu0,

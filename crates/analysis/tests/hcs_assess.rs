@@ -268,6 +268,7 @@ fn exact_haff(
             number_density: n,
             contact_value: g_e,
             sigmas: 3.0,
+            zeta_star: haff_theory::zeta_star(alpha, Dim::Two),
         },
         tau,
         time,

@@ -202,6 +202,7 @@ fn md_trajectory(index: i64, d_star: f64, cluster_tau: Option<f64>, seed: u64) -
         vacf_error: None,
         notes: Vec::new(),
         intruder: None,
+        rough: None,
     }
 }
 

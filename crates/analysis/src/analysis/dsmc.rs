@@ -159,7 +159,15 @@ pub(super) fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupRe
         outcome_unknown: usize::from(run.outcome == Outcome::Unknown),
         notes: Vec::new(),
         intruder: None,
+        rough: None,
     };
+    let rough_theory = match &run.rough {
+        Some(r) => Some(super::rough::theory(alpha, dim, r.beta, r.kappa)?),
+        None => None,
+    };
+    if rough_theory.is_some() {
+        report.primary_theory = super::rough::ROUGH_FORM;
+    }
     match &run.series {
         DsmcSeries::Msd(rows) => {
             let r_count = run.replicas;
@@ -402,8 +410,31 @@ pub(super) fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupRe
             report.d_star.as_ref(),
             &mut notes,
         ));
+    } else if let (Some(d), Some(t)) = (&report.d_star, &rough_theory) {
+        report.theory = vec![super::rough::theory_row(d.value, d.std_error, t, dim)];
     } else if let Some(d) = &report.d_star {
         report.theory = theory_rows(d.value, d.std_error, alpha, dim);
+    }
+    if let (Some(r), Some(t)) = (&run.rough, &rough_theory) {
+        let units: Vec<&[f64]> = if r.temperature_ratio_units.is_empty() {
+            vec![r.temperature_ratio.as_slice()]
+        } else {
+            r.temperature_ratio_units
+                .iter()
+                .map(Vec::as_slice)
+                .collect()
+        };
+        let window = report
+            .d_star
+            .as_ref()
+            .map(|d| (d.window.tau_start, d.window.tau_end));
+        report.rough = Some(super::rough::report(t, dim, &run.tau, &units, window));
+        notes.push(
+            "rough particles: T, tau and D0 are the translational ones; D* against the rough \
+             first-Sonine theory (the smooth forms do not apply); the gas's a2, a3 are \
+             translational, and the smooth theories of the gas's shape do not apply"
+                .into(),
+        );
     }
     if let (None, None, Some(d)) = (&report.gas, run.fit_from_tau, &report.d_star) {
         let from_tau = run.tau[d.window.first_sample];
@@ -462,7 +493,7 @@ pub(super) fn analyse_dsmc(run: &DsmcRun, settings: &Settings) -> Result<GroupRe
         }
     }
     // The self-diffusion theory of the measured bath is the gas's own D*: not an intruder's.
-    let self_diffusion = run.intruder.is_none();
+    let self_diffusion = run.intruder.is_none() && run.rough.is_none();
     if let (Some(gas), Some(d), true) = (report.gas.as_mut(), &report.d_star, self_diffusion) {
         match measured_bath_d_star(alpha, dim, gas) {
             Ok((value, last_step, spread_last_terms)) => {

@@ -84,6 +84,7 @@ pub(super) fn analyse_md(
         outcome_unknown,
         notes: Vec::new(),
         intruder: None,
+        rough: None,
     };
     if trajs.is_empty() {
         notes.push(format!(
@@ -142,6 +143,15 @@ pub(super) fn analyse_md(
             }),
         })
         .collect();
+    let roughness =
+        super::rough::group_roughness(trajs.iter().map(|t| (t.path.as_path(), t.rough.as_ref())))?;
+    let rough_theory = match roughness {
+        Some((beta, kappa)) => Some(super::rough::theory(alpha, dim, beta, kappa)?),
+        None => None,
+    };
+    if rough_theory.is_some() {
+        report.primary_theory = super::rough::ROUGH_FORM;
+    }
     let setup = HcsSetup {
         alpha,
         dim,
@@ -149,6 +159,10 @@ pub(super) fn analyse_md(
         contact_value: first.contact_value,
         nu0_initial: first.nu0_initial,
         settings: *settings,
+        zeta_star: rough_theory.map_or_else(
+            || haff_theory::zeta_star(alpha, dim),
+            |t| t.cooling_rate(dim),
+        ),
     };
     let assessment = hcs::assess(&setup, &members)?;
     notes.extend(assessment.notes.iter().cloned());
@@ -415,12 +429,35 @@ pub(super) fn analyse_md(
                 &mut notes,
             ));
         }
-        None => {
-            report.theory = d
-                .as_ref()
-                .map(|d| theory_rows(d.value, d.std_error, alpha, dim))
-                .unwrap_or_default();
-        }
+        None => match &rough_theory {
+            Some(t) => {
+                report.theory = d
+                    .as_ref()
+                    .map(|d| vec![super::rough::theory_row(d.value, d.std_error, t, dim)])
+                    .unwrap_or_default();
+                let units: Vec<&[f64]> = trajs
+                    .iter()
+                    .filter_map(|t| t.rough.as_ref().map(|r| &r.temperature_ratio[..n]))
+                    .collect();
+                let window = d.as_ref().map(|d| (d.window.tau_start, d.window.tau_end));
+                let tau_mean: Vec<f64> = (0..n)
+                    .map(|i| trajs.iter().map(|t| t.tau[i]).sum::<f64>() / m as f64)
+                    .collect();
+                report.rough = Some(super::rough::report(t, dim, &tau_mean, &units, window));
+                notes.push(
+                    "rough particles: T, tau and D0_E are the translational ones; D* against \
+                     the rough first-Sonine theory (dilute, Maxwellian HCS; the smooth forms do \
+                     not apply); the Haff law with the rough Maxwellian cooling rate"
+                        .into(),
+                );
+            }
+            None => {
+                report.theory = d
+                    .as_ref()
+                    .map(|d| theory_rows(d.value, d.std_error, alpha, dim))
+                    .unwrap_or_default();
+            }
+        },
     }
     report.samples = n;
     report.d_star = d;

@@ -21,6 +21,9 @@ use crate::windows::{Convergence, WindowRule};
 
 mod dsmc;
 mod md;
+mod rough;
+
+pub use rough::RoughReport;
 
 /// Identifier of the JSON layout written by `haff-analyze --format json`.
 pub const SCHEMA: &str = "haff-analyze/3";
@@ -370,6 +373,10 @@ pub struct GroupReport {
     /// stays `D/D0` of the gas, and the self-diffusion `theory` rows are not given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub intruder: Option<IntruderReport>,
+    /// Rough particles (`[md.rough]`, `[dsmc.rough]`): `T_rot/T_tr` against the Maxwellian
+    /// theory; the `theory` rows are then the rough first-Sonine `D*` only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rough: Option<RoughReport>,
 }
 
 /// An intruder group's result (docs/kinetic_theory.md §8; docs/physics.md, "Intruders").

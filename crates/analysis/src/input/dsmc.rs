@@ -172,7 +172,9 @@ pub(crate) fn read_dsmc(reader: &H5mdReader) -> Result<DsmcRun> {
             })
         }
     };
+    let rough = read_rough(reader, n, true)?;
     Ok(DsmcRun {
+        rough,
         alpha: reader.parameter_f64("alpha")?,
         dim: dim_of(reader)?,
         method,

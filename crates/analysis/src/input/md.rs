@@ -219,7 +219,9 @@ pub(crate) fn read_md(reader: &H5mdReader, species: Option<&str>) -> Result<MdTr
         }
     });
     let (vacf, vacf_error) = read_vacf(reader);
+    let rough = read_rough(reader, n, false)?;
     Ok(MdTrajectory {
+        rough,
         alpha: reader.parameter_f64("alpha")?,
         dim,
         n_particles: reader.parameter_i64("n_particles")?,

@@ -224,6 +224,62 @@ pub struct MdTrajectory {
     /// With `--species` on a mixture, for a species other than the first: its name and its
     /// description as an intruder in the first species (its `msd` is then the species' own).
     pub intruder: Option<(String, IntruderFile)>,
+    /// `[md.rough]`: rough particles (`None`: smooth).
+    pub rough: Option<RoughFile>,
+}
+
+/// A rough-particle run's parameters and `T_rot/T_tr` series (docs/kinetic_theory.md §9;
+/// `/parameters@beta`, `kappa`, `observables/rotation/temperature_ratio`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RoughFile {
+    /// Tangential restitution.
+    pub beta: f64,
+    /// Reduced moment of inertia `4 I/(m sigma^2)`.
+    pub kappa: f64,
+    /// `T_rot/T_tr` per sample.
+    pub temperature_ratio: Vec<f64>,
+    /// The same per independent unit (gas-engine replica; empty for MD, whose unit is the
+    /// trajectory: the group gathers them).
+    pub temperature_ratio_units: Vec<Vec<f64>>,
+}
+
+/// The rough section of a file, if `/parameters@beta` exists; `n` samples of its ratio (the
+/// DSMC gas engine's `rotation/temperature_ratio/all` and `/replicas`, MD's
+/// `rotation/temperature_ratio`).
+pub(crate) fn read_rough(reader: &H5mdReader, n: usize, dsmc: bool) -> Result<Option<RoughFile>> {
+    let Some(beta) = opt(reader.parameter_f64("beta"))? else {
+        return Ok(None);
+    };
+    let path = reader.path().to_path_buf();
+    let name = if dsmc {
+        "rotation/temperature_ratio/all"
+    } else {
+        "rotation/temperature_ratio"
+    };
+    let ratio = scalar(reader, name)?;
+    if ratio.value.len() < n {
+        return Err(data_err(
+            &path,
+            format!("observables/{name}"),
+            format!("{} samples, fewer than the run's {n}", ratio.value.len()),
+        ));
+    }
+    let temperature_ratio_units = if dsmc {
+        match opt(reader.observable("rotation/temperature_ratio/replicas"))? {
+            Some(s) if s.width >= 1 && s.len() >= n => (0..s.width)
+                .map(|j| (0..n).map(|k| s.value[k * s.width + j]).collect())
+                .collect(),
+            _ => Vec::new(),
+        }
+    } else {
+        Vec::new()
+    };
+    Ok(Some(RoughFile {
+        beta,
+        kappa: reader.parameter_f64("kappa")?,
+        temperature_ratio: ratio.value[..n].to_vec(),
+        temperature_ratio_units,
+    }))
 }
 
 /// The per-replica series of one DSMC file.
@@ -307,6 +363,8 @@ pub struct DsmcRun {
     pub notes: Vec<String>,
     /// `[dsmc.intruder]`: the tagged particles are intruders (`None`: particles of the gas).
     pub intruder: Option<IntruderFile>,
+    /// `[dsmc.rough]`: rough particles (`None`: smooth).
+    pub rough: Option<RoughFile>,
 }
 
 /// An intruder run's parameters and temperature series (docs/kinetic_theory.md §8).

@@ -62,6 +62,9 @@ pub struct MdScene {
     /// `[[md.species]]`; default: `alpha`, which is the restitution of like pairs.
     #[serde(default)]
     pub alpha0: Option<f64>,
+    /// `[md.rough]`: rough particles (one species); absent: smooth.
+    #[serde(default)]
+    pub rough: Option<RoughConfig>,
 }
 
 /// `[[md.species]]`: one species of an MD mixture.

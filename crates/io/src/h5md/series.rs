@@ -416,6 +416,9 @@ pub struct ParticlesWriter {
     pub(crate) velocity: Option<Series>,
     /// `box/edges` as a time-dependent element (present whenever a field is).
     pub(crate) box_edges: Option<Series>,
+    /// `angular_velocity` of rough particles ([`H5mdWriter::add_angular_velocity`]), on the
+    /// fields' clock.
+    pub(crate) angular_velocity: Option<Series>,
 }
 
 impl ParticlesWriter {
@@ -485,6 +488,7 @@ impl ParticlesWriter {
         let (series, of_time) = match what {
             "position" => (self.position.as_ref(), false),
             "velocity" => (self.velocity.as_ref(), false),
+            "angular_velocity" => (self.angular_velocity.as_ref(), false),
             "box" => (self.box_edges.as_ref(), false),
             "time" => (fields.into_iter().flatten().next(), true),
             _ => (None, false),
@@ -495,6 +499,28 @@ impl ParticlesWriter {
                 format!("group {}/{what}", self.group),
                 "no such time-dependent dataset in this particles group (allowed: position, \
                  velocity, box, time of the fields written)",
+            )),
+        }
+    }
+
+    /// Appends the angular velocities of the frame just appended by
+    /// [`ParticlesWriter::append_frame`] (same `step` and `time`; `N w` values, particle-major,
+    /// `w` the width given to [`H5mdWriter::add_angular_velocity`]). Only after that call, once
+    /// per frame.
+    pub fn append_angular_velocity(&mut self, step: i64, time: f64, values: &[f64]) -> Result<()> {
+        let frames = self.len();
+        match self.angular_velocity.as_mut() {
+            Some(s) if s.len + 1 == frames => s.append(&self.ctx, step, time, values),
+            Some(s) => Err(self.ctx.input(
+                format!("dataset {}/value", s.path),
+                format!(
+                    "one row per frame, after append_frame: {} rows for {frames} frames",
+                    s.len
+                ),
+            )),
+            None => Err(self.ctx.input(
+                format!("group {}/angular_velocity", self.group),
+                "not requested (H5mdWriter::add_angular_velocity)",
             )),
         }
     }

@@ -250,7 +250,52 @@ impl H5mdWriter {
             image,
             velocity,
             box_edges,
+            angular_velocity: None,
         })
+    }
+
+    /// Adds the time-dependent element `angular_velocity` (f64, `(n, N, width)`: 3 components
+    /// for spheres, the one out-of-plane component for disks) to a particles group made by
+    /// [`Self::add_particles`] with at least one field, on their clock (hard links to their
+    /// `step` and `time`). H5MD names no angular velocity element; this is haff's, in the
+    /// layout of H5MD's `velocity`. Frames are added by
+    /// [`ParticlesWriter::append_angular_velocity`].
+    pub fn add_angular_velocity(
+        &self,
+        particles: &mut ParticlesWriter,
+        width: usize,
+    ) -> Result<()> {
+        let path = format!("{}/angular_velocity", particles.group);
+        let object = format!("dataset {path}/value");
+        if particles.angular_velocity.is_some() {
+            return Err(self.ctx.input(object, "already exists"));
+        }
+        if !(width == 1 || width == 3) {
+            return Err(self.ctx.input(object, format!("width 1 or 3, got {width}")));
+        }
+        let clock = [&particles.position, &particles.image, &particles.velocity]
+            .into_iter()
+            .flatten()
+            .next()
+            .map(Series::shallow)
+            .ok_or_else(|| {
+                self.ctx
+                    .input(object.clone(), "the group has no time-dependent field")
+            })?;
+        let g = self
+            .file
+            .group(&particles.group)
+            .map_err(self.ctx.h5(format!("group {}", particles.group)))?;
+        let series = self.new_series::<f64>(
+            &g,
+            "angular_velocity",
+            &path,
+            &[particles.n_particles, width],
+            1,
+            Some(&clock),
+        )?;
+        particles.angular_velocity = Some(series);
+        Ok(())
     }
 
     /// Writes the time-independent per-particle elements of a mixture into

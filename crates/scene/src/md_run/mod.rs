@@ -183,6 +183,9 @@ struct TrajectoryResult {
     /// for one species.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     species_temperature_ratio: Option<Vec<f64>>,
+    /// `[md.rough]`: the mean of `T_rot/T_tr` over the second half of the samples.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rotational_temperature_ratio: Option<f64>,
 }
 
 impl Series {
@@ -225,6 +228,27 @@ struct AlphaSummary {
     /// standard error between trajectories.
     #[serde(skip_serializing_if = "Option::is_none")]
     species: Option<Vec<SpeciesSummary>>,
+    /// `[md.rough]`: `T_rot/T_tr` and the Maxwellian theory (absent for smooth particles).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rough: Option<RoughMdSummary>,
+}
+
+/// Rough particles in the per-alpha summary (docs/kinetic_theory.md §9).
+#[derive(Clone, Debug, Serialize)]
+struct RoughMdSummary {
+    beta: f64,
+    kappa: f64,
+    /// Mean over trajectories of each one's mean `T_rot/T_tr` over the second half of its
+    /// samples.
+    temperature_ratio: Option<f64>,
+    /// Its standard error between trajectories (null with one).
+    stderr_temperature_ratio: Option<f64>,
+    /// The Maxwellian HCS ratio (null for `beta = -1`: none exists).
+    temperature_ratio_maxwellian: Option<f64>,
+    /// The Maxwellian HCS cooling rate `zeta*` (the Haff law compared with, times `g_e`).
+    cooling_rate_maxwellian: f64,
+    /// The first-Sonine `D*` (dilute); `haff-analyze` measures D*.
+    d_star_first_sonine: f64,
 }
 
 /// One species of the per-alpha summary.

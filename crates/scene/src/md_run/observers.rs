@@ -23,6 +23,7 @@ pub(crate) fn observable_specs(
     tagged: usize,
     d: usize,
     species: usize,
+    rough: bool,
 ) -> Vec<ObservableSpec> {
     let spec = |name, unit, width| ObservableSpec { name, unit, width };
     let mut specs = Vec::new();
@@ -76,6 +77,22 @@ pub(crate) fn observable_specs(
             specs.push(spec(name, "1", 1));
         }
     }
+    if rough {
+        // Rough particles (docs/config.md "Rough particles"): always, they are what a rough
+        // scene asks about.
+        specs.push(spec(
+            "rotation/temperature_ratio",
+            "T_rot/T_tr, T_rot = I <omega^2>/d_r, T_tr = m <v^2>/d",
+            1,
+        ));
+        specs.push(spec("rotation/temperature", "T(0) (T_rot)", 1));
+        specs.push(spec(
+            "rotation/a2",
+            "1 (d_r <W^4>/((d_r + 2) <W^2>^2) - 1, W = sigma omega/2)",
+            1,
+        ));
+        specs.push(spec("rotation/a11", "1 (<v^2 W^2>/(<v^2> <W^2>) - 1)", 1));
+    }
     specs
 }
 
@@ -93,6 +110,9 @@ pub(crate) struct Recorded {
     pub(crate) frame_positions: Vec<f64>,
     pub(crate) frame_images: Vec<i32>,
     pub(crate) frame_velocities: Vec<f64>,
+    /// Rough particles with velocity frames: `N d_r` angular velocities per frame (real units
+    /// `sqrt(T(0)/m)/sigma`; disks the `z` component).
+    pub(crate) frame_angular_velocities: Vec<f64>,
 }
 
 /// Everything the sampling loop carries between samples besides the engine: what a checkpoint
@@ -277,6 +297,13 @@ impl LoopState {
                 }
             }
         }
+        // Rough particles' angular-velocity frames (tag 0 for every smooth scene).
+        if self.recorded.frame_angular_velocities.is_empty() {
+            e.u64(0);
+        } else {
+            e.u64(1);
+            e.f64s(&self.recorded.frame_angular_velocities);
+        }
         e.bytes
     }
 
@@ -323,6 +350,7 @@ impl LoopState {
             frame_positions: d.f64s()?,
             frame_images: d.i32s()?,
             frame_velocities: d.f64s()?,
+            frame_angular_velocities: Vec::new(),
         };
         let unwrapped_start = d.f64s()?;
         // Checkpoints written before `[output.speed_histogram]` existed end here: no histogram
@@ -375,6 +403,13 @@ impl LoopState {
             }
             tag => return Err(format!("bad species speed histogram tag {tag}")),
         };
+        let mut recorded = recorded;
+        let tag = if d.at_end() { 0 } else { d.u64()? };
+        match tag {
+            0 => {}
+            1 => recorded.frame_angular_velocities = d.f64s()?,
+            tag => return Err(format!("bad angular velocity tag {tag}")),
+        }
         d.finish()?;
         Ok(LoopState {
             k,
@@ -441,6 +476,11 @@ impl LoopState {
                     frames * per_frame
                 } else {
                     0
+                }
+            && r.frame_angular_velocities.len()
+                == match sampler.rotational_dof {
+                    Some(dr) if sampler.want_vel => frames * sampler.n * dr,
+                    _ => 0,
                 };
         if !(series_ok && values_ok && frames_ok && r.steps.len() == n && r.times.len() == n) {
             return Err(format!(
@@ -523,6 +563,9 @@ pub(crate) struct Sampler {
     pub(crate) species_ranges: Vec<(usize, usize)>,
     /// Per-species MSD columns (`msd = "all"` with species).
     pub(crate) species_msd: bool,
+    /// Rough particles: their rotational degrees of freedom (the rotation columns, and
+    /// angular velocities with the velocity frames); `None` when smooth.
+    pub(crate) rotational_dof: Option<usize>,
 }
 
 impl Sampler {
@@ -694,6 +737,15 @@ impl Sampler {
             st.max_density = Some(st.max_density.map_or(d, |m: f64| m.max(d)));
             st.max_flow = Some(st.max_flow.map_or(f, |m: f64| m.max(f)));
         }
+        if self.rotational_dof.is_some() {
+            // Spins at rest (start_ratio = 0 with beta = -1) have no cumulants: NaN, said by
+            // the unit's definition (0/0), not replaced.
+            let (a2_rot, a11) = sim.rotational_cumulants().unwrap_or((f64::NAN, f64::NAN));
+            put(&[sim.rotational_temperature_ratio().unwrap_or(f64::NAN)]);
+            put(&[sim.rotational_temperature().unwrap_or(f64::NAN)]);
+            put(&[a2_rot]);
+            put(&[a11]);
+        }
         if let Some(every) = self.frame_every {
             if st.samples as u64 % every == 0 {
                 r.frame_steps.push(sim.collisions() as i64);
@@ -707,6 +759,13 @@ impl Sampler {
                 if self.want_vel {
                     for v in sim.velocities_real() {
                         r.frame_velocities.extend((0..V::D).map(|k| v.get(k)));
+                    }
+                    if let Some(dr) = self.rotational_dof {
+                        for i in 0..self.n {
+                            if let Some(w) = sim.angular_velocity_real(i) {
+                                r.frame_angular_velocities.extend_from_slice(&w[3 - dr..]);
+                            }
+                        }
                     }
                 }
             }

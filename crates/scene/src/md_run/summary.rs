@@ -99,10 +99,32 @@ pub(crate) fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) 
             })
             .collect()
     });
+    let rough = md.rough.map(|r| {
+        let kappa = r.kappa_or_default(md.dim);
+        let values: Vec<f64> = mine
+            .iter()
+            .filter_map(|t| t.rotational_temperature_ratio)
+            .collect();
+        let (mean, se) = mean_and_std_error(&values);
+        let theory = haff_theory::rough::Rough::new(alpha, r.beta, kappa, md.dim).ok();
+        RoughMdSummary {
+            beta: r.beta,
+            kappa,
+            temperature_ratio: (!values.is_empty()).then_some(mean),
+            stderr_temperature_ratio: se.is_finite().then_some(se),
+            temperature_ratio_maxwellian: theory.and_then(|t| t.temperature_ratio(md.dim).ok()),
+            cooling_rate_maxwellian: theory.map_or(f64::NAN, |t| t.cooling_rate(md.dim)),
+            d_star_first_sonine: theory.map_or(f64::NAN, |t| t.d_star_first_sonine(md.dim)),
+        }
+    });
     AlphaSummary {
         alpha,
         trajectories: mine.len(),
-        zeta_star_theory: haff_theory::zeta_star(alpha, md.dim),
+        // Rough particles: their Maxwellian HCS rate (the Haff law compared with).
+        zeta_star_theory: rough.as_ref().map_or_else(
+            || haff_theory::zeta_star(alpha, md.dim),
+            |r| r.cooling_rate_maxwellian,
+        ),
         contact_value: md.dim.contact_value(md.packing_fraction),
         mean_collisions_per_particle: mine.iter().map(|r| r.collisions_per_particle).sum::<f64>()
             / count,
@@ -122,6 +144,7 @@ pub(crate) fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) 
         hcs_warnings,
         notes,
         species,
+        rough,
     }
 }
 
@@ -171,12 +194,20 @@ pub(crate) fn assess_hcs(
         })
         .collect();
     let density = md.dim.number_density(md.packing_fraction, 1.0);
-    let setup = HcsSetup::new(
+    let mut setup = HcsSetup::new(
         alpha,
         md.dim,
         density,
         md.dim.contact_value(md.packing_fraction),
     );
+    if let Some(r) = &md.rough {
+        // Rough particles cool at their own (Maxwellian HCS) rate.
+        if let Ok(t) =
+            haff_theory::rough::Rough::new(alpha, r.beta, r.kappa_or_default(md.dim), md.dim)
+        {
+            setup.zeta_star = t.cooling_rate(md.dim);
+        }
+    }
     match assess(&setup, &members) {
         Ok(a) => {
             let tested = a.haff.as_ref().is_ok_and(|h| h.departs.is_some());
@@ -303,6 +334,28 @@ pub(crate) fn print_summary(md: &MdScene, summaries: &[AlphaSummary]) {
         }
     }
     print_species(summaries);
+    print_rough(summaries);
+}
+
+/// Rough particles: `T_rot/T_tr` per alpha against the Maxwellian HCS ratio.
+fn print_rough(summaries: &[AlphaSummary]) {
+    for s in summaries {
+        let Some(r) = &s.rough else { continue };
+        let measured = match (r.temperature_ratio, r.stderr_temperature_ratio) {
+            (Some(t), Some(e)) => format!("{t:.5} +- {e:.5}"),
+            (Some(t), None) => format!("{t:.5} +- n/a"),
+            _ => "n/a".to_string(),
+        };
+        let theory = r
+            .temperature_ratio_maxwellian
+            .map_or("none (beta = -1)".to_string(), |t| format!("{t:.5}"));
+        println!(
+            "rough alpha {:.4} (beta = {}, kappa = {}): T_rot/T_tr = {measured} over the second \
+             half of each trajectory (Maxwellian HCS {theory}); zeta* (rough, Maxwellian) {:.5}; \
+             first-Sonine D* {:.5} (haff-analyze measures D*)",
+            s.alpha, r.beta, r.kappa, r.cooling_rate_maxwellian, r.d_star_first_sonine
+        );
+    }
 }
 
 /// The species table: `T_s / T` per alpha and species (second half of each trajectory).

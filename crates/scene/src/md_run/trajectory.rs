@@ -64,6 +64,26 @@ pub(crate) fn write_trajectory_file(
     if let Some(m) = &mixture {
         species::write_parameters(&writer, m, md)?;
     }
+    if let Some(r) = &md.rough {
+        let kappa = r.kappa_or_default(md.dim);
+        let theory = haff_theory::rough::Rough::new(job.alpha, r.beta, kappa, md.dim)?;
+        writer.set_parameter_f64("beta", r.beta)?;
+        writer.set_parameter_f64("kappa", kappa)?;
+        writer.set_parameter_f64("rough_start_ratio", r.start_ratio)?;
+        writer.set_parameter_str(
+            "temperature_meaning",
+            "temperature, tau and D0: the translational T_tr = m <v^2>/d; \
+             rotation/temperature is T_rot = I <omega^2>/d_r",
+        )?;
+        if let Ok(theta) = theory.temperature_ratio(md.dim) {
+            writer.set_parameter_f64("rough_temperature_ratio_maxwellian", theta)?;
+        }
+        writer.set_parameter_f64("rough_cooling_rate_maxwellian", theory.cooling_rate(md.dim))?;
+        writer.set_parameter_f64(
+            "rough_d_star_first_sonine",
+            theory.d_star_first_sonine(md.dim),
+        )?;
+    }
     let mut observables = Vec::with_capacity(specs.len());
     for s in specs {
         observables.push(if s.width == 1 && s.name != "momentum" {
@@ -96,6 +116,11 @@ pub(crate) fn write_trajectory_file(
                 let (species, mass, diameter) = species::particle_constants(m);
                 writer.add_particle_constants("all", &species, &mass, &diameter)?;
             }
+            let mut w = w;
+            if md.rough.is_some() && t.velocity {
+                writer.add_angular_velocity(&mut w, if p.dim == 2 { 1 } else { 3 })?;
+                w.set_reduced_unit("angular_velocity", "sqrt(T(0)/m)/sigma")?;
+            }
             Some(w)
         }
         None => None,
@@ -117,6 +142,15 @@ pub(crate) fn write_trajectory_file(
                 want_pos.then(|| &r.frame_images[range.clone()]),
                 want_vel.then(|| &r.frame_velocities[range.clone()]),
             )?;
+            if !r.frame_angular_velocities.is_empty() {
+                let width = r.frame_angular_velocities.len() / r.frame_steps.len() / p.n;
+                let per = p.n * width;
+                w.append_angular_velocity(
+                    step,
+                    time,
+                    &r.frame_angular_velocities[f * per..(f + 1) * per],
+                )?;
+            }
         }
     }
     let histogram_meta = |speed| {
@@ -240,11 +274,13 @@ pub(crate) fn start_frame<V: Vector>(start: &MdStart, n: usize) -> Result<(Vec<V
 }
 
 /// A trajectory restored from its checkpoint, or why the checkpoint is refused.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn read_checkpoint<V: Vector, Q: EventQueue>(
     path: &Path,
     owner: &Owner,
     params: &MdParams,
     alpha: f64,
+    roughness: Option<haff_md::Roughness>,
     specs: &[ObservableSpec],
     sampler: &Sampler,
 ) -> std::result::Result<(Simulation<V, Q>, LoopState), String> {
@@ -262,6 +298,12 @@ pub(crate) fn read_checkpoint<V: Vector, Q: EventQueue>(
     if !same {
         return Err(format!(
             "its engine parameters ({saved:?}) are not this task's ({params:?}, alpha = {alpha})"
+        ));
+    }
+    if sim.roughness() != roughness {
+        return Err(format!(
+            "its roughness ({:?}) is not this task's ({roughness:?})",
+            sim.roughness()
         ));
     }
     let st = LoopState::decode(loop_bytes)?;
@@ -326,7 +368,16 @@ pub(crate) fn run_trajectory<V: Vector, Q: EventQueue>(
         MsdParticles::All => n,
         MsdParticles::Tagged => obs.tagged.unwrap_or(n).min(n),
     };
-    let specs = observable_specs(obs, tagged, V::D, species_ranges.len());
+    let rough = md.rough.map(|r| {
+        (
+            haff_md::Roughness {
+                beta: r.beta,
+                kappa: r.kappa_or_default(dim),
+            },
+            r.start_ratio,
+        )
+    });
+    let specs = observable_specs(obs, tagged, V::D, species_ranges.len(), rough.is_some());
     let trajectory_output = scene.output.trajectory.as_ref();
     let mut sampler = Sampler {
         n,
@@ -360,10 +411,19 @@ pub(crate) fn run_trajectory<V: Vector, Q: EventQueue>(
         haff: HaffCooling::new(job.alpha, dim, density, 1.0, 1.0, 1.0, contact_value),
         species_msd: !species_ranges.is_empty() && obs.msd == MsdParticles::All,
         species_ranges,
+        rotational_dof: rough.map(|_| if V::D == 2 { 1 } else { 3 }),
     };
 
     let resumed = if options.resume && ckpt.exists() {
-        match read_checkpoint::<V, Q>(&ckpt, &owner, &params, job.alpha, &specs, &sampler) {
+        match read_checkpoint::<V, Q>(
+            &ckpt,
+            &owner,
+            &params,
+            job.alpha,
+            rough.map(|r| r.0),
+            &specs,
+            &sampler,
+        ) {
             Ok(restored) => {
                 eprintln!("haff: {}: resumed from its checkpoint", path.display());
                 Some(restored)
@@ -404,6 +464,16 @@ pub(crate) fn run_trajectory<V: Vector, Q: EventQueue>(
                     sim
                 }
             };
+            let mut sim = sim;
+            if let Some((roughness, start_ratio)) = rough {
+                // The spins at the origin, from their own stream (the smooth start's numbers
+                // are untouched), Maxwellian at T_rot = start_ratio T_tr.
+                let mut spin_rng = Xoshiro256PlusPlus::seed_from_u64(crate::seeds::key_hash(
+                    &format!("rough spins {seed}"),
+                ));
+                sim.enable_rotation(roughness, start_ratio, &mut spin_rng)
+                    .context("md.rough")?;
+            }
             let mut start = Vec::with_capacity(tagged * V::D);
             for p in sim.unwrapped_positions().take(tagged) {
                 start.extend((0..V::D).map(|k| p.get(k)));
@@ -468,6 +538,12 @@ pub(crate) fn run_trajectory<V: Vector, Q: EventQueue>(
         1.0,
         contact_value,
     );
+    if let Some((r, _)) = rough {
+        // Rough particles cool at their own rate (docs/kinetic_theory.md §9.3, Maxwellian):
+        // Haff's law of the translational temperature once T_rot/T_tr has settled.
+        sampler.haff.zeta_star =
+            haff_theory::rough::Rough::new(job.alpha, r.beta, r.kappa, dim)?.cooling_rate(dim);
+    }
     let nu0_initial = nu0(density, st.temperature0, 1.0, 1.0, dim);
     let file_parameters = FileParameters {
         dim: V::D,
@@ -655,6 +731,15 @@ pub(crate) fn run_trajectory<V: Vector, Q: EventQueue>(
             .zip(st.cpu_before)
             .map(|((end, start), before)| before + end - start),
         wall_seconds: st.wall_before + started.elapsed().as_secs_f64(),
+        rotational_temperature_ratio: specs
+            .iter()
+            .position(|s| s.name == "rotation/temperature_ratio")
+            .and_then(|k| {
+                let v = &st.recorded.values[k];
+                let half = &v[v.len() / 2..];
+                let finite: Vec<f64> = half.iter().copied().filter(|x| x.is_finite()).collect();
+                (!finite.is_empty()).then(|| finite.iter().sum::<f64>() / finite.len() as f64)
+            }),
         species_temperature_ratio: species::temperature_ratios(
             &specs,
             &st.recorded,

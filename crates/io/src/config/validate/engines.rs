@@ -22,6 +22,16 @@ impl Validator {
         }
         self.check_alpha("md", &md.alpha);
         self.check_species(md);
+        if let Some(r) = &md.rough {
+            self.check_rough("md", md.dim, r);
+            if !md.species.is_empty() {
+                self.reject(
+                    "md.rough",
+                    "(a table, with [[md.species]])",
+                    "not with species yet (rough particles of one species)",
+                );
+            }
+        }
         if md.trajectories == 0 {
             self.reject("md.trajectories", 0, "an integer >= 1");
         }

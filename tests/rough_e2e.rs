@@ -1,0 +1,184 @@
+//! Rough particles (`[md.rough]`, `[dsmc.rough]`), driving the `haff` and `haff-analyze`
+//! binaries as a user would:
+//!
+//! - MD = DSMC in the dilute limit: rough disks and spheres (alpha = 0.9, beta = 0.5) in MD at
+//!   `phi = 0.005` and in the DSMC gas engine reach the same HCS `T_rot/T_tr` within 4 combined
+//!   standard errors (between trajectories, between replicas). The Enskog factor scales both
+//!   cooling rates alike, so the ratio has no density correction at this order; the box
+//!   (`L` about 10 mean free paths for the disks) is below the shear instability's size.
+//! - The files hold `beta`, `kappa`, the rotation observables and (with velocity frames) the
+//!   angular velocities; `haff-analyze` compares D* with the rough first-Sonine theory and
+//!   reports `T_rot/T_tr` against the Maxwellian HCS ratio.
+//! - A rough MD run killed after its first checkpoint and resumed writes the same bytes.
+
+mod common;
+
+use common::{h5_files, kill_at_first_checkpoint, run_ok};
+use haff_io::h5md::H5mdReader;
+
+fn summary(out: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
+        .expect("json")
+}
+
+fn md_scene(dim: u32, trajectories: usize, extra: &str) -> String {
+    format!(
+        r#"
+format_version = 2
+kind = "md"
+seed = 23
+[md]
+dim = {dim}
+n_particles = 2000
+packing_fraction = 0.005
+alpha = 0.9
+trajectories = {trajectories}
+run = {{ collisions_per_particle = 60 }}
+sampling = {{ every_collisions_per_particle = 0.5 }}
+[md.observables]
+msd = "all"
+[md.rough]
+beta = 0.5
+start_ratio = 0.8
+{extra}
+"#
+    )
+}
+
+fn dsmc_scene(dim: u32) -> String {
+    format!(
+        r#"
+format_version = 2
+kind = "dsmc"
+seed = 24
+[dsmc]
+dim = {dim}
+method = "msd"
+alpha = 0.9
+bath = "hcs"
+n_particles = 40000
+replicas = 20
+run = {{ tau = 40 }}
+fit_from_tau = 10
+[dsmc.rough]
+beta = 0.5
+start_ratio = 0.8
+"#
+    )
+}
+
+#[test]
+fn rough_md_and_dsmc_reach_the_same_temperature_ratio() {
+    for dim in [2, 3] {
+        let tmp = tempfile::tempdir().expect("tempdir");
+        let dir = tmp.path();
+        std::fs::write(dir.join("md.toml"), md_scene(dim, 8, "")).expect("write");
+        std::fs::write(dir.join("dsmc.toml"), dsmc_scene(dim)).expect("write");
+        let md_out = run_ok(dir, &["run", "md.toml", "--out", "md"]);
+        assert!(md_out.contains("T_rot/T_tr"), "{md_out}");
+        let dsmc_out = run_ok(dir, &["run", "dsmc.toml", "--out", "dsmc"]);
+        assert!(dsmc_out.contains("rough (beta = 0.5"), "{dsmc_out}");
+        let md = summary(&dir.join("md"));
+        let r = &md["alphas"][0]["rough"];
+        let (md_theta, md_se) = (
+            r["temperature_ratio"].as_f64().expect("theta"),
+            r["stderr_temperature_ratio"].as_f64().expect("se"),
+        );
+        let ds = summary(&dir.join("dsmc"));
+        let t = &ds["results"][0]["rough"]["temperature_ratio"];
+        let (ds_theta, ds_se) = (
+            t["value"].as_f64().expect("theta"),
+            t["std_error"].as_f64().expect("se"),
+        );
+        let combined = (md_se * md_se + ds_se * ds_se).sqrt();
+        println!(
+            "d = {dim}: MD {md_theta:.5} +- {md_se:.5}, DSMC {ds_theta:.5} +- {ds_se:.5} \
+             (Maxwellian {})",
+            r["temperature_ratio_maxwellian"]
+        );
+        assert!(
+            (md_theta - ds_theta).abs() < 4.0 * combined,
+            "d = {dim}: MD {md_theta} +- {md_se} vs DSMC {ds_theta} +- {ds_se}"
+        );
+        // Files: parameters and observables of the rotation.
+        for f in h5_files(&dir.join("md")).iter().take(1) {
+            let h = H5mdReader::open(f).expect("open");
+            assert_eq!(h.parameter_f64("beta").expect("beta"), 0.5);
+            assert!(h.parameter_f64("kappa").is_ok());
+            for name in [
+                "rotation/temperature_ratio",
+                "rotation/temperature",
+                "rotation/a2",
+                "rotation/a11",
+            ] {
+                assert!(h.observable(name).is_ok(), "{name}");
+            }
+        }
+        let dsmc_file = &h5_files(&dir.join("dsmc"))[0];
+        let h = H5mdReader::open(dsmc_file).expect("open");
+        assert!(h.observable("rotation/temperature_ratio/replicas").is_ok());
+        // haff-analyze: the rough theory in place of the smooth forms, and the ratio.
+        let a = std::process::Command::new(common::analyze_bin())
+            .arg(dir.join("dsmc"))
+            .args(["--format", "json"])
+            .output()
+            .expect("haff-analyze");
+        assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+        let j: serde_json::Value = serde_json::from_slice(&a.stdout).expect("json");
+        let g = &j["groups"][0];
+        assert_eq!(g["primary_theory"], "rough_first_sonine");
+        assert_eq!(g["theory"].as_array().expect("rows").len(), 1);
+        let ratio = g["rough"]["temperature_ratio"].as_f64().expect("ratio");
+        assert!(
+            (ratio - ds_theta).abs() < 4.0 * ds_se,
+            "{ratio} vs {ds_theta}"
+        );
+    }
+}
+
+#[test]
+fn rough_frames_hold_angular_velocities_and_a_resumed_run_gives_the_same_bytes() {
+    let scene = md_scene(3, 2, "")
+        .replace("collisions_per_particle = 60 }", "collisions_per_particle = 400 }")
+        .replace(
+            "every_collisions_per_particle = 0.5 }",
+            "every_collisions_per_particle = 20 }",
+        )
+        + "[output]\ncheckpoint_seconds = 0.3\n[output.trajectory]\nevery_samples = 5\nvelocity = true\n";
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("scene.toml"), &scene).expect("write scene");
+    run_ok(
+        dir.path(),
+        &["run", "scene.toml", "--out", "a", "--threads", "2"],
+    );
+    let a = h5_files(&dir.path().join("a"));
+    let h = H5mdReader::open(&a[0]).expect("open");
+    let w = h
+        .particle_frames("all", "angular_velocity")
+        .expect("angular velocities");
+    assert_eq!(w.n_particles, 2000);
+    assert_eq!(w.dimension, 3);
+    assert!(w.len() >= 2);
+    kill_at_first_checkpoint(dir.path(), "b", "2");
+    run_ok(
+        dir.path(),
+        &[
+            "run",
+            "scene.toml",
+            "--out",
+            "b",
+            "--threads",
+            "2",
+            "--resume",
+        ],
+    );
+    let b = h5_files(&dir.path().join("b"));
+    assert_eq!(a.len(), b.len());
+    for (fa, fb) in a.iter().zip(&b) {
+        assert!(
+            std::fs::read(fa).expect("read") == std::fs::read(fb).expect("read"),
+            "{} differs after the resume",
+            fa.display()
+        );
+    }
+}
