@@ -97,7 +97,11 @@ pub fn task_list(scene: &Scene) -> Result<Vec<TaskInfo>> {
                         trajectory: 0,
                         file,
                         seed: point.scene.seed,
-                        spec: spec_hash(&format!("{one:?} {}", point.scene.seed)),
+                        spec: spec_hash(&format!(
+                            "{} {}",
+                            without_smooth_rough(format!("{one:?}"), one.rough.is_none()),
+                            point.scene.seed
+                        )),
                     });
                 }
             }
@@ -110,9 +114,21 @@ pub fn task_list(scene: &Scene) -> Result<Vec<TaskInfo>> {
 /// `[[md.species]]` when a scene has none, so that a one-species run started before species
 /// existed resumes with the same spec (its tasks are not run again).
 fn md_spec_text(md: &haff_io::config::MdScene) -> String {
-    let text = format!("{md:?}");
+    let text = without_smooth_rough(format!("{md:?}"), md.rough.is_none());
     if md.species.is_empty() && md.alpha0.is_none() {
         if let Some(stripped) = text.strip_suffix(", species: [], alpha0: None }") {
+            return format!("{stripped} }}");
+        }
+    }
+    text
+}
+
+/// A scene's description without the `rough: None` of smooth particles: their spec text (and
+/// so their tasks' identity, which resumes and manifests check) is what it was before rough
+/// particles existed.
+fn without_smooth_rough(text: String, smooth: bool) -> String {
+    if smooth {
+        if let Some(stripped) = text.strip_suffix(", rough: None }") {
             return format!("{stripped} }}");
         }
     }
@@ -226,6 +242,34 @@ run = { collisions_per_particle = 1 }
         let mut mixed = md.clone();
         mixed.alpha0 = Some(0.5);
         assert!(md_spec_text(&mixed).contains("alpha0: Some(0.5)"));
+        let mut rough = md.clone();
+        rough.rough = Some(haff_io::config::RoughConfig {
+            beta: 0.5,
+            kappa: None,
+            start_ratio: 1.0,
+        });
+        assert!(md_spec_text(&rough).contains("rough: Some("));
+    }
+
+    /// A smooth DSMC scene's spec text ends as before rough particles existed.
+    #[test]
+    fn smooth_dsmc_spec_text_is_unchanged_by_the_rough_key() {
+        let text = r#"
+format_version = 2
+kind = "dsmc"
+seed = 3
+[dsmc]
+dim = 3
+method = "msd"
+alpha = 0.9
+run = { tau = 10 }
+"#;
+        let scene = parse_scene(Path::new("d.toml"), text).expect("parse");
+        let haff_io::config::SceneBody::Dsmc(d) = &scene.body else {
+            panic!("dsmc scene")
+        };
+        let spec = without_smooth_rough(format!("{d:?}"), d.rough.is_none());
+        assert!(spec.ends_with("intruder: None }"), "{spec}");
     }
 
     fn tasks(extra: &str) -> Vec<TaskInfo> {
