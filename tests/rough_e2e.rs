@@ -182,3 +182,72 @@ fn rough_frames_hold_angular_velocities_and_a_resumed_run_gives_the_same_bytes()
         );
     }
 }
+
+/// A rough mixture at `alpha = 1`, `beta = beta0 = 1` conserves energy and must reach
+/// equipartition of every degree of freedom of every species (an equilibrium), from spins
+/// started three times hotter than the translation: each species' `T_rot` and `T_tr` equal the
+/// whole gas's `T` within 4 standard errors between trajectories.
+#[test]
+fn an_elastic_perfectly_rough_mixture_reaches_equipartition() {
+    let scene = r#"
+format_version = 2
+kind = "md"
+seed = 29
+[md]
+dim = 3
+n_particles = 1000
+packing_fraction = 0.02
+alpha = 1.0
+trajectories = 6
+run = { collisions_per_particle = 80 }
+sampling = { every_collisions_per_particle = 1 }
+[[md.species]]
+name = "gas"
+count = 800
+kappa = 0.4
+[[md.species]]
+name = "big"
+count = 200
+mass = 4.0
+diameter = 1.5
+kappa = 0.25
+[md.rough]
+beta = 1.0
+beta0 = 1.0
+start_ratio = 3.0
+"#;
+    let tmp = tempfile::tempdir().expect("tempdir");
+    std::fs::write(tmp.path().join("mix.toml"), scene).expect("write");
+    run_ok(tmp.path(), &["run", "mix.toml", "--out", "out"]);
+    let files = h5_files(&tmp.path().join("out"));
+    assert_eq!(files.len(), 6);
+    // Per trajectory, the second-half means of T_rot,s/T and T_s/T for both species.
+    let mut per: Vec<[f64; 4]> = Vec::new();
+    for f in &files {
+        let h = H5mdReader::open(f).expect("open");
+        let t = h.observable("temperature").expect("T");
+        let ts = h.observable("species_temperature").expect("T_s");
+        let tr = h
+            .observable("rotation/species_temperature")
+            .expect("T_rot,s");
+        let n = t.len();
+        let mut acc = [0.0; 4];
+        for k in n / 2..n {
+            let tk = t.value[k];
+            acc[0] += ts.value[2 * k] / tk;
+            acc[1] += ts.value[2 * k + 1] / tk;
+            acc[2] += tr.value[2 * k] / tk;
+            acc[3] += tr.value[2 * k + 1] / tk;
+        }
+        per.push(acc.map(|x| x / (n - n / 2) as f64));
+    }
+    for q in 0..4 {
+        let v: Vec<f64> = per.iter().map(|p| p[q]).collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        let se = (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>()
+            / ((v.len() - 1) * v.len()) as f64)
+            .sqrt();
+        println!("quantity {q}: {m:.5} +- {se:.5}");
+        assert!((m - 1.0).abs() < 4.0 * se, "quantity {q}: {m} +- {se}");
+    }
+}

@@ -53,5 +53,8 @@ pub use params::Geometry;
 pub use params::{MdParams, DEFAULT_RESCALE_BELOW, SIGMA};
 pub use queue::{BlockQueue, EventQueue, FastQueue, HeapQueue, ReferenceQueue};
 pub use rand_xoshiro::Xoshiro256PlusPlus;
-pub use sim::{contact_time, estimated_peak_bytes, EventCounts, Roughness, Simulation, Snapshot};
+pub use sim::{
+    contact_time, estimated_peak_bytes, EventCounts, Roughness, Simulation, Snapshot,
+    SpeciesRoughness,
+};
 pub use vector::Vector;

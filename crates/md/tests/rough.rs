@@ -229,3 +229,123 @@ fn a_rough_state_round_trips_bit_for_bit() {
     roundtrip::<DVec2>();
     roundtrip::<DVec3>();
 }
+
+/// A mixture: per collision, momentum `m_i dv_i + m_j dv_j`, the pair's angular momentum about
+/// the contact `r_ij x m_i dv_i + (kappa m sigma/2)_i dW_i + (kappa m sigma/2)_j dW_j` (to
+/// 1e-12) and the energy lost `(mu/2)(1 - alpha^2) g_n^2 + (m_t/2)(1 - beta^2) g_t^2`,
+/// `m_t = 1/(1/mu + 1/(kappa_i m_i) + 1/(kappa_j m_j))`, with the pair's `beta` (like or
+/// unlike), from the state before the collision, written out here from the mechanics.
+fn mixture_mechanics<V: Vector>() {
+    use haff_md::params::{Mixture, Species};
+    let (masses, diameters, kappas) = ([1.0, 3.0], [1.0, 1.6], [0.4_f64, 0.25]);
+    let (beta, beta0, alpha) = (0.3, -0.2, 0.8);
+    let p = MdParams {
+        n_particles: 400,
+        packing_fraction: 0.2,
+        alpha,
+        rescale_below: 1e-12,
+        mixture: Some(Mixture {
+            species: vec![
+                Species {
+                    name: "gas".into(),
+                    count: 360,
+                    mass: masses[0],
+                    diameter: diameters[0],
+                },
+                Species {
+                    name: "big".into(),
+                    count: 40,
+                    mass: masses[1],
+                    diameter: diameters[1],
+                },
+            ],
+            alpha0: None,
+        }),
+        ..MdParams::default()
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(77);
+    let mut sim: Simulation<V> = Simulation::new(&p, &mut rng).expect("init");
+    let mut spin_rng = Xoshiro256PlusPlus::seed_from_u64(78);
+    let kappa = if V::D == 2 { [0.5, 1.0] } else { kappas };
+    sim.enable_rotation_species(
+        &haff_md::SpeciesRoughness {
+            beta,
+            beta0: Some(beta0),
+            kappa: kappa.to_vec(),
+        },
+        1.0,
+        &mut spin_rng,
+    )
+    .expect("rough mixture");
+    let l = sim.box_side();
+    let mut unlike = 0;
+    for k in 1..=400u64 {
+        let before_v: Vec<V> = sim.velocities().collect();
+        let before_w: Vec<[f64; 3]> = (0..sim.n()).map(|i| sim.spin(i).unwrap()).collect();
+        let mut last = Last::default();
+        sim.advance(Stop::at_collisions(k), &mut last)
+            .expect("advance");
+        let rec = last.0.expect("a collision");
+        let (i, j) = (rec.i, rec.j);
+        let (a, b) = (sim.species(i), sim.species(j));
+        unlike += usize::from(a != b);
+        let (mi, mj) = (masses[a], masses[b]);
+        let r = embed((sim.position(i) - sim.position(j)).minimum_image(l));
+        let rn = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+        let s = r.map(|x| x / rn);
+        let dvi = embed(sim.velocity(i) - before_v[i]);
+        let dvj = embed(sim.velocity(j) - before_v[j]);
+        let scale = 1.0 + embed(before_v[i]).iter().map(|x| x.abs()).sum::<f64>();
+        for c in 0..3 {
+            assert!(
+                (mi * dvi[c] + mj * dvj[c]).abs() < 1e-12 * scale,
+                "momentum, collision {k}"
+            );
+        }
+        let (wi, wj) = (sim.spin(i).unwrap(), sim.spin(j).unwrap());
+        let orbital = cross(r, dvi.map(|x| x * mi));
+        for c in 0..3 {
+            let spin = 0.5 * kappa[a] * mi * diameters[a] * (wi[c] - before_w[i][c])
+                + 0.5 * kappa[b] * mj * diameters[b] * (wj[c] - before_w[j][c]);
+            assert!(
+                (orbital[c] + spin).abs() < 1e-12 * scale,
+                "angular momentum, collision {k}: {} vs {spin}",
+                orbital[c]
+            );
+        }
+        let g = embed(before_v[i] - before_v[j]);
+        let wsum: Vec<f64> = (0..3).map(|c| before_w[i][c] + before_w[j][c]).collect();
+        let sw = cross(s, [wsum[0], wsum[1], wsum[2]]);
+        let gn = g[0] * s[0] + g[1] * s[1] + g[2] * s[2];
+        let gt2: f64 = (0..3).map(|c| (g[c] - gn * s[c] + sw[c]).powi(2)).sum();
+        let mu = mi * mj / (mi + mj);
+        let m_t = 1.0 / (1.0 / mu + 1.0 / (kappa[a] * mi) + 1.0 / (kappa[b] * mj));
+        let bt = if a == b { beta } else { beta0 };
+        let expected =
+            0.5 * mu * (1.0 - alpha * alpha) * gn * gn + 0.5 * m_t * (1.0 - bt * bt) * gt2;
+        assert!(
+            (rec.energy_loss - expected).abs() < 1e-12 * (1.0 + gn * gn + gt2),
+            "energy loss, collision {k}: {} vs {expected}",
+            rec.energy_loss
+        );
+    }
+    assert!(
+        unlike > 10,
+        "too few unlike collisions ({unlike}) to test them"
+    );
+    // The state round trip keeps the mixture's spins and tables.
+    let bytes = sim.state_bytes();
+    let mut back: Simulation<V> = Simulation::from_state_bytes(&bytes).expect("restore");
+    assert_eq!(back.species_roughness(), sim.species_roughness());
+    sim.advance(Stop::at_collisions(2_000), &mut NoObserver)
+        .expect("advance");
+    back.advance(Stop::at_collisions(2_000), &mut NoObserver)
+        .expect("advance");
+    assert_eq!(sim.snapshot().bits(), back.snapshot().bits());
+}
+
+#[test]
+fn rough_mixture_collisions_conserve_momentum_and_angular_momentum_with_masses() {
+    mixture_mechanics::<DVec2>();
+    mixture_mechanics::<DVec3>();
+}

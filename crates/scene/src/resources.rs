@@ -484,6 +484,10 @@ fn md_trajectory_memory(
     if md.engine.queue == QueueChoice::Reference {
         parts.push(("reference queue", REFERENCE_QUEUE_BYTES_PER_PARTICLE * n));
     }
+    if md.rough.is_some() {
+        // The spins ([f64; 3] per particle, by id).
+        parts.push(("spins", 24 * n));
+    }
     if tagged > 0 {
         parts.push(("MSD start positions", tagged * vector));
     }
@@ -552,6 +556,10 @@ fn md_trajectory_memory(
         }
         if t.velocity {
             per_frame += f64_field;
+            if md.rough.is_some() {
+                // The angular velocities: d_r = 1 (disks) or 3 (spheres) per particle.
+                per_frame += n * if d == 2 { 1 } else { 3 } * size_of::<f64>() as u64;
+            }
         }
         let frames = (sample_rows / t.every_samples.max(1) as f64).ceil() + 1.0;
         let buffered = (frames * per_frame as f64).min(u64::MAX as f64) as u64;

@@ -247,6 +247,7 @@ run = { collisions_per_particle = 1 }
             beta: 0.5,
             kappa: None,
             start_ratio: 1.0,
+            beta0: None,
         });
         assert!(md_spec_text(&rough).contains("rough: Some("));
     }

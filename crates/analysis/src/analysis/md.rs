@@ -145,7 +145,17 @@ pub(super) fn analyse_md(
         .collect();
     let roughness =
         super::rough::group_roughness(trajs.iter().map(|t| (t.path.as_path(), t.rough.as_ref())))?;
-    let rough_theory = match roughness {
+    let rough_mixture = trajs
+        .iter()
+        .any(|t| t.rough.as_ref().is_some_and(|r| r.mixture));
+    if roughness.is_some() && rough_mixture {
+        notes.push(
+            "rough mixture: haff has no theory of rough mixtures; D* and the Haff law are \
+             compared with the smooth one-species forms (not a theory of this run)"
+                .into(),
+        );
+    }
+    let rough_theory = match roughness.filter(|_| !rough_mixture) {
         Some((beta, kappa)) => Some(super::rough::theory(alpha, dim, beta, kappa)?),
         None => None,
     };

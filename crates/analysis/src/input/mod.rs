@@ -241,6 +241,8 @@ pub struct RoughFile {
     /// The same per independent unit (gas-engine replica; empty for MD, whose unit is the
     /// trajectory: the group gathers them).
     pub temperature_ratio_units: Vec<Vec<f64>>,
+    /// An MD mixture (`/parameters@species_names`): no rough theory applies.
+    pub mixture: bool,
 }
 
 /// The rough section of a file, if `/parameters@beta` exists; `n` samples of its ratio (the
@@ -274,7 +276,12 @@ pub(crate) fn read_rough(reader: &H5mdReader, n: usize, dsmc: bool) -> Result<Op
     } else {
         Vec::new()
     };
+    let mixture = reader
+        .parameter_names()?
+        .iter()
+        .any(|p| p == "species_names");
     Ok(Some(RoughFile {
+        mixture,
         beta,
         kappa: reader.parameter_f64("kappa")?,
         temperature_ratio: ratio.value[..n].to_vec(),

@@ -146,6 +146,10 @@ pub struct RoughConfig {
     /// <= 1e6` (default 1, equipartition).
     #[serde(default = "one")]
     pub start_ratio: f64,
+    /// MD mixtures: the tangential restitution of unlike pairs (default `beta`); only with
+    /// `[[md.species]]` (each species' `kappa` is in its table).
+    #[serde(default)]
+    pub beta0: Option<f64>,
 }
 
 fn one() -> f64 {

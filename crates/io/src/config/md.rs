@@ -86,6 +86,10 @@ pub struct SpeciesConfig {
     /// Diameter in units of `sigma` (default 1), `> 0`.
     #[serde(default = "unit")]
     pub diameter: f64,
+    /// Rough particles: the species' reduced moment of inertia (default `[md.rough] kappa`,
+    /// else the uniform solid's); only with `[md.rough]`.
+    #[serde(default)]
+    pub kappa: Option<f64>,
 }
 
 fn unit() -> f64 {

@@ -116,56 +116,18 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         let f_i = share_i * (1.0 + alpha) * b / r2;
         let f_j = share_j * (1.0 + alpha) * b / r2;
         let sg2 = b * b / r2;
-        let loss = match self.rough.as_deref_mut() {
-            Some(rs) if rs.eta > 0.0 => {
-                // Rough particles (module `rough`): the tangential contact velocity
-                // g_t = g - (s.g) s + s x (W_i + W_j), s = r/|r| (one species: m = 1).
-                let (id_i, id_j) = (
-                    self.id_of_slot[i as usize] as usize,
-                    self.id_of_slot[j as usize] as usize,
-                );
-                let inv = 1.0 / r2.sqrt();
-                let s3 = rough::embed(r * inv);
-                let (wi, wj) = (rs.spin[id_i], rs.spin[id_j]);
-                let sum = [wi[0] + wj[0], wi[1] + wj[1], wi[2] + wj[2]];
-                let sw = rough::cross3(&s3, &sum);
-                let gn = b * inv;
-                let mut gt = V::zero();
-                for k in 0..V::D {
-                    gt.set(k, g.get(k) - gn * s3[k] + sw[k]);
-                }
-                let vi_new = vi - r * f_i - gt * rs.eta;
-                let vj_new = vj + r * f_j + gt * rs.eta;
-                let dw = rough::cross3(&s3, &rough::embed(gt));
-                let mut rot = 0.0;
-                for (id, w) in [(id_i, wi), (id_j, wj)] {
-                    let mut x = w;
-                    for k in 0..3 {
-                        x[k] += rs.eta_over_kappa * dw[k];
-                    }
-                    rot += (x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
-                        - (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
-                    rs.spin[id] = x;
-                }
-                let delta_rot = 0.5 * rs.roughness.kappa * rot;
-                let delta_tr = 0.5
-                    * (vi_new.length_squared() - vi.length_squared() + vj_new.length_squared()
-                        - vj.length_squared());
-                rs.kinetic += delta_rot;
-                self.hot[i as usize].vel = vi_new;
-                self.hot[j as usize].vel = vj_new;
-                self.kinetic += delta_tr;
-                -(delta_tr + delta_rot)
-            }
-            _ => {
-                self.hot[i as usize].vel = vi - r * f_i;
-                self.hot[j as usize].vel = vj + r * f_j;
-                // Energy lost (mu/2)(1 - alpha^2)(s.g)^2, mu = m_i m_j/(m_i+m_j) the reduced
-                // mass (docs/physics.md; m/4 for equal masses), with 1 - alpha^2 = (1-a)(1+a).
-                let loss = half_mu * (1.0 - alpha) * (1.0 + alpha) * sg2;
-                self.kinetic -= loss;
-                loss
-            }
+        // Energy lost (mu/2)(1 - alpha^2)(s.g)^2, mu = m_i m_j/(m_i+m_j) the reduced mass
+        // (docs/physics.md; m/4 for equal masses), with 1 - alpha^2 = (1-a)(1+a).
+        let loss = half_mu * (1.0 - alpha) * (1.0 + alpha) * sg2;
+        let loss = if self.rough.is_some() {
+            // Rough particles (module `rough`), out of line: the smooth path is the smooth
+            // engine's.
+            self.collide_rough(i, j, r, r2, b, (vi, vj), (f_i, f_j), loss)
+        } else {
+            self.hot[i as usize].vel = vi - r * f_i;
+            self.hot[j as usize].vel = vj + r * f_j;
+            self.kinetic -= loss;
+            loss
         };
         self.counts.collisions += 1;
         let real_time = self.real_base + self.scale * now;

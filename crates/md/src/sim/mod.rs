@@ -135,7 +135,7 @@ use mixture::MixTables;
 pub use prediction::contact_time;
 use prediction::*;
 use rough::RoughState;
-pub use rough::Roughness;
+pub use rough::{Roughness, SpeciesRoughness};
 pub use start::estimated_peak_bytes;
 
 /// "No particle" in the intrusive lists and as "no partner".

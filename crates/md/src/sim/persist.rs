@@ -135,7 +135,12 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
         if let Some(r) = &self.rough {
             e.bytes.extend_from_slice(ROUGH_TAG);
             e.f64(r.roughness.beta);
-            e.f64(r.roughness.kappa);
+            e.u8(u8::from(r.beta0.is_some()));
+            e.f64(r.beta0.unwrap_or(0.0));
+            e.u32(r.k as u32);
+            for &k in &r.kappas {
+                e.f64(k);
+            }
             for w in &r.spin {
                 for &x in w {
                     e.f64(x);
@@ -498,12 +503,33 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                 ));
             }
             let beta = d.f64("rough.beta")?;
-            let kappa = d.f64("rough.kappa")?;
+            let has_beta0 = d.u8("rough.beta0")?;
+            let beta0 = d.f64("rough.beta0")?;
+            let k = d.u32("rough.kappa")? as usize;
+            let species = params.mixture.as_ref().map_or(1, |m| m.species.len());
+            if k != species {
+                return Err(bad(
+                    "rough.kappa",
+                    format!("{k} values for {species} species"),
+                ));
+            }
+            let mut kappas = Vec::with_capacity(k);
+            for _ in 0..k {
+                kappas.push(d.f64("rough.kappa")?);
+            }
             let max = if V::D == 2 { 1.0 } else { 2.0 / 3.0 };
-            if !((-1.0..=1.0).contains(&beta) && kappa > 0.0 && kappa <= max) {
+            let beta0 = (has_beta0 != 0).then_some(beta0);
+            let betas_ok = [Some(beta), beta0]
+                .iter()
+                .flatten()
+                .all(|b| (-1.0..=1.0).contains(b));
+            if !(betas_ok && kappas.iter().all(|&x| x > 0.0 && x <= max)) {
                 return Err(bad(
                     "rough",
-                    format!("beta = {beta}, kappa = {kappa}: allowed -1 <= beta <= 1, 0 < kappa <= {max}"),
+                    format!(
+                        "beta = {beta}, beta0 = {beta0:?}, kappa = {kappas:?}: allowed -1 <= beta \
+                         <= 1, 0 < kappa <= {max}"
+                    ),
                 ));
             }
             if d.remaining() < n.saturating_mul(24) {
@@ -526,7 +552,18 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                 spin.push(w);
             }
             let kinetic = d.f64("rough.kinetic")?;
-            let mut state = RoughState::new(super::Roughness { beta, kappa }, spin);
+            let (masses, species_of_id) = match &params.mixture {
+                None => (vec![1.0], Vec::new()),
+                Some(m) => (
+                    m.species.iter().map(|s| s.mass).collect(),
+                    (0..n).map(|id| m.species_of(id) as u32).collect(),
+                ),
+            };
+            let first = super::Roughness {
+                beta,
+                kappa: kappas[0],
+            };
+            let mut state = RoughState::new(first, beta0, kappas, masses, species_of_id, spin);
             state.kinetic = kinetic;
             Some(Box::new(state))
         } else {
@@ -538,12 +575,7 @@ impl<V: Vector, Q: EventQueue> Simulation<V, Q> {
                 format!("{} bytes after its end", d.remaining()),
             ));
         }
-        if rough.is_some() && params.mixture.is_some() {
-            return Err(bad(
-                "rough",
-                "with a mixture: rough particles are of one species only".to_string(),
-            ));
-        }
+
         if !(0.0..=1.0).contains(&alpha_now) {
             return Err(bad(
                 "alpha",

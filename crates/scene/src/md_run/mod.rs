@@ -245,10 +245,11 @@ struct RoughMdSummary {
     stderr_temperature_ratio: Option<f64>,
     /// The Maxwellian HCS ratio (null for `beta = -1`: none exists).
     temperature_ratio_maxwellian: Option<f64>,
-    /// The Maxwellian HCS cooling rate `zeta*` (the Haff law compared with, times `g_e`).
-    cooling_rate_maxwellian: f64,
-    /// The first-Sonine `D*` (dilute); `haff-analyze` measures D*.
-    d_star_first_sonine: f64,
+    /// The Maxwellian HCS cooling rate `zeta*` (the Haff law compared with, times `g_e`);
+    /// null for a mixture (no rough mixture theory in haff).
+    cooling_rate_maxwellian: Option<f64>,
+    /// The first-Sonine `D*` (dilute); `haff-analyze` measures D*. Null for a mixture.
+    d_star_first_sonine: Option<f64>,
 }
 
 /// One species of the per-alpha summary.

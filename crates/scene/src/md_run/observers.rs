@@ -92,6 +92,14 @@ pub(crate) fn observable_specs(
             1,
         ));
         specs.push(spec("rotation/a11", "1 (<v^2 W^2>/(<v^2> <W^2>) - 1)", 1));
+        if species > 0 {
+            // A mixture: each species' T_rot (the cumulants above are the first species').
+            specs.push(spec(
+                "rotation/species_temperature",
+                "T(0) (T_rot of each species)",
+                species,
+            ));
+        }
     }
     specs
 }
@@ -745,6 +753,9 @@ impl Sampler {
             put(&[sim.rotational_temperature().unwrap_or(f64::NAN)]);
             put(&[a2_rot]);
             put(&[a11]);
+            if !self.species_ranges.is_empty() {
+                put(&sim.species_rotational_temperatures().unwrap_or_default());
+            }
         }
         if let Some(every) = self.frame_every {
             if st.samples as u64 % every == 0 {

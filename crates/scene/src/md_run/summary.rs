@@ -106,25 +106,28 @@ pub(crate) fn summarise(md: &MdScene, alpha: f64, results: &[TrajectoryResult]) 
             .filter_map(|t| t.rotational_temperature_ratio)
             .collect();
         let (mean, se) = mean_and_std_error(&values);
-        let theory = haff_theory::rough::Rough::new(alpha, r.beta, kappa, md.dim).ok();
+        // One species only: haff has no theory of rough mixtures.
+        let theory = haff_theory::rough::Rough::new(alpha, r.beta, kappa, md.dim)
+            .ok()
+            .filter(|_| md.species.is_empty());
         RoughMdSummary {
             beta: r.beta,
             kappa,
             temperature_ratio: (!values.is_empty()).then_some(mean),
             stderr_temperature_ratio: se.is_finite().then_some(se),
             temperature_ratio_maxwellian: theory.and_then(|t| t.temperature_ratio(md.dim).ok()),
-            cooling_rate_maxwellian: theory.map_or(f64::NAN, |t| t.cooling_rate(md.dim)),
-            d_star_first_sonine: theory.map_or(f64::NAN, |t| t.d_star_first_sonine(md.dim)),
+            cooling_rate_maxwellian: theory.map(|t| t.cooling_rate(md.dim)),
+            d_star_first_sonine: theory.map(|t| t.d_star_first_sonine(md.dim)),
         }
     });
     AlphaSummary {
         alpha,
         trajectories: mine.len(),
         // Rough particles: their Maxwellian HCS rate (the Haff law compared with).
-        zeta_star_theory: rough.as_ref().map_or_else(
-            || haff_theory::zeta_star(alpha, md.dim),
-            |r| r.cooling_rate_maxwellian,
-        ),
+        zeta_star_theory: rough
+            .as_ref()
+            .and_then(|r| r.cooling_rate_maxwellian)
+            .unwrap_or_else(|| haff_theory::zeta_star(alpha, md.dim)),
         contact_value: md.dim.contact_value(md.packing_fraction),
         mean_collisions_per_particle: mine.iter().map(|r| r.collisions_per_particle).sum::<f64>()
             / count,
@@ -200,7 +203,7 @@ pub(crate) fn assess_hcs(
         density,
         md.dim.contact_value(md.packing_fraction),
     );
-    if let Some(r) = &md.rough {
+    if let Some(r) = md.rough.as_ref().filter(|_| md.species.is_empty()) {
         // Rough particles cool at their own (Maxwellian HCS) rate.
         if let Ok(t) =
             haff_theory::rough::Rough::new(alpha, r.beta, r.kappa_or_default(md.dim), md.dim)
@@ -346,14 +349,21 @@ fn print_rough(summaries: &[AlphaSummary]) {
             (Some(t), None) => format!("{t:.5} +- n/a"),
             _ => "n/a".to_string(),
         };
-        let theory = r
-            .temperature_ratio_maxwellian
-            .map_or("none (beta = -1)".to_string(), |t| format!("{t:.5}"));
+        let theory = match (r.temperature_ratio_maxwellian, r.cooling_rate_maxwellian) {
+            (Some(t), _) => format!("Maxwellian HCS {t:.5}"),
+            (None, Some(_)) => "no HCS value: beta = -1".to_string(),
+            (None, None) => "no theory of rough mixtures in haff".to_string(),
+        };
+        let rates = match (r.cooling_rate_maxwellian, r.d_star_first_sonine) {
+            (Some(z), Some(d)) => format!(
+                "; zeta* (rough, Maxwellian) {z:.5}; first-Sonine D* {d:.5} (haff-analyze measures D*)"
+            ),
+            _ => String::new(),
+        };
         println!(
             "rough alpha {:.4} (beta = {}, kappa = {}): T_rot/T_tr = {measured} over the second \
-             half of each trajectory (Maxwellian HCS {theory}); zeta* (rough, Maxwellian) {:.5}; \
-             first-Sonine D* {:.5} (haff-analyze measures D*)",
-            s.alpha, r.beta, r.kappa, r.cooling_rate_maxwellian, r.d_star_first_sonine
+             half of each trajectory ({theory}){rates}",
+            s.alpha, r.beta, r.kappa
         );
     }
 }

@@ -70,19 +70,29 @@ pub(crate) fn write_trajectory_file(
         writer.set_parameter_f64("beta", r.beta)?;
         writer.set_parameter_f64("kappa", kappa)?;
         writer.set_parameter_f64("rough_start_ratio", r.start_ratio)?;
+        if let Some(b) = r.beta0 {
+            writer.set_parameter_f64("beta0", b)?;
+        }
+        for (k, kappa) in species_kappas(md).iter().enumerate() {
+            writer.set_parameter_f64(&format!("species_{k}_kappa"), *kappa)?;
+        }
         writer.set_parameter_str(
             "temperature_meaning",
             "temperature, tau and D0: the translational T_tr = m <v^2>/d; \
              rotation/temperature is T_rot = I <omega^2>/d_r",
         )?;
-        if let Ok(theta) = theory.temperature_ratio(md.dim) {
-            writer.set_parameter_f64("rough_temperature_ratio_maxwellian", theta)?;
+        // The one-species theory only: a rough mixture has none in haff.
+        if md.species.is_empty() {
+            if let Ok(theta) = theory.temperature_ratio(md.dim) {
+                writer.set_parameter_f64("rough_temperature_ratio_maxwellian", theta)?;
+            }
+            writer
+                .set_parameter_f64("rough_cooling_rate_maxwellian", theory.cooling_rate(md.dim))?;
+            writer.set_parameter_f64(
+                "rough_d_star_first_sonine",
+                theory.d_star_first_sonine(md.dim),
+            )?;
         }
-        writer.set_parameter_f64("rough_cooling_rate_maxwellian", theory.cooling_rate(md.dim))?;
-        writer.set_parameter_f64(
-            "rough_d_star_first_sonine",
-            theory.d_star_first_sonine(md.dim),
-        )?;
     }
     let mut observables = Vec::with_capacity(specs.len());
     for s in specs {
@@ -225,6 +235,20 @@ pub(crate) fn write_trajectory_file(
     Ok(())
 }
 
+/// Each species' `kappa` of a rough mixture: its own, else `[md.rough] kappa`, else the uniform
+/// solid's.
+pub(crate) fn species_kappas(md: &MdScene) -> Vec<f64> {
+    let default = md
+        .rough
+        .map_or(haff_theory::rough::kappa_uniform(md.dim), |r| {
+            r.kappa_or_default(md.dim)
+        });
+    md.species
+        .iter()
+        .map(|s| s.kappa.unwrap_or(default))
+        .collect()
+}
+
 /// The start frame of `[md.start]`: positions and velocities (as saved) of frame `frame`.
 pub(crate) fn start_frame<V: Vector>(start: &MdStart, n: usize) -> Result<(Vec<V>, Vec<V>)> {
     let what = || {
@@ -281,6 +305,7 @@ pub(crate) fn read_checkpoint<V: Vector, Q: EventQueue>(
     params: &MdParams,
     alpha: f64,
     roughness: Option<haff_md::Roughness>,
+    species_roughness: Option<&haff_md::SpeciesRoughness>,
     specs: &[ObservableSpec],
     sampler: &Sampler,
 ) -> std::result::Result<(Simulation<V, Q>, LoopState), String> {
@@ -305,6 +330,19 @@ pub(crate) fn read_checkpoint<V: Vector, Q: EventQueue>(
             "its roughness ({:?}) is not this task's ({roughness:?})",
             sim.roughness()
         ));
+    }
+    if let (Some(saved), Some(want)) = (sim.species_roughness(), species_roughness) {
+        if saved.beta0.map(f64::to_bits) != want.beta0.map(f64::to_bits)
+            || saved
+                .kappa
+                .iter()
+                .map(|x| x.to_bits())
+                .ne(want.kappa.iter().map(|x| x.to_bits()))
+        {
+            return Err(format!(
+                "its species roughness ({saved:?}) is not this task's ({want:?})"
+            ));
+        }
     }
     let st = LoopState::decode(loop_bytes)?;
     st.check_shape(specs, sampler)?;
@@ -421,6 +459,17 @@ pub(crate) fn run_trajectory<V: Vector, Q: EventQueue>(
             &params,
             job.alpha,
             rough.map(|r| r.0),
+            rough
+                .map(|(r, _)| haff_md::SpeciesRoughness {
+                    beta: r.beta,
+                    beta0: md.rough.and_then(|x| x.beta0),
+                    kappa: if md.species.is_empty() {
+                        vec![r.kappa]
+                    } else {
+                        species_kappas(md)
+                    },
+                })
+                .as_ref(),
             &specs,
             &sampler,
         ) {
@@ -471,8 +520,20 @@ pub(crate) fn run_trajectory<V: Vector, Q: EventQueue>(
                 let mut spin_rng = Xoshiro256PlusPlus::seed_from_u64(crate::seeds::key_hash(
                     &format!("rough spins {seed}"),
                 ));
-                sim.enable_rotation(roughness, start_ratio, &mut spin_rng)
-                    .context("md.rough")?;
+                if md.species.is_empty() {
+                    sim.enable_rotation(roughness, start_ratio, &mut spin_rng)
+                } else {
+                    sim.enable_rotation_species(
+                        &haff_md::SpeciesRoughness {
+                            beta: roughness.beta,
+                            beta0: md.rough.and_then(|r| r.beta0),
+                            kappa: species_kappas(md),
+                        },
+                        start_ratio,
+                        &mut spin_rng,
+                    )
+                }
+                .context("md.rough")?;
             }
             let mut start = Vec::with_capacity(tagged * V::D);
             for p in sim.unwrapped_positions().take(tagged) {
@@ -538,7 +599,7 @@ pub(crate) fn run_trajectory<V: Vector, Q: EventQueue>(
         1.0,
         contact_value,
     );
-    if let Some((r, _)) = rough {
+    if let Some((r, _)) = rough.filter(|_| md.species.is_empty()) {
         // Rough particles cool at their own rate (docs/kinetic_theory.md §9.3, Maxwellian):
         // Haff's law of the translational temperature once T_rot/T_tr has settled.
         sampler.haff.zeta_star =

@@ -24,11 +24,31 @@ impl Validator {
         self.check_species(md);
         if let Some(r) = &md.rough {
             self.check_rough("md", md.dim, r);
-            if !md.species.is_empty() {
+            if md.species.is_empty() && r.beta0.is_some() {
                 self.reject(
-                    "md.rough",
-                    "(a table, with [[md.species]])",
-                    "not with species yet (rough particles of one species)",
+                    "md.rough.beta0",
+                    format_number(r.beta0.unwrap_or(0.0)),
+                    "only with [[md.species]] (the tangential restitution of unlike pairs)",
+                );
+            }
+        }
+        for (k, s) in md.species.iter().enumerate() {
+            let Some(kappa) = s.kappa else { continue };
+            let key = format!("md.species[{k}].kappa");
+            if md.rough.is_none() {
+                self.reject(
+                    key,
+                    format_number(kappa),
+                    "only with [md.rough] (rough particles)",
+                );
+            } else if !(kappa > 0.0 && kappa <= haff_theory::rough::kappa_max(md.dim)) {
+                self.reject(
+                    key,
+                    format_number(kappa),
+                    match md.dim {
+                        Dim::Two => "0 < kappa <= 1 (4 I/(m sigma^2); a ring at most)",
+                        Dim::Three => "0 < kappa <= 2/3 (4 I/(m sigma^2); a thin shell at most)",
+                    },
                 );
             }
         }
@@ -322,6 +342,15 @@ impl Validator {
                 );
             }
         }
+        if let Some(b) = r.beta0 {
+            if !(-1.0..=1.0).contains(&b) {
+                self.reject(
+                    format!("{table}.rough.beta0"),
+                    format_number(b),
+                    "-1 <= beta0 <= 1 (unlike pairs' tangential restitution)",
+                );
+            }
+        }
         if !(r.start_ratio.is_finite() && (0.0..=1e6).contains(&r.start_ratio)) {
             self.reject(
                 format!("{table}.rough.start_ratio"),
@@ -367,6 +396,14 @@ impl Validator {
                     "dsmc.rough",
                     "(a table, with [dsmc.intruder])",
                     "not with intruders yet (rough particles of one species)",
+                );
+            }
+            if let Some(b) = r.beta0 {
+                self.reject(
+                    "dsmc.rough.beta0",
+                    format_number(b),
+                    "only in MD with [[md.species]] (the gas engine's rough particles are of one \
+                     species)",
                 );
             }
         }
