@@ -18,7 +18,7 @@ Usage: python3 scripts/rough_study.py --out DIR [--dim 3] [--alpha 0.5,0.7,0.9,1
 With --replot the figures are drawn again from DIR/rough_study_d<D>.json (no run).
 The seed of the k-th point is SEED + k. Writes DIR/rough_study_d<D>.json (every number with
 the command that produced it), DIR/rough_temperature_ratio_d<D>.png, DIR/rough_d_star_d<D>.png
-and a markdown table on stdout.
+DIR/rough_cumulants_d<D>.png and a markdown table on stdout.
 """
 
 import argparse
@@ -248,6 +248,24 @@ def figures(args, result, out):
         fig.tight_layout()
         fig.savefig(os.path.join(out, f"{fname}_d{dim}.png"), dpi=120)
         plt.close(fig)
+    # The cumulants (measured only: no theory of them in haff).
+    fig, axes = plt.subplots(1, 2, figsize=(9.6, 4.2))
+    for ax, key, label in [(axes[0], "rotational_a2", "spins' kurtosis a2 (rotation)"),
+                           (axes[1], "a11", "translation-rotation a11")]:
+        for c, alpha in zip(colors, result["alphas"]):
+            pts = [r for r in result["points"] if r["kind"] == "dsmc" and r["alpha"] == alpha]
+            ax.errorbar([r["beta"] for r in pts], [r[key] for r in pts],
+                        yerr=[r[key + "_std_error"] or 0 for r in pts], fmt="o-", color=c,
+                        ms=4, lw=0.8, capsize=2, label=f"alpha = {alpha}, DSMC gas engine")
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.set_xlabel("tangential restitution beta")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=6)
+    fig.suptitle(f"rough {name}, kappa = {result['kappa']}: cumulants of the HCS (0 for "
+                 "independent Maxwellians)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, f"rough_cumulants_d{dim}.png"), dpi=120)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
