@@ -690,10 +690,16 @@ pub fn to_table(report: &Report) -> String {
         report.settings.plateau.significance,
         report.settings.plateau.min_blocks
     );
+    let rough = report.groups.iter().any(|g| g.rough.is_some());
     let _ = writeln!(
         out,
-        "D* = D/D0 (E 32){}; theory: (E 31) first Sonine, Gaussian bath 4/(1+alpha)^2, elastic form 2/(1+alpha) (E 34); * = the form this method should reproduce\n",
-        if report.kind == crate::input::Kind::Md { ", MD reduced by D0_E = D0/g_e (E 46)" } else { "" }
+        "D* = D/D0 (E 32){}; theory: {}; * = the form this method should reproduce\n",
+        if report.kind == crate::input::Kind::Md { ", MD reduced by D0_E = D0/g_e (E 46)" } else { "" },
+        if rough {
+            "rough particles: first Sonine with the Maxwellian HCS (docs/kinetic_theory.md §9.4), D0 at T_tr"
+        } else {
+            "(E 31) first Sonine, Gaussian bath 4/(1+alpha)^2, elastic form 2/(1+alpha) (E 34)"
+        }
     );
     for g in &report.groups {
         group_table(g, &mut out);
