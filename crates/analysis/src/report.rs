@@ -694,7 +694,11 @@ pub fn to_table(report: &Report) -> String {
     let _ = writeln!(
         out,
         "D* = D/D0 (E 32){}; theory: {}; * = the form this method should reproduce\n",
-        if report.kind == crate::input::Kind::Md { ", MD reduced by D0_E = D0/g_e (E 46)" } else { "" },
+        if report.kind == crate::input::Kind::Md {
+            ", MD reduced by D0_E = D0/g_e (E 46)"
+        } else {
+            ""
+        },
         if rough {
             "rough particles: first Sonine with the Maxwellian HCS (docs/kinetic_theory.md §9.4), D0 at T_tr"
         } else {

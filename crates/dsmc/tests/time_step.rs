@@ -134,7 +134,7 @@ fn halving_the_refresh_interval_does_not_change_d_star() {
 /// h = 0.4, 0.2, 0.1 initial mean free times,
 ///
 /// 1. the error is resolved: `Delta(h) > K` of its standard errors at every step (~15 at 0.1,
-///    ~60 at 0.4), and it is positive (the dominant source in `crates/dsmc/src/engine.rs`: too
+///    ~60 at 0.4), and it is positive (the dominant source in `crates/dsmc/src/engine/mod.rs`: too
 ///    few collisions lengthen the free paths);
 /// 2. it is linear in h: `Delta(2h) - 2 Delta(h) = D(2h) - 2 D(h) + D(exact)` vanishes for
 ///    (h, 2h) = (0.1, 0.2) and (0.2, 0.4), within K of its standard error

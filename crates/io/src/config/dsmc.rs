@@ -63,7 +63,7 @@ pub struct DsmcScene {
     /// so `time_step` changes the cost, not the result) or `"fixed_step"` (the paper's
     /// time-stepped DSMC: free flight for `time_step`, then at most one collision with a
     /// probability per step; an O(`time_step`) step error). docs/physics.md, Numerical setups
-    /// of the engines; `crates/dsmc/src/engine.rs`. `"stepped"`, this scheme's former name, is
+    /// of the engines; `crates/dsmc/src/engine/mod.rs`. `"stepped"`, this scheme's former name, is
     /// read as `"refreshed"` with a note.
     #[serde(default)]
     pub scheme: DsmcScheme,
