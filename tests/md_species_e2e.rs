@@ -271,17 +271,7 @@ fn killed_and_resumed_mixture_run_gives_the_same_bytes() {
             "--resume",
         ],
     );
-    let a = h5_files(&dir.path().join("a"));
-    let b = h5_files(&dir.path().join("b"));
-    assert_eq!(a.len(), 2);
-    assert_eq!(b.len(), 2);
-    for (fa, fb) in a.iter().zip(&b) {
-        assert!(
-            std::fs::read(fa).expect("read") == std::fs::read(fb).expect("read"),
-            "{} differs after the resume",
-            fa.display()
-        );
-    }
+    common::assert_same_h5_files(dir.path(), "a", "b", 2, "after the resume");
 }
 
 /// What a 1 % concentration (intruder-intruder collisions, about 0.8 % of an intruder's, and

@@ -172,15 +172,7 @@ fn rough_frames_hold_angular_velocities_and_a_resumed_run_gives_the_same_bytes()
             "--resume",
         ],
     );
-    let b = h5_files(&dir.path().join("b"));
-    assert_eq!(a.len(), b.len());
-    for (fa, fb) in a.iter().zip(&b) {
-        assert!(
-            std::fs::read(fa).expect("read") == std::fs::read(fb).expect("read"),
-            "{} differs after the resume",
-            fa.display()
-        );
-    }
+    common::assert_same_h5_files(dir.path(), "a", "b", a.len(), "after the resume");
 }
 
 /// A rough mixture at `alpha = 1`, `beta = beta0 = 1` conserves energy and must reach

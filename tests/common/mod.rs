@@ -109,3 +109,19 @@ pub fn analyze_bin() -> PathBuf {
     );
     bin
 }
+
+/// Asserts that `dir/a` and `dir/b` hold `count` `*.h5` files each, pairwise byte-identical (in
+/// name order); `what` names the second run in the message (e.g. "after the resume").
+pub fn assert_same_h5_files(dir: &Path, a: &str, b: &str, count: usize, what: &str) {
+    let fa = h5_files(&dir.join(a));
+    let fb = h5_files(&dir.join(b));
+    assert_eq!(fa.len(), count, "{a}: {fa:?}");
+    assert_eq!(fb.len(), count, "{b}: {fb:?}");
+    for (x, y) in fa.iter().zip(&fb) {
+        assert!(
+            std::fs::read(x).expect("read") == std::fs::read(y).expect("read"),
+            "{} differs {what}",
+            x.display()
+        );
+    }
+}
